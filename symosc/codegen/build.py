@@ -1,0 +1,78 @@
+"""Stage 5b: generated C → shared library, with the system C compiler.
+
+Libraries are cached by the SHA-256 of (C source, compiler, flags) under
+``$SYMOSC_CACHE`` (default ``~/.cache/symosc``), so regenerating unchanged code does not
+recompile.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from symosc.errors import InputError
+
+#: Compiler flags, recorded in meta.json. No -ffast-math: results stay IEEE-exact.
+BUILD_FLAGS = ("-O3", "-fPIC", "-shared", "-std=c99")
+
+
+def library_name(prefix: str) -> str:
+    """File name of the shared library of ``prefix`` on this platform."""
+    return f"lib{prefix}" + (".dylib" if sys.platform == "darwin" else ".so")
+
+
+def find_compiler() -> str:
+    """The C compiler: ``$CC``, else ``cc``, ``gcc`` or ``clang`` on PATH.
+
+    Raises:
+        InputError: none found.
+    """
+    candidates = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc", "clang"]
+    for candidate in candidates:
+        path = shutil.which(candidate)
+        if path:
+            return path
+    raise InputError(f"no C compiler found (tried {', '.join(candidates)}): install gcc or set CC")
+
+
+def cache_dir() -> Path:
+    """Folder of cached libraries."""
+    return Path(os.environ.get("SYMOSC_CACHE", Path.home() / ".cache" / "symosc"))
+
+
+def compile_library(c_file: Path, library: Path, spec_sha256: str) -> Path:
+    """Compile ``c_file`` into ``library`` (copied from the cache when already built).
+
+    Args:
+        c_file: generated C file.
+        library: destination path of the shared library.
+        spec_sha256: the spec hash (part of the cache key).
+
+    Returns:
+        ``library``.
+
+    Raises:
+        InputError: no compiler, or the compiler failed (its first error line is shown).
+    """
+    compiler = find_compiler()
+    source = Path(c_file).read_bytes()
+    key = hashlib.sha256(source + compiler.encode() + " ".join(BUILD_FLAGS).encode()).hexdigest()
+    cached = cache_dir() / f"{spec_sha256[:16]}-{key[:16]}{library.suffix}"
+    if not cached.is_file():
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(dir=cached.parent, suffix=library.suffix)
+        os.close(handle)
+        command = [compiler, *BUILD_FLAGS, "-o", temporary, str(c_file), "-lm"]
+        result = subprocess.run(command, capture_output=True, text=True)
+        if result.returncode != 0:
+            os.unlink(temporary)
+            first = next((line for line in result.stderr.splitlines() if "error" in line), result.stderr.strip())
+            raise InputError(f"{c_file}: C compiler {compiler} failed: {first[:300]}")
+        os.replace(temporary, cached)
+    shutil.copyfile(cached, library)
+    return library

@@ -1,0 +1,133 @@
+"""Stage 5c: generated folder → Python controller calling the compiled library.
+
+The library is refused unless its embedded spec hash equals the folder's meta.json.
+Each function is called through CasADi's C API with preallocated buffers: inputs and
+outputs are numpy arrays, named as in meta.json, matrices in their natural 2-D shape.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+from pathlib import Path
+
+import numpy as np
+
+from symosc.errors import InputError
+
+_double_p = ctypes.POINTER(ctypes.c_double)
+_int = ctypes.c_longlong
+
+
+class GeneratedFunction:
+    """A compiled function: ``f(q=..., dq=..., ...)`` → dict of output arrays.
+
+    Inputs with a ``default`` in meta.json may be omitted. Calls are not thread-safe on
+    one object (buffers are reused); make one :class:`Controller` per thread.
+    """
+
+    def __init__(self, library: ctypes.CDLL, entry: dict):
+        self.name = entry["name"]
+        self.role = entry["role"]
+        self.inputs = entry["inputs"]
+        self.outputs = entry["outputs"]
+        self._eval = getattr(library, self.name)
+        self._eval.restype = ctypes.c_int
+        self._eval.argtypes = [ctypes.POINTER(_double_p), ctypes.POINTER(_double_p),
+                               ctypes.POINTER(_int), _double_p, ctypes.c_int]
+        sizes = [_int() for _ in range(4)]
+        work = getattr(library, self.name + "_work")
+        work.argtypes = [ctypes.POINTER(_int)] * 4
+        work(*[ctypes.byref(s) for s in sizes])
+        n_arg, n_res, n_iw, n_w = (s.value for s in sizes)
+        self._in = [np.zeros(p["shape"], order="F") for p in self.inputs]
+        self._out = [np.zeros(p["shape"], order="F") for p in self.outputs]
+        self._defaults = {p["name"]: np.reshape(p["default"], p["shape"], order="F")
+                          for p in self.inputs if "default" in p}
+        self._arg = (_double_p * max(n_arg, 1))(*[a.ctypes.data_as(_double_p) for a in self._in])
+        self._res = (_double_p * max(n_res, 1))(*[a.ctypes.data_as(_double_p) for a in self._out])
+        self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
+        self._w = np.zeros(max(n_w, 1))
+        self._iw_p = self._iw.ctypes.data_as(ctypes.POINTER(_int))
+        self._w_p = self._w.ctypes.data_as(_double_p)
+
+    def __call__(self, **values) -> dict[str, np.ndarray]:
+        unknown = set(values) - {p["name"] for p in self.inputs}
+        if unknown:
+            raise TypeError(f"{self.name}: unknown input(s) {sorted(unknown)}")
+        for port, buffer in zip(self.inputs, self._in):
+            name = port["name"]
+            value = values.get(name, self._defaults.get(name))
+            if value is None:
+                raise TypeError(f"{self.name}: missing input '{name}' ({port['doc']})")
+            buffer[...] = np.reshape(value, buffer.shape, order="F") if np.ndim(value) != buffer.ndim else value
+        code = self._eval(self._arg, self._res, self._iw_p, self._w_p, 0)
+        if code != 0:
+            raise RuntimeError(f"{self.name} returned {code}")
+        return {port["name"]: self._squeeze(port, out.copy()) for port, out in zip(self.outputs, self._out)}
+
+    @staticmethod
+    def _squeeze(port: dict, array: np.ndarray) -> np.ndarray:
+        rows, cols = port["shape"]
+        return array.reshape(rows) if cols == 1 else array
+
+
+class Controller:
+    """A loaded generated controller: one :class:`GeneratedFunction` per role.
+
+    Attributes:
+        folder: the generated folder.
+        meta: its meta.json.
+        functions: {function name: GeneratedFunction}.
+    """
+
+    def __init__(self, folder: Path, meta: dict, library: ctypes.CDLL):
+        self.folder = folder
+        self.meta = meta
+        self._library = library
+        self.functions = {entry["name"]: GeneratedFunction(library, entry) for entry in meta["functions"]}
+        self._by_role = {f.role: f for f in self.functions.values()}
+
+    def __getattr__(self, role: str) -> GeneratedFunction:
+        by_role = self.__dict__.get("_by_role", {})
+        if role in by_role:
+            return by_role[role]
+        raise AttributeError(f"controller has no function of role '{role}' (roles: {sorted(by_role)})")
+
+    @property
+    def roles(self) -> list[str]:
+        return sorted(self._by_role)
+
+
+def load_folder(folder: str | Path) -> Controller:
+    """Load a generated folder, building its library first if it is missing.
+
+    Raises:
+        InputError: no meta.json, or the library's spec hash differs from meta.json.
+    """
+    from symosc.codegen.build import compile_library
+
+    folder = Path(folder)
+    meta_path = folder / "meta.json"
+    if not meta_path.is_file():
+        raise InputError(f"{folder}: not a generated folder (no meta.json)")
+    try:
+        meta = json.loads(meta_path.read_text())
+        library_path = folder / meta["library"]
+        prefix = Path(meta["library"]).stem.removeprefix("lib")
+        expected = meta["spec_sha256"]
+    except (json.JSONDecodeError, KeyError) as error:
+        raise InputError(f"{meta_path}: malformed meta.json ({error})") from None
+    if not library_path.is_file():
+        compile_library(folder / f"{prefix}.c", library_path, expected)
+    try:
+        library = ctypes.CDLL(str(library_path.resolve()))
+        stamp = getattr(library, f"{prefix}_spec_sha256")
+    except (OSError, AttributeError) as error:
+        raise InputError(f"{library_path}: not a symosc library ({error})") from None
+    stamp.restype = ctypes.c_char_p
+    embedded = stamp().decode()
+    if embedded != expected:
+        raise InputError(f"{library_path}: spec hash {embedded[:12]}… does not match meta.json "
+                         f"({expected[:12]}…); regenerate with `symosc generate`")
+    return Controller(folder, meta, library)

@@ -1,0 +1,173 @@
+"""Stage 5a: :class:`ControllerSpec` → generated folder (C, header, meta.json).
+
+The folder ``<out>/<robot>/<controller>/`` is written in a temporary sibling folder and
+renamed into place, so a failure never leaves a partial folder. Output bytes depend only
+on the spec: no paths, timestamps or host names.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import casadi as ca
+import jinja2
+
+from symosc import __version__
+from symosc._paths import templates_dir
+from symosc.controllers.spec import ControllerSpec, FunctionSpec, Port
+
+CODEGEN_OPTIONS = {"with_header": True, "verbose": False, "casadi_int": "long long int", "casadi_real": "double"}
+
+
+def tool_versions() -> dict:
+    """Versions of the tools whose output or parsing the generated code depends on."""
+    versions = {"casadi": ca.__version__}
+    for package in ("pin", "example-robot-data"):
+        try:
+            versions[package] = version(package)
+        except PackageNotFoundError:
+            versions[package] = "not installed"
+    return versions
+
+
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates_dir())),
+                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
+
+
+def _casadi_sources(spec: ControllerSpec) -> tuple[str, str]:
+    """The CasADi-generated C body and header of all functions of ``spec``."""
+    generator = ca.CodeGenerator(spec.prefix, CODEGEN_OPTIONS)
+    for function in spec.functions:
+        generator.add(function.function)
+    with tempfile.TemporaryDirectory(prefix="symosc-cg-") as folder:
+        generator.generate(folder + os.sep)
+        body = Path(folder, spec.prefix + ".c").read_text()
+        header = Path(folder, spec.prefix + ".h").read_text()
+    return body, header
+
+
+def _port(port: Port) -> dict:
+    entry = {"name": port.name, "shape": list(port.shape), "doc": port.doc}
+    if port.default is not None:
+        entry["default"] = list(port.default)
+    return entry
+
+
+def _function_meta(function: FunctionSpec) -> dict:
+    return {
+        "name": function.name,
+        "role": function.role,
+        "instructions": int(function.function.n_instructions()),
+        "inputs": [_port(p) for p in function.inputs],
+        "outputs": [_port(p) for p in function.outputs],
+    }
+
+
+def spec_digest(spec: ControllerSpec, body: str) -> str:
+    """SHA-256 of everything the generated code depends on, including its C body."""
+    robot = spec.robot
+    payload = {
+        "symosc_version": __version__,
+        "tools": tool_versions(),
+        "robot": robot.name,
+        "source_sha256": robot.source_sha256,
+        "controller": spec.controller,
+        "config": spec.config,
+        "codegen": CODEGEN_OPTIONS,
+        "body_sha256": hashlib.sha256(body.encode()).hexdigest(),
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def render(spec: ControllerSpec) -> dict[str, str]:
+    """Render the generated files of ``spec`` in memory: {file name: text}.
+
+    Returns:
+        ``<prefix>.c``, ``<prefix>.h`` and ``meta.json``.
+    """
+    from symosc.codegen.build import BUILD_FLAGS, library_name
+
+    body, header = _casadi_sources(spec)
+    digest = spec_digest(spec, body)
+    robot = spec.robot
+    context = {
+        "symosc_version": __version__, "robot": robot.name, "controller": spec.controller,
+        "spec_sha256": digest, "source_sha256": robot.source_sha256, "prefix": spec.prefix,
+    }
+    environment = _environment()
+    stamp = environment.get_template("header.c.j2")
+    c_text = (stamp.render(context, file=spec.prefix + ".c") + body
+              + environment.get_template("api.c.j2").render(context))
+    h_text = (stamp.render(context, file=spec.prefix + ".h") + header
+              + environment.get_template("api.h.j2").render(context))
+    meta = {
+        "symosc_version": __version__,
+        "spec_sha256": digest,
+        "tools": tool_versions(),
+        "robot": {
+            "name": robot.name,
+            "source_sha256": robot.source_sha256,
+            "nq": robot.nq,
+            "nv": robot.nv,
+            "joint_names": list(robot.joint_names),
+            "task_frames": [task.frame for task in robot.tasks if task.frame],
+            "effort_limits": [x if x != float("inf") else None for x in robot.effort_limits.tolist()],
+            "control_dt": robot.control_dt,
+        },
+        "controller": spec.controller,
+        "config": spec.config,
+        "library": library_name(spec.prefix),
+        "build": {"flags": list(BUILD_FLAGS)},
+        "conventions": {
+            "jacobians": "frame origin, world axes (LOCAL_WORLD_ALIGNED), rows linear then angular",
+            "orientation_error": "log3(R_d R^T), world axes",
+            "matrices": "column-major",
+            "quaternions": "x, y, z, w (Pinocchio order) where a joint uses them",
+        },
+        "functions": [_function_meta(f) for f in spec.functions],
+    }
+    meta_text = json.dumps(meta, indent=2, ensure_ascii=False) + "\n"
+    return {spec.prefix + ".c": c_text, spec.prefix + ".h": h_text, "meta.json": meta_text}
+
+
+def write_folder(files: dict[str, str], folder: Path, build: bool = True) -> Path:
+    """Write ``files`` to ``folder`` atomically, optionally compiling the library first.
+
+    The files (and library) are written to a temporary sibling folder, which then
+    replaces ``folder``; on any error the temporary folder is removed and ``folder`` is
+    left as it was.
+    """
+    from symosc.codegen.build import compile_library
+
+    folder = Path(folder)
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=folder.parent))
+    staging.chmod(0o755)
+    backup = None
+    try:
+        for name, text in files.items():
+            (staging / name).write_text(text)
+        if build:
+            meta = json.loads(files["meta.json"])
+            c_file = next(staging / n for n in files if n.endswith(".c"))
+            compile_library(c_file, staging / meta["library"], meta["spec_sha256"])
+        if folder.exists():
+            backup = Path(tempfile.mkdtemp(prefix=f".{folder.name}-old-", dir=folder.parent))
+            os.replace(folder, backup / folder.name)
+        os.replace(staging, folder)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        if backup is not None and (backup / folder.name).exists() and not folder.exists():
+            os.replace(backup / folder.name, folder)
+        raise
+    finally:
+        if backup is not None:
+            shutil.rmtree(backup, ignore_errors=True)
+    return folder

@@ -1,0 +1,128 @@
+"""Controller ``osc``: conventional operational-space control with a posture null space.
+
+Task-priority form of Khatib's OSC (Basso eqs. 20-23; for one task Vuong eq. 7 with
+references, u_x as in Vuong eq. 26):
+
+    a_i = u_i − J_i M⁻¹ Σ_{j<i} N_j J_jᵀ Λ_j a_j                        (Basso eq. 22)
+    u_i = ẍ_{d,i} + K_{d,i}(ẋ_{d,i} − ẋ_i) + K_{p,i}(x_{d,i} ⊖ x_i)      (Vuong eq. 26)
+    τ   = Σ_i N_i J_iᵀ (Λ_i a_i + μ_i + p_i) + N_{k+1}(g + τ_null)       (Basso eqs. 20-21)
+    τ_null = −K_nd q̇ − K_np (q ⊖ q_rest)                                 (Vuong eqs. 31-32)
+
+N_{k+1} g completes the gravity compensation: for one task Jᵀp + N_2 g = g exactly, so
+the posture is not pulled by gravity; N_{k+1} leaves every task's dynamics unchanged
+(J_i M⁻¹ N_{k+1} = 0). Position errors are x_d − x (m, world axes); orientation errors
+log3(R_d Rᵀ) (rad, world axes); joint errors q_d − q.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from symosc.controllers.spec import ControllerSpec, identifier, make_function, opspace_function
+from symosc.errors import InputError
+from symosc.opspace import OpspaceModel, opspace
+from symosc.robot import RobotModel
+from symosc.symbolic import SymbolicModel, symbolic_model
+from symosc.symbolic.rotation import orientation_error
+
+
+def configuration_error(robot: RobotModel, q: ca.SX, q_ref: ca.SX) -> ca.SX:
+    """q ⊖ q_ref in the tangent space (nv): differences, wrapped angles for continuous joints."""
+    model = robot.model
+    parts = []
+    for j in range(1, model.njoints):
+        iq, nq_j, nv_j = model.idx_qs[j], model.nqs[j], model.nvs[j]
+        if nq_j == nv_j == 1:
+            parts.append(q[iq] - q_ref[iq])
+        elif nq_j == 2 and nv_j == 1:  # (cos θ, sin θ): θ − θ_ref wrapped to (−π, π]
+            c, s, c_r, s_r = q[iq], q[iq + 1], q_ref[iq], q_ref[iq + 1]
+            parts.append(ca.atan2(s * c_r - c * s_r, c * c_r + s * s_r))
+        else:
+            raise InputError(f"joint '{model.names[j]}': controllers do not support "
+                             f"{model.joints[j].shortname()} joints yet (floating base or ball joint)")
+    return ca.vertcat(*parts)
+
+
+def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
+    """Reference/gain inputs and the commanded accelerations u_i (Vuong eq. 26) per task."""
+    inputs, commands = [], []
+    for i, task in enumerate(ops.tasks, start=1):
+        m = task.dim
+        v_d = ca.SX.sym(f"v{i}_d", m)
+        a_d = ca.SX.sym(f"a{i}_d", m)
+        kp = ca.SX.sym(f"kp{i}", m)
+        kd = ca.SX.sym(f"kd{i}", m)
+        if task.kind == "joints":
+            x_d = ca.SX.sym(f"x{i}_d", m)
+            error = x_d - configuration_error(sym.robot, sym.q, ca.SX.zeros(sym.robot.nq))[list(task.rows)]
+            inputs.append((f"x{i}_d", x_d, f"task {i}: desired joint positions (rad or m)"))
+        else:
+            R, p = sym.frame_placement(task.frame)
+            full = ca.SX.zeros(6, 1)
+            if task.has_position:
+                x_d = ca.SX.sym(f"x{i}_d", 3)
+                full[0:3] = x_d - p
+                inputs.append((f"x{i}_d", x_d, f"task {i}: desired position of frame '{task.frame}' (m, world)"))
+            if task.has_orientation:
+                R_d = ca.SX.sym(f"R{i}_d", 3, 3)
+                full[3:6] = orientation_error(R_d, R)
+                inputs.append((f"R{i}_d", R_d, f"task {i}: desired rotation of frame '{task.frame}' (world, column-major)"))
+            error = full[list(task.rows)]
+        J, dJdq = ops.J[i - 1], ops.dJdq[i - 1]
+        velocity = ca.mtimes(J, sym.dq)
+        rows = f"rows {list(task.rows)}"
+        inputs += [
+            (f"v{i}_d", v_d, f"task {i}: desired task velocity, {rows} (m/s, rad/s, world)"),
+            (f"a{i}_d", a_d, f"task {i}: desired task acceleration, {rows} (m/s², rad/s²)"),
+            (f"kp{i}", kp, f"task {i}: diagonal stiffness K_p (1/s²), Vuong eq. 26"),
+            (f"kd{i}", kd, f"task {i}: diagonal damping K_v (1/s), Vuong eq. 26"),
+        ]
+        commands.append(a_d + kd * (v_d - velocity) + kp * error)
+    return inputs, commands
+
+
+def osc_torque(sym: SymbolicModel, ops: OpspaceModel, commands: list, tau_null: ca.SX) -> ca.SX:
+    """Basso eqs. (20-22) with the null-space torque projected by N_{k+1}."""
+    tau = ca.SX.zeros(sym.robot.nv, 1)
+    forces = []  # N_j J_jᵀ Λ_j a_j of higher-priority tasks
+    for k, u in enumerate(commands):
+        a = u
+        if forces:
+            coupling = sum(forces[1:], forces[0])
+            # J_i M⁻¹ x = (M⁻¹ J_iᵀ)ᵀ x
+            a = u - ca.mtimes(ops.Minv_JT[k].T, coupling)
+        force = ca.mtimes(ops.Lambda[k], a)
+        tau = tau + ops.apply_N(k + 1, ca.mtimes(ops.J[k].T, force + ops.mu[k] + ops.p[k]))
+        forces.append(ops.apply_N(k + 1, ca.mtimes(ops.J[k].T, force)))
+    return tau + ops.apply_N(len(commands) + 1, sym.g + tau_null)
+
+
+def build_osc(robot: RobotModel) -> ControllerSpec:
+    """Generate-ready ``osc`` controller of ``robot`` (roles ``tau`` and ``opspace``)."""
+    sym = symbolic_model(robot)
+    ops = opspace(sym)
+    prefix = identifier(f"{robot.name}_osc")
+    q_rest = ca.SX.sym("q_rest", robot.nq)
+    kp_null = ca.SX.sym("kp_null", robot.nv)
+    kd_null = ca.SX.sym("kd_null", robot.nv)
+    tau_null = -kd_null * sym.dq - kp_null * configuration_error(robot, sym.q, q_rest)
+    inputs, commands = task_inputs(sym, ops)
+    tau = osc_torque(sym, ops, commands, tau_null)
+    state = [("q", sym.q, "joint configuration (rad or m), Pinocchio joint order"),
+             ("dq", sym.dq, "joint velocity (rad/s or m/s)")]
+    posture = [("q_rest", q_rest, "posture reference q_rest (rad), Vuong eq. 32"),
+               ("kp_null", kp_null, "posture stiffness K_np (N·m/rad), Vuong eq. 32"),
+               ("kd_null", kd_null, "posture damping K_nd (N·m·s/rad), Vuong eq. 31")]
+    outputs = [("tau", tau, "joint torque command (N·m or N)"),
+               ("status", ops.status, "1 if a task inertia was clamped near a singularity, else 0")]
+    defaults = {"q_rest": robot.q_rest, "kp_null": robot.posture_kp, "kd_null": robot.posture_kd}
+    for i, task in enumerate(robot.tasks, start=1):
+        defaults.update({f"kp{i}": task.kp, f"kd{i}": task.kd,
+                         f"v{i}_d": np.zeros(task.dim), f"a{i}_d": np.zeros(task.dim)})
+    functions = (
+        make_function(f"{prefix}_tau", "tau", state + inputs + posture, outputs, defaults),
+        opspace_function(prefix, ops),
+    )
+    return ControllerSpec(robot=robot, controller="osc", prefix=prefix, functions=functions,
+                          config={"law": "osc", "tasks": [task.__dict__ for task in robot.tasks]})

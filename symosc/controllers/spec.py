@@ -1,0 +1,126 @@
+"""What a controller stage hands to code generation: named CasADi functions with docs."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from symosc.opspace import OpspaceModel
+from symosc.robot import RobotModel
+
+
+@dataclass(frozen=True)
+class Port:
+    """One input or output of a generated function.
+
+    Attributes:
+        name: C/Python name (``q``, ``dq``, ``tau``, ...).
+        shape: (rows, cols); vectors are (n, 1); matrices are column-major in C.
+        doc: meaning, units and frame.
+        default: default value (flattened column-major), if the input has one.
+    """
+
+    name: str
+    shape: tuple[int, int]
+    doc: str
+    default: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class FunctionSpec:
+    """A CasADi SX function to generate, with its role and documented ports."""
+
+    name: str
+    role: str
+    inputs: tuple[Port, ...]
+    outputs: tuple[Port, ...]
+    function: ca.Function
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerSpec:
+    """A controller: its generated functions and the configuration that defines it.
+
+    Attributes:
+        robot: the robot.
+        controller: controller name (``osc``, ...).
+        prefix: C identifier prefix, ``<robot>_<controller>``.
+        functions: the functions, the ``tau`` role first.
+        config: JSON-serialisable description of everything the code depends on.
+    """
+
+    robot: RobotModel
+    controller: str
+    prefix: str
+    functions: tuple[FunctionSpec, ...]
+    config: dict = field(default_factory=dict)
+
+
+def identifier(text: str) -> str:
+    """A C identifier made from ``text`` (non-alphanumerics become ``_``)."""
+    name = re.sub(r"[^0-9A-Za-z_]", "_", text)
+    return name if name and not name[0].isdigit() else "r_" + name
+
+
+def make_function(name: str, role: str, inputs: list[tuple[str, ca.SX, str]],
+                  outputs: list[tuple[str, ca.SX, str]], defaults: dict | None = None) -> FunctionSpec:
+    """Build a :class:`FunctionSpec` from (name, SX, doc) triples, with CSE.
+
+    Outputs are densified so every generated output is a plain column-major array.
+    """
+    defaults = defaults or {}
+    function = ca.Function(
+        name,
+        [x for _, x, _ in inputs],
+        [ca.densify(ca.SX(y)) for _, y, _ in outputs],
+        [n for n, _, _ in inputs],
+        [n for n, _, _ in outputs],
+        {"cse": True},
+    )
+    return FunctionSpec(
+        name=name,
+        role=role,
+        inputs=tuple(Port(n, tuple(x.shape), d, _default(defaults.get(n))) for n, x, d in inputs),
+        outputs=tuple(Port(n, tuple(y.shape), d) for n, y, d in outputs),
+        function=function,
+    )
+
+
+def _default(value) -> tuple[float, ...] | None:
+    if value is None:
+        return None
+    return tuple(float(v) for v in np.asarray(value, dtype=float).ravel(order="F"))
+
+
+def opspace_function(prefix: str, ops: OpspaceModel) -> FunctionSpec:
+    """The ``opspace`` role: q, dq → M, h, g and per task J, J̇q̇, Λ, μ, p, J̄, N (Basso 11-19)."""
+    sym = ops.sym
+    inputs = [("q", sym.q, "joint configuration (rad or m), Pinocchio joint order"),
+              ("dq", sym.dq, "joint velocity (rad/s or m/s)")]
+    outputs = [("M", sym.M, "joint-space inertia matrix (kg·m²), Basso eq. 5"),
+               ("h", sym.h, "C(q, dq) dq + g(q) (N·m)"),
+               ("g", sym.g, "gravity torque g(q) (N·m)")]
+    for i, task in enumerate(ops.tasks, start=1):
+        k = i - 1
+        what = f"task {i} '{task.name}' ({task.kind}, rows {list(task.rows)})"
+        outputs += [
+            (f"J{i}", ops.J[k], f"Jacobian of {what}, frame origin, world axes"),
+            (f"dJdq{i}", ops.dJdq[k], f"dJ/dt dq of {what} (m/s², rad/s²)"),
+            (f"Lambda{i}", ops.Lambda[k], f"task inertia Λ_{i} of {what}, Basso eq. 17"),
+            (f"mu{i}", ops.mu[k], f"task Coriolis/centrifugal force μ_{i}, Basso eq. 24"),
+            (f"p{i}", ops.p[k], f"task gravity force p_{i}, Basso eq. 25"),
+            (f"Jbar{i}", ops.Jbar[k], f"dynamically consistent pseudoinverse J̄_{i}, Basso eq. 18"),
+            (f"N{i}", ops.N(i), f"null-space projector N_{i} applied to task {i}'s torque, Basso eq. 19"),
+        ]
+    count = len(ops.tasks)
+    stacked, stacked_inverse = ops.stacked_jacobian()
+    outputs += [
+        (f"N{count + 1}", ops.N(count + 1), "projector onto the null space of all tasks, Basso eq. 19b"),
+        ("Jstack", stacked, "stacked projected Jacobians [J_i N_iᵀ], Wu eq. 5"),
+        ("Jstack_inv", stacked_inverse, "[J̄_1 … J̄_k], the inverse of Jstack, Wu eq. 6"),
+        ("status", ops.status, "1 if a task inertia was clamped near a singularity, else 0"),
+    ]
+    return make_function(f"{prefix}_opspace", "opspace", inputs, outputs)

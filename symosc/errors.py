@@ -1,0 +1,24 @@
+"""Errors that symosc reports to its users.
+
+Every error a user can cause is an :class:`InputError` (CLI exit code 2) whose message is
+one line naming the file, element or field at fault. A check or gain condition that does
+not hold is a :class:`CheckFailed` (exit code 1).
+"""
+
+
+class SymoscError(Exception):
+    """Base class of symosc's own errors; ``exit_code`` is what the CLI returns."""
+
+    exit_code = 2
+
+
+class InputError(SymoscError):
+    """Bad input: a missing or malformed file, an unknown name, an invalid field."""
+
+    exit_code = 2
+
+
+class CheckFailed(SymoscError):
+    """A numerical check or a gain condition failed."""
+
+    exit_code = 1

@@ -1,0 +1,157 @@
+"""Symbolic factorisations: no general symbolic inverse of a matrix larger than 3×3.
+
+- :func:`tree_ldl`: Featherstone's LTDL factorisation M = Lᵀ D L of the joint-space
+  inertia, whose L has the sparsity of the kinematic tree (no fill-in), processed
+  leaf-first (Featherstone, "Efficient factorization of the joint-space inertia matrix
+  for branched kinematic trees", IJRR 2005, Table 1).
+- :func:`spd_inverse`: square-root-free LDLᵀ of a small dense SPD matrix (a task-space
+  inverse inertia Λ⁻¹) with clamped pivots, so a singular task gives a large but finite
+  Λ and a status flag instead of NaN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+#: A pivot of Λ⁻¹ below this fraction of its largest diagonal entry is clamped to it.
+PIVOT_FLOOR = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class TreeFactor:
+    """M = Lᵀ D L with L unit lower triangular, nonzero only at (i, ancestor of i).
+
+    Attributes:
+        parent: parent DOF index of each DOF (-1 at a root).
+        L: dict {(i, j): L_ij} for j an ancestor DOF of i.
+        D: diagonal pivots (SX scalars), positive for SPD M.
+    """
+
+    parent: tuple[int, ...]
+    L: dict
+    D: tuple
+
+    def ancestors(self, i: int):
+        j = self.parent[i]
+        while j >= 0:
+            yield j
+            j = self.parent[j]
+
+    def solve_lt(self, B: ca.SX) -> ca.SX:
+        """Y = L⁻ᵀ B (B is n×c)."""
+        Y = [B[i, :] for i in range(B.shape[0])]
+        for i in range(len(Y) - 1, -1, -1):
+            for j in self.ancestors(i):
+                Y[j] = Y[j] - self.L[i, j] * Y[i]
+        return ca.vertcat(*Y)
+
+    def solve_l(self, B: ca.SX) -> ca.SX:
+        """X = L⁻¹ B."""
+        X = [B[i, :] for i in range(B.shape[0])]
+        for i in range(len(X)):
+            for j in self.ancestors(i):
+                X[i] = X[i] - self.L[i, j] * X[j]
+        return ca.vertcat(*X)
+
+    def scale(self, Y: ca.SX) -> ca.SX:
+        """D⁻¹ Y."""
+        return ca.vertcat(*[Y[i, :] / self.D[i] for i in range(Y.shape[0])])
+
+    def solve(self, B: ca.SX) -> ca.SX:
+        """M⁻¹ B = L⁻¹ D⁻¹ L⁻ᵀ B."""
+        return self.solve_l(self.scale(self.solve_lt(B)))
+
+
+def dof_parents(model) -> tuple[int, ...]:
+    """Parent DOF of every velocity index of a Pinocchio model (-1 at a root).
+
+    Within a multi-DOF joint each DOF's parent is the previous DOF; the first DOF of a
+    joint has the last DOF of the parent joint as parent.
+    """
+    parent = [-1] * model.nv
+    for j in range(1, model.njoints):
+        first, count = model.idx_vs[j], model.nvs[j]
+        up = model.parents[j]
+        parent[first] = model.idx_vs[up] + model.nvs[up] - 1 if up > 0 else -1
+        for k in range(1, count):
+            parent[first + k] = first + k - 1
+    return tuple(parent)
+
+
+def tree_ldl(M: ca.SX, parent: tuple[int, ...]) -> TreeFactor:
+    """Featherstone's LTDL of the joint-space inertia: M = Lᵀ D L, leaf-first, no fill-in.
+
+    Args:
+        M: symmetric positive definite n×n SX matrix with branch-induced sparsity.
+        parent: parent DOF of each DOF (``dof_parents``), parent[i] < i.
+
+    Returns:
+        The :class:`TreeFactor`.
+    """
+    n = M.shape[0]
+    H = {(i, j): M[i, j] for i in range(n) for j in range(n) if j == i or _is_ancestor(parent, j, i)}
+    for k in range(n - 1, -1, -1):
+        i = parent[k]
+        while i >= 0:
+            a = H[k, i] / H[k, k]
+            j = i
+            while j >= 0:
+                H[i, j] = H[i, j] - a * H[k, j]
+                j = parent[j]
+            H[k, i] = a
+            i = parent[i]
+    L = {(i, j): H[i, j] for (i, j) in H if i != j}
+    return TreeFactor(parent=tuple(parent), L=L, D=tuple(H[i, i] for i in range(n)))
+
+
+def _is_ancestor(parent, j: int, i: int) -> bool:
+    k = parent[i]
+    while k >= 0:
+        if k == j:
+            return True
+        k = parent[k]
+    return False
+
+
+def spd_inverse(A: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Inverse of a small SPD matrix by LDLᵀ with clamped pivots.
+
+    A = L D Lᵀ (L unit lower), A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹. Pivots below ``PIVOT_FLOOR`` × max diag(A)
+    are raised to that floor: exact on non-singular inputs, finite near singularities.
+
+    Args:
+        A: symmetric m×m SX matrix (only the lower triangle is read).
+
+    Returns:
+        ``(A_inv, clamped)``: the symmetric inverse and an SX flag, 1 if a pivot was
+        clamped (the task is at or near a singularity), else 0.
+    """
+    m = A.shape[0]
+    scale = A[0, 0]
+    for i in range(1, m):
+        scale = ca.fmax(scale, A[i, i])
+    floor = PIVOT_FLOOR * scale
+    L = [[None] * m for _ in range(m)]
+    D = [None] * m
+    clamped = 0
+    for j in range(m):
+        d = A[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
+        clamped = ca.fmax(clamped, d < floor)
+        D[j] = ca.fmax(d, floor)
+        for i in range(j + 1, m):
+            s = A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
+            L[i][j] = s / D[j]
+    # X = L⁻¹ (unit lower triangular), then A⁻¹ = Xᵀ D⁻¹ X.
+    X = ca.SX.eye(m)
+    for i in range(m):
+        for j in range(i):
+            X[i, j] = -sum((L[i][k] * X[k, j] for k in range(j, i)), ca.SX(0))
+    inverse = ca.SX.zeros(m, m)
+    for i in range(m):
+        for j in range(i + 1):
+            value = sum((X[k, i] * X[k, j] / D[k] for k in range(i, m)), ca.SX(0))
+            inverse[i, j] = value
+            inverse[j, i] = value
+    return inverse, clamped

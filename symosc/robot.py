@@ -1,0 +1,359 @@
+"""Stage 1: robot description → :class:`RobotModel`.
+
+``load_robot`` reads a built-in robot (``robots/<name>/robot.toml``), a robot folder, a
+URDF or an MJCF file, validates it (one-line errors naming the file and element), locks
+the joints the metadata asks for, and returns the Pinocchio model, the numeric reference
+of every later stage, with the task list and default gains.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+import xml.etree.ElementTree as ElementTree
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from symosc._paths import example_robot_data_dir, robots_dir
+from symosc.errors import InputError
+
+TASK_KINDS = {"pose": (0, 1, 2, 3, 4, 5), "position": (0, 1, 2), "orientation": (3, 4, 5)}
+DEFAULT_ROBOT = "panda"
+
+
+@dataclass(frozen=True)
+class Task:
+    """One operational-space task, in priority order within ``RobotModel.tasks``.
+
+    Attributes:
+        name: task name (used in input names and reports).
+        kind: ``pose``, ``position``, ``orientation`` or ``joints``.
+        frame: Pinocchio frame name (frame tasks), else ``""``.
+        rows: for frame tasks, the rows kept of the 6-row frame Jacobian (0-2 linear, 3-5
+            angular, world axes, origin of the frame); for joint tasks, velocity indices.
+        kp: diagonal stiffness per row (1/s²), acceleration-level gain.
+        kd: diagonal damping per row (1/s).
+    """
+
+    name: str
+    kind: str
+    frame: str
+    rows: tuple[int, ...]
+    kp: tuple[float, ...]
+    kd: tuple[float, ...]
+
+    @property
+    def dim(self) -> int:
+        """Task dimension m_i."""
+        return len(self.rows)
+
+    @property
+    def has_orientation(self) -> bool:
+        """True when some kept row is angular (needs a rotation reference)."""
+        return self.kind != "joints" and any(r >= 3 for r in self.rows)
+
+    @property
+    def has_position(self) -> bool:
+        """True when some kept row is linear (needs a position reference)."""
+        return self.kind != "joints" and any(r < 3 for r in self.rows)
+
+
+@dataclass(frozen=True, eq=False)
+class RobotModel:
+    """A validated robot: Pinocchio model (locked joints removed) plus metadata.
+
+    Attributes:
+        name: robot name.
+        source: the description file that was parsed.
+        source_sha256: SHA-256 of the description and metadata bytes.
+        model: Pinocchio model, the numeric reference (SI units, gravity -9.81 z).
+        tasks: tasks in priority order; ``tasks[0].frame`` is "the task frame".
+        q_rest: preferred configuration (nq), posture reference of Vuong eq. (32).
+        q_start: initial configuration of simulations (nq).
+        posture_kp, posture_kd: joint-space posture gains K_np (N·m/rad), K_nd (N·m·s/rad).
+        control_dt: control period (s).
+        effort_limits: |tau| limits per velocity index (N·m or N; inf when unknown).
+        locked_joints: joints of the description fixed by ``buildReducedModel``.
+        provenance: where the numbers come from.
+    """
+
+    name: str
+    source: Path
+    source_sha256: str
+    model: pin.Model
+    tasks: tuple[Task, ...]
+    q_rest: np.ndarray
+    q_start: np.ndarray
+    posture_kp: np.ndarray
+    posture_kd: np.ndarray
+    control_dt: float
+    effort_limits: np.ndarray
+    locked_joints: tuple[str, ...]
+    provenance: str = ""
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of the model's joints in input order (universe excluded)."""
+        return tuple(self.model.names[1:])
+
+    @property
+    def floating_base(self) -> bool:
+        return self.model.nq != self.model.nv
+
+
+def builtin_robots() -> list[str]:
+    """Names of the built-in robots (folders of ``robots/`` with a ``robot.toml``)."""
+    return sorted(p.parent.name for p in robots_dir().glob("*/robot.toml"))
+
+
+def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = None) -> RobotModel:
+    """Load a built-in robot, a robot folder, a URDF or an MJCF file.
+
+    Args:
+        name_or_path: built-in name (see :func:`builtin_robots`), folder holding a
+            ``robot.toml``, or a ``.urdf`` / MJCF ``.xml`` file.
+        frame: task frame for a bare URDF/MJCF (default: the model's last frame); for a
+            robot folder, replaces the first task's frame.
+
+    Returns:
+        The validated :class:`RobotModel`.
+
+    Raises:
+        InputError: missing/malformed file, unknown robot or frame, invalid inertia, bad
+            metadata field.
+    """
+    text = str(name_or_path)
+    path = Path(text)
+    if text in builtin_robots():
+        return _load_folder(robots_dir() / text, frame)
+    if path.is_dir():
+        if not (path / "robot.toml").is_file():
+            raise InputError(f"{path}: no robot.toml in this folder")
+        return _load_folder(path, frame)
+    if path.suffix.lower() in (".urdf", ".xml", ".mjcf"):
+        if not path.is_file():
+            raise InputError(f"{path}: no such file")
+        model = _parse_description(path)
+        meta = {"name": path.stem}
+        return _assemble(meta, path, model, [], frame, _sha256(path.read_bytes()))
+    if path.suffix or "/" in text:
+        raise InputError(f"{path}: no such robot file or folder (expected .urdf, .xml or a folder)")
+    raise InputError(f"unknown robot '{text}' (built-in: {', '.join(builtin_robots())})")
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _load_folder(folder: Path, frame: str | None) -> RobotModel:
+    toml_path = folder / "robot.toml"
+    raw = toml_path.read_bytes()
+    try:
+        meta = tomllib.loads(raw.decode())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise InputError(f"{toml_path}: malformed TOML: {error}") from None
+    robot = meta.get("robot")
+    if not isinstance(robot, dict) or "source" not in robot:
+        raise InputError(f"{toml_path}: missing [robot] table with field 'source'")
+    source = robot["source"]
+    prefix = "example-robot-data:"
+    if source.startswith(prefix):
+        description = example_robot_data_dir() / source[len(prefix):]
+    else:
+        description = folder / source
+    if not description.is_file():
+        raise InputError(f"{toml_path}: field robot.source: no such file {description}")
+    model = _parse_description(description)
+    locked = list(robot.get("locked_joints", []))
+    model = _lock_joints(model, locked, robot.get("locked_values", {}), toml_path)
+    robot = dict(robot, name=robot.get("name", folder.name), _toml=toml_path)
+    digest = _sha256(description.read_bytes() + raw)
+    return _assemble(robot, description, model, meta.get("tasks", []), frame, digest,
+                     posture=meta.get("posture", {}), locked=locked)
+
+
+def _parse_description(path: Path) -> pin.Model:
+    """Parse a URDF or MJCF file with Pinocchio after validating its inertias."""
+    try:
+        root = ElementTree.parse(path).getroot()
+    except ElementTree.ParseError as error:
+        raise InputError(f"{path}: malformed XML: {error}") from None
+    if root.tag == "robot":
+        _check_urdf_inertials(path, root)
+        builder = pin.buildModelFromUrdf
+    elif root.tag == "mujoco":
+        builder = pin.buildModelFromMJCF
+    else:
+        raise InputError(f"{path}: root element <{root.tag}> is neither <robot> (URDF) nor <mujoco> (MJCF)")
+    try:
+        model = builder(str(path))
+    except Exception as error:  # Pinocchio raises bare RuntimeError/ValueError
+        message = " ".join(str(error).split())
+        raise InputError(f"{path}: cannot be parsed: {message}") from None
+    _check_model_inertias(path, model)
+    return model
+
+
+def _check_urdf_inertials(path: Path, root: ElementTree.Element) -> None:
+    """Reject links with negative mass, or massive links whose inertia is not SPD."""
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        name = link.get("name", "?")
+        mass_element = inertial.find("mass")
+        try:
+            mass = float(mass_element.get("value")) if mass_element is not None else 0.0
+            inertia_element = inertial.find("inertia")
+            keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+            values = [float(inertia_element.get(k, 0.0)) if inertia_element is not None else 0.0 for k in keys]
+        except (TypeError, ValueError):
+            raise InputError(f"{path}: link '{name}': <inertial> has a non-numeric value") from None
+        ixx, ixy, ixz, iyy, iyz, izz = values
+        inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        if not math.isfinite(mass) or mass < 0.0 or (mass == 0.0 and np.any(inertia != 0.0)):
+            raise InputError(f"{path}: link '{name}': mass must be positive (got {mass:g})")
+        if mass > 0.0 and np.linalg.eigvalsh(inertia).min() <= 0.0:
+            raise InputError(f"{path}: link '{name}': inertia tensor is not positive definite")
+
+
+def _check_model_inertias(path: Path, model: pin.Model) -> None:
+    """Every moving body needs positive mass (after fixed links are merged)."""
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        body_inertia = np.asarray(inertia.inertia)
+        subtree_mass = sum(model.inertias[k].mass for k in model.subtrees[j])
+        if inertia.mass < 0.0 or subtree_mass <= 0.0:
+            raise InputError(f"{path}: joint '{model.names[j]}' moves a body of non-positive mass")
+        if inertia.mass > 0.0 and np.linalg.eigvalsh(body_inertia).min() < 0.0:
+            raise InputError(f"{path}: joint '{model.names[j]}': body inertia is not positive semi-definite")
+
+
+def _lock_joints(model: pin.Model, locked: list[str], values: dict, toml_path: Path) -> pin.Model:
+    if not locked:
+        return model
+    q_ref = pin.neutral(model)
+    ids = []
+    for name in locked:
+        if not model.existJointName(name):
+            raise InputError(f"{toml_path}: field robot.locked_joints: no joint '{name}' in the model")
+        joint_id = model.getJointId(name)
+        ids.append(joint_id)
+        if name in values:
+            q_ref[model.idx_qs[joint_id]] = float(values[name])
+    return pin.buildReducedModel(model, ids, q_ref)
+
+
+def _vector(value, size: int, field: str, where: Path | str, default=None) -> np.ndarray:
+    if value is None:
+        value = default
+    array = np.atleast_1d(np.asarray(value, dtype=float))
+    if array.size == 1:
+        array = np.full(size, float(array[0]))
+    if array.shape != (size,) or not np.all(np.isfinite(array)):
+        raise InputError(f"{where}: field {field}: expected {size} finite numbers, got {list(np.ravel(value))}")
+    return array
+
+
+def _default_q(model: pin.Model) -> np.ndarray:
+    """Neutral configuration, moved to mid-range where zero is outside the limits."""
+    q = pin.neutral(model)
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    finite = np.isfinite(lower) & np.isfinite(upper) & (upper > lower) & (np.abs(upper) < 1e10)
+    outside = finite & ((q < lower) | (q > upper))
+    q[outside] = 0.5 * (lower[outside] + upper[outside])
+    return q
+
+
+def _default_task(model: pin.Model, frame: str | None) -> dict:
+    if frame is None:
+        frame = model.frames[model.nframes - 1].name
+    rows = TASK_KINDS["pose"] if model.nv >= 6 else TASK_KINDS["position"][: min(3, model.nv)]
+    return {"name": "ee", "frame": frame, "kind": "pose" if len(rows) == 6 else "position",
+            "components": list(rows) if len(rows) < 3 else None}
+
+
+def _parse_task(entry: dict, model: pin.Model, where: str, index: int) -> Task:
+    field = f"tasks[{index}]"
+    kind = entry.get("kind", "pose")
+    name = entry.get("name", f"task{index + 1}")
+    if kind == "joints":
+        joints = entry.get("joints") or []
+        rows = []
+        for joint in joints:
+            if not model.existJointName(joint):
+                raise InputError(f"{where}: field {field}.joints: no joint '{joint}' in the model")
+            joint_id = model.getJointId(joint)
+            rows.extend(range(model.idx_vs[joint_id], model.idx_vs[joint_id] + model.nvs[joint_id]))
+        frame = ""
+    elif kind in TASK_KINDS:
+        frame = entry.get("frame", "")
+        if not model.existFrame(frame):
+            raise InputError(f"{where}: field {field}.frame: unknown frame '{frame}'")
+        base = TASK_KINDS[kind]
+        components = entry.get("components")
+        if components is None:
+            rows = list(base)
+        else:
+            bad = [c for c in components if c not in base]
+            if bad or len(set(components)) != len(components):
+                raise InputError(f"{where}: field {field}.components: {components} must be distinct rows of {list(base)}")
+            rows = sorted(components)
+    else:
+        raise InputError(f"{where}: field {field}.kind: unknown task kind '{kind}' (pose, position, orientation, joints)")
+    if not rows:
+        raise InputError(f"{where}: field {field}: the task has no rows")
+    kp = _vector(entry.get("kp"), len(rows), f"{field}.kp", where, default=100.0)
+    kd = _vector(entry.get("kd"), len(rows), f"{field}.kd", where, default=2.0 * np.sqrt(kp))
+    return Task(name=name, kind=kind, frame=frame, rows=tuple(int(r) for r in rows),
+                kp=tuple(kp.tolist()), kd=tuple(kd.tolist()))
+
+
+def _assemble(meta: dict, source: Path, model: pin.Model, tasks: list, frame: str | None,
+              digest: str, posture: dict | None = None, locked: list | None = None) -> RobotModel:
+    where = meta.get("_toml", source)
+    if not tasks:
+        tasks = [_default_task(model, frame)]
+    elif frame is not None:
+        tasks = [dict(tasks[0], frame=frame)] + list(tasks[1:])
+    parsed = tuple(_parse_task(t, model, str(where), i) for i, t in enumerate(tasks))
+    if frame is not None and not model.existFrame(frame):
+        raise InputError(f"{source}: unknown frame '{frame}'")
+    q_default = _default_q(model)
+    q_rest = _vector(meta.get("q_rest"), model.nq, "robot.q_rest", where, default=q_default)
+    q_start = _vector(meta.get("q_start"), model.nq, "robot.q_start", where, default=q_rest)
+    effort = np.asarray(model.effortLimit, dtype=float).copy()
+    effort[(effort <= 0.0) | (effort > 1e10)] = np.inf
+    effort = _vector(meta.get("effort_limits"), model.nv, "robot.effort_limits", where, default=effort) \
+        if meta.get("effort_limits") is not None else effort
+    posture = posture or {}
+    control_dt = float(meta.get("control_dt", 1e-3))
+    if not (0.0 < control_dt < 1.0):
+        raise InputError(f"{where}: field robot.control_dt: must be in (0, 1) s, got {control_dt}")
+    return RobotModel(
+        name=str(meta.get("name", source.stem)),
+        source=source,
+        source_sha256=digest,
+        model=model,
+        tasks=parsed,
+        q_rest=q_rest,
+        q_start=q_start,
+        posture_kp=_vector(posture.get("kp"), model.nv, "posture.kp", where, default=10.0),
+        posture_kd=_vector(posture.get("kd"), model.nv, "posture.kd", where, default=2.0),
+        control_dt=control_dt,
+        effort_limits=effort,
+        locked_joints=tuple(locked or ()),
+        provenance=str(meta.get("provenance", "")),
+    )

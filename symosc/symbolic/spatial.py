@@ -1,0 +1,110 @@
+"""Spatial algebra on CasADi SX, and the joint models symosc supports.
+
+Motion and force vectors are pairs of 3-vectors ``(linear, angular)``, expressed in the
+world frame at the world origin unless stated otherwise (Featherstone's spatial vectors;
+Pinocchio's "world convention"). Rotations are 3×3 SX matrices.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from symosc.errors import InputError
+
+SNAP_TOLERANCE = 1e-12
+
+
+def snap(value: float) -> float:
+    """Round a constant within 1e-12 of -1, 0 or 1 to it, so CasADi folds it away."""
+    for exact in (-1.0, 0.0, 1.0):
+        if abs(value - exact) < SNAP_TOLERANCE:
+            return exact
+    return float(value)
+
+
+def constant(array: np.ndarray) -> ca.SX:
+    """A numeric vector or matrix as SX constants, with near-exact entries snapped."""
+    array = np.atleast_1d(np.asarray(array, dtype=float))
+    snapped = np.vectorize(snap)(array) if array.size else array
+    return ca.SX(ca.DM(snapped))
+
+
+def skew(v: ca.SX) -> ca.SX:
+    """[v]× such that skew(v) @ w = v × w."""
+    return ca.vertcat(
+        ca.horzcat(0, -v[2], v[1]),
+        ca.horzcat(v[2], 0, -v[0]),
+        ca.horzcat(-v[1], v[0], 0),
+    )
+
+
+def axis_rotation(axis: np.ndarray, cos_t: ca.SX, sin_t: ca.SX) -> ca.SX:
+    """Rodrigues' rotation about a unit ``axis`` given cos and sin of the angle."""
+    k = constant(axis)
+    K = skew(k)
+    return ca.SX.eye(3) + sin_t * K + (1 - cos_t) * ca.mtimes(K, K)
+
+
+def quaternion_rotation(x: ca.SX, y: ca.SX, z: ca.SX, w: ca.SX) -> ca.SX:
+    """Rotation matrix of a unit quaternion (Pinocchio order x, y, z, w)."""
+    return ca.vertcat(
+        ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+        ca.horzcat(2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+        ca.horzcat(2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def joint_transform(joint: pin.JointModel, q: ca.SX, name: str):
+    """Joint motion: rotation, translation (parent joint frame → child) and subspace S.
+
+    Args:
+        joint: the Pinocchio joint model.
+        q: the joint's configuration slice (nq_j).
+        name: joint name, for error messages.
+
+    Returns:
+        ``(R, p, S)``: 3×3 rotation, 3-vector translation and the 6×nv_j motion subspace
+        in the child (joint) frame, linear rows first.
+    """
+    kind = joint.shortname().removeprefix("JointModel")
+    S = np.zeros((6, joint.nv))
+    zero3 = ca.SX.zeros(3, 1)
+    unit = {"X": np.array([1.0, 0, 0]), "Y": np.array([0, 1.0, 0]), "Z": np.array([0, 0, 1.0])}
+    if kind in ("RX", "RY", "RZ", "RevoluteUnaligned"):
+        axis = unit[kind[1]] if kind != "RevoluteUnaligned" else np.asarray(joint.axis)
+        S[3:, 0] = axis
+        return axis_rotation(axis, ca.cos(q[0]), ca.sin(q[0])), zero3, S
+    if kind in ("RUBX", "RUBY", "RUBZ", "RevoluteUnboundedUnaligned"):
+        axis = unit[kind[3]] if kind != "RevoluteUnboundedUnaligned" else np.asarray(joint.axis)
+        S[3:, 0] = axis
+        return axis_rotation(axis, q[0], q[1]), zero3, S
+    if kind in ("PX", "PY", "PZ", "PrismaticUnaligned"):
+        axis = unit[kind[1]] if kind != "PrismaticUnaligned" else np.asarray(joint.axis)
+        S[:3, 0] = axis
+        return ca.SX.eye(3), constant(axis) * q[0], S
+    if kind == "FreeFlyer":
+        return quaternion_rotation(q[3], q[4], q[5], q[6]), q[0:3], np.eye(6)
+    if kind == "Spherical":
+        S[3:, :] = np.eye(3)
+        return quaternion_rotation(q[0], q[1], q[2], q[3]), zero3, S
+    raise InputError(f"joint '{name}': joint type {kind} is not supported by symosc")
+
+
+def cross_motion(v_lin, v_ang, m_lin, m_ang):
+    """Spatial motion cross product v × m."""
+    return ca.cross(v_ang, m_lin) + ca.cross(v_lin, m_ang), ca.cross(v_ang, m_ang)
+
+
+def cross_force(v_lin, v_ang, f_lin, f_ang):
+    """Spatial force cross product v ×* f."""
+    return ca.cross(v_ang, f_lin), ca.cross(v_ang, f_ang) + ca.cross(v_lin, f_lin)
+
+
+def inertia_times(mass, first_moment, rotational, m_lin, m_ang):
+    """Spatial inertia (m, h = m c, I_O about the origin) applied to motion vector(s)."""
+    H = skew(first_moment)
+    f_lin = mass * m_lin - ca.mtimes(H, m_ang)
+    f_ang = ca.mtimes(rotational, m_ang) + ca.mtimes(H, m_lin)
+    return f_lin, f_ang
