@@ -282,7 +282,7 @@ def _default_task(model: pin.Model, frame: str | None) -> dict:
         frame = model.frames[model.nframes - 1].name
     rows = TASK_KINDS["pose"] if model.nv >= 6 else TASK_KINDS["position"][: min(3, model.nv)]
     return {"name": "ee", "frame": frame, "kind": "pose" if len(rows) == 6 else "position",
-            "components": list(rows) if len(rows) < 3 else None}
+            "components": list(range(len(rows))) if len(rows) < 3 else None}
 
 
 def _parse_task(entry: dict, model: pin.Model, where: str, index: int) -> Task:
@@ -307,10 +307,11 @@ def _parse_task(entry: dict, model: pin.Model, where: str, index: int) -> Task:
         if components is None:
             rows = list(base)
         else:
-            bad = [c for c in components if c not in base]
-            if bad or len(set(components)) != len(components):
-                raise InputError(f"{where}: field {field}.components: {components} must be distinct rows of {list(base)}")
-            rows = sorted(components)
+            valid = range(len(base))
+            if any(c not in valid for c in components) or len(set(components)) != len(components):
+                raise InputError(f"{where}: field {field}.components: {components} must be distinct "
+                                 f"indices in 0..{len(base) - 1} (x y z{' linear, then x y z angular' if kind == 'pose' else ''})")
+            rows = [base[c] for c in sorted(components)]
     else:
         raise InputError(f"{where}: field {field}.kind: unknown task kind '{kind}' (pose, position, orientation, joints)")
     if not rows:
