@@ -71,25 +71,31 @@ def joint_transform(joint: pin.JointModel, q: ca.SX, name: str):
     kind = joint.shortname().removeprefix("JointModel")
     S = np.zeros((6, joint.nv))
     zero3 = ca.SX.zeros(3, 1)
-    unit = {"X": np.array([1.0, 0, 0]), "Y": np.array([0, 1.0, 0]), "Z": np.array([0, 0, 1.0])}
     if kind in ("RX", "RY", "RZ", "RevoluteUnaligned"):
-        axis = unit[kind[1]] if kind != "RevoluteUnaligned" else np.asarray(joint.axis)
-        S[3:, 0] = axis
-        return axis_rotation(axis, ca.cos(q[0]), ca.sin(q[0])), zero3, S
+        S[:, 0] = _subspace(joint)
+        return axis_rotation(S[3:, 0], ca.cos(q[0]), ca.sin(q[0])), zero3, S
     if kind in ("RUBX", "RUBY", "RUBZ", "RevoluteUnboundedUnaligned"):
-        axis = unit[kind[3]] if kind != "RevoluteUnboundedUnaligned" else np.asarray(joint.axis)
-        S[3:, 0] = axis
-        return axis_rotation(axis, q[0], q[1]), zero3, S
+        S[:, 0] = _subspace(joint)
+        return axis_rotation(S[3:, 0], q[0], q[1]), zero3, S
     if kind in ("PX", "PY", "PZ", "PrismaticUnaligned"):
-        axis = unit[kind[1]] if kind != "PrismaticUnaligned" else np.asarray(joint.axis)
-        S[:3, 0] = axis
-        return ca.SX.eye(3), constant(axis) * q[0], S
+        S[:, 0] = _subspace(joint)
+        return ca.SX.eye(3), constant(S[:3, 0]) * q[0], S
     if kind == "FreeFlyer":
         return quaternion_rotation(q[3], q[4], q[5], q[6]), q[0:3], np.eye(6)
     if kind == "Spherical":
         S[3:, :] = np.eye(3)
         return quaternion_rotation(q[0], q[1], q[2], q[3]), zero3, S
     raise InputError(f"joint '{name}': joint type {kind} is not supported by symosc")
+
+
+def _subspace(joint: pin.JointModel) -> np.ndarray:
+    """Constant motion subspace (6,) of a 1-DOF joint, read from Pinocchio (axis snapped)."""
+    data = joint.createData()
+    q0 = np.zeros(joint.nq)
+    if joint.nq == 2:
+        q0[0] = 1.0  # (cos, sin) of a continuous joint at angle 0
+    joint.calc(data, q0)
+    return np.vectorize(snap)(np.asarray(data.S).reshape(6))
 
 
 def cross_motion(v_lin, v_ang, m_lin, m_ang):

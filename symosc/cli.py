@@ -1,0 +1,92 @@
+"""The ``symosc`` command line: each subcommand is a few lines over the public API.
+
+Exit codes: 0 success, 1 a check or condition failed, 2 bad input or usage. Errors are
+one line on stderr naming the file, element or field.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from symosc.errors import SymoscError
+
+
+def progress(message: str) -> None:
+    """Progress line on stderr, only when stderr is a terminal."""
+    if sys.stderr.isatty():
+        print(f"symosc: {message}", file=sys.stderr, flush=True)
+
+
+def _robots(args: argparse.Namespace) -> int:
+    from symosc.robot import builtin_robots, load_robot
+
+    print(f"{'robot':<10} {'nq':>3} {'nv':>3}  task frames")
+    for name in builtin_robots():
+        robot = load_robot(name)
+        frames = ", ".join(f"{t.frame or t.name} ({t.kind})" for t in robot.tasks)
+        print(f"{name:<10} {robot.nq:>3} {robot.nv:>3}  {frames}")
+    return 0
+
+
+def _generate(args: argparse.Namespace) -> int:
+    from symosc.api import generate
+    from symosc.robot import load_robot
+
+    start = time.perf_counter()
+    progress(f"loading {args.robot}")
+    robot = load_robot(args.robot, frame=args.frame)
+    progress(f"generating {args.controller} for {robot.name} ({robot.nv} DOF)"
+             + ("" if args.no_build else " and compiling"))
+    folder = generate(robot, args.controller, out=args.out, build=not args.no_build)
+    progress(f"done in {time.perf_counter() - start:.1f} s")
+    print(folder)
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="symosc",
+        description="Symbolic code generation of operational-space controllers.")
+    from symosc import __version__
+
+    parser.add_argument("--version", action="version", version=f"symosc {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    robots = commands.add_parser("robots", help="list the built-in robots, DOF and task frames")
+    robots.set_defaults(run=_robots)
+
+    generate = commands.add_parser("generate", help="generate and compile a controller",
+                                   description="Generate C for a controller, compile it, and print its folder.")
+    generate.add_argument("robot", nargs="?", default="panda",
+                          help="built-in robot name, robot folder, URDF or MJCF file (default: panda)")
+    generate.add_argument("--controller", default="osc", help="controller name (default: osc)")
+    generate.add_argument("--frame", help="task frame, for a URDF/MJCF given by path")
+    generate.add_argument("--config", type=Path, help="reserved: controller configuration file (TOML)")
+    generate.add_argument("--out", type=Path, default=Path("generated"), help="output directory (default: generated/)")
+    generate.add_argument("--no-build", action="store_true", help="write the C files only, do not compile")
+    generate.set_defaults(run=_generate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``symosc`` console script."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "config", None) is not None:
+        print(f"symosc: error: {args.config}: --config is not supported by '{args.command}' yet", file=sys.stderr)
+        return 2
+    try:
+        return args.run(args)
+    except SymoscError as error:
+        print(f"symosc: error: {error}", file=sys.stderr)
+        return error.exit_code
+    except KeyboardInterrupt:
+        print("symosc: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
