@@ -118,7 +118,8 @@ def builtin_robots() -> list[str]:
     return sorted(p.parent.name for p in robots_dir().glob("*/robot.toml"))
 
 
-def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = None) -> RobotModel:
+def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = None,
+               floating_base: bool = False) -> RobotModel:
     """Load a built-in robot, a robot folder, a URDF or an MJCF file.
 
     Args:
@@ -126,6 +127,9 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = Non
             ``robot.toml``, or a ``.urdf`` / MJCF ``.xml`` file.
         frame: task frame for a bare URDF/MJCF (default: the model's last frame); for a
             robot folder, replaces the first task's frame.
+        floating_base: give a bare URDF a free-flyer root joint (nq = nv + 1); robot
+            folders say ``floating_base = true`` in ``[robot]`` instead. MJCF files
+            have a floating base when their root body has a free joint.
 
     Returns:
         The validated :class:`RobotModel`.
@@ -145,7 +149,7 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = Non
     if path.suffix.lower() in (".urdf", ".xml", ".mjcf"):
         if not path.is_file():
             raise InputError(f"{path}: no such file")
-        model = _parse_description(path)
+        model = _parse_description(path, floating_base)
         meta = {"name": path.stem}
         return _assemble(meta, path, model, [], frame, _sha256(path.read_bytes()))
     if path.suffix or "/" in text:
@@ -175,7 +179,7 @@ def _load_folder(folder: Path, frame: str | None) -> RobotModel:
         description = folder / source
     if not description.is_file():
         raise InputError(f"{toml_path}: field robot.source: no such file {description}")
-    model = _parse_description(description)
+    model = _parse_description(description, bool(robot.get("floating_base", False)))
     locked = list(robot.get("locked_joints", []))
     model = _lock_joints(model, locked, robot.get("locked_values", {}), toml_path)
     robot = dict(robot, name=robot.get("name", folder.name), _toml=toml_path)
@@ -184,7 +188,7 @@ def _load_folder(folder: Path, frame: str | None) -> RobotModel:
                      posture=meta.get("posture", {}), locked=locked)
 
 
-def _parse_description(path: Path) -> pin.Model:
+def _parse_description(path: Path, floating_base: bool = False) -> pin.Model:
     """Parse a URDF or MJCF file with Pinocchio after validating its inertias."""
     try:
         root = ElementTree.parse(path).getroot()
@@ -198,9 +202,13 @@ def _parse_description(path: Path) -> pin.Model:
     else:
         raise InputError(f"{path}: root element <{root.tag}> is neither <robot> (URDF) nor <mujoco> (MJCF)")
     try:
-        model = builder(str(path))
+        if floating_base and root.tag == "robot":
+            model = builder(str(path), pin.JointModelFreeFlyer())
+        else:
+            model = builder(str(path))
     except Exception as error:  # Pinocchio raises bare RuntimeError/ValueError
         message = " ".join(str(error).split())
+        message = message.split("message: ", 1)[-1]  # drop Pinocchio's C++ source location
         raise InputError(f"{path}: cannot be parsed: {message}") from None
     _check_model_inertias(path, model)
     return model
@@ -325,13 +333,14 @@ def _parse_task(entry: dict, model: pin.Model, where: str, index: int) -> Task:
 def _assemble(meta: dict, source: Path, model: pin.Model, tasks: list, frame: str | None,
               digest: str, posture: dict | None = None, locked: list | None = None) -> RobotModel:
     where = meta.get("_toml", source)
+    if frame is not None and not model.existFrame(frame):
+        names = [f.name for f in model.frames if f.type in (pin.BODY, pin.OP_FRAME)]
+        raise InputError(f"{source}: unknown frame '{frame}' (body frames: {', '.join(names[-6:])}, ...)")
     if not tasks:
         tasks = [_default_task(model, frame)]
     elif frame is not None:
         tasks = [dict(tasks[0], frame=frame)] + list(tasks[1:])
     parsed = tuple(_parse_task(t, model, str(where), i) for i, t in enumerate(tasks))
-    if frame is not None and not model.existFrame(frame):
-        raise InputError(f"{source}: unknown frame '{frame}'")
     q_default = _default_q(model)
     q_rest = _vector(meta.get("q_rest"), model.nq, "robot.q_rest", where, default=q_default)
     q_start = _vector(meta.get("q_start"), model.nq, "robot.q_start", where, default=q_rest)

@@ -147,6 +147,7 @@ def write_folder(files: dict[str, str], folder: Path, build: bool = True) -> Pat
     from symosc.codegen.build import compile_library
 
     folder = Path(folder)
+    created = [p for p in (folder.parent, *folder.parent.parents) if not p.exists()]
     folder.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=folder.parent))
     staging.chmod(0o755)
@@ -166,6 +167,9 @@ def write_folder(files: dict[str, str], folder: Path, build: bool = True) -> Pat
         shutil.rmtree(staging, ignore_errors=True)
         if backup is not None and (backup / folder.name).exists() and not folder.exists():
             os.replace(backup / folder.name, folder)
+        for parent in created:  # innermost first: remove only the folders this call made
+            if parent.is_dir() and not any(parent.iterdir()):
+                parent.rmdir()
         raise
     finally:
         if backup is not None:

@@ -1,0 +1,96 @@
+"""The `symosc` command: exit codes, one-line errors, no partial output on bad input."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import DATA
+
+PANDA_URDF_HEAD = '<?xml version="1.0"?>\n<robot name="bad">\n<link name="base"/>\n'
+
+
+def run(*args, env=None, cwd=None):
+    return subprocess.run([sys.executable, "-m", "symosc.cli", *args], capture_output=True, text=True,
+                          env={**os.environ, **(env or {})}, cwd=cwd)
+
+
+def link_urdf(mass: str, inertia: str) -> str:
+    return (PANDA_URDF_HEAD + f'<link name="arm"><inertial><mass value="{mass}"/>'
+            f'<inertia {inertia}/></inertial></link>\n'
+            '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+            '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>\n</robot>\n')
+
+
+GOOD_INERTIA = 'ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"'
+BAD_CASES = {
+    "missing file": (["generate", "{tmp}/nope.urdf"], "nope.urdf"),
+    "unknown robot": (["generate", "nosuchrobot"], "unknown robot 'nosuchrobot'"),
+    "unknown controller": (["generate", "arm1", "--controller", "nosuch"], "unknown controller 'nosuch'"),
+    "unknown frame": (["generate", str(DATA / "branchy.urdf"), "--frame", "nosuchframe"], "nosuchframe"),
+    "malformed urdf": (["generate", "{tmp}/broken.urdf"], "malformed XML"),
+    "malformed mjcf": (["generate", "{tmp}/broken.xml"], "broken.xml"),
+    "negative mass": (["generate", "{tmp}/negative.urdf"], "link 'arm': mass must be positive"),
+    "zero mass with inertia": (["generate", "{tmp}/zero.urdf"], "link 'arm': mass must be positive"),
+    "indefinite inertia": (["generate", "{tmp}/indefinite.urdf"], "link 'arm': inertia tensor is not positive definite"),
+    "no compiler": (["generate", "arm1"], "no C compiler"),
+}
+
+
+@pytest.fixture
+def bad_files(tmp_path):
+    (tmp_path / "broken.urdf").write_text(PANDA_URDF_HEAD + "<link name='x'>\n")
+    (tmp_path / "broken.xml").write_text("<mujoco><worldbody><body><joint type='hinge'/></body></worldbody></mujoco>")
+    (tmp_path / "negative.urdf").write_text(link_urdf("-1", GOOD_INERTIA))
+    (tmp_path / "zero.urdf").write_text(link_urdf("0", GOOD_INERTIA))
+    (tmp_path / "indefinite.urdf").write_text(link_urdf("1", 'ixx="0.1" ixy="0.5" ixz="0" iyy="0.1" iyz="0" izz="0.1"'))
+    return tmp_path
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CASES))
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(case, bad_files):
+    args, message = BAD_CASES[case]
+    out = bad_files / "out"
+    env = {"CC": "/nonexistent/cc", "SYMOSC_CACHE": str(bad_files / "cache")} if case == "no compiler" else None
+    result = run(*[a.format(tmp=bad_files) for a in args], "--out", str(out), env=env)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], result.stderr
+    assert not out.exists(), list(out.rglob("*"))
+
+
+def test_usage_error_exits_2():
+    assert run("generate", "--no-such-flag").returncode == 2
+    assert run().returncode == 2
+
+
+def test_every_subcommand_has_help():
+    for command in ("robots", "generate"):
+        result = run(command, "--help")
+        assert result.returncode == 0 and "usage" in result.stdout
+
+
+def test_robots_lists_builtins():
+    result = run("robots")
+    assert result.returncode == 0
+    for name in ("panda", "ur5", "pa10", "arm1", "pantilt", "exo4", "g1_upper"):
+        assert name in result.stdout
+
+
+def test_generate_default_robot_prints_folder(tmp_path):
+    result = run("generate", "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    folder = Path(result.stdout.strip())
+    assert folder == tmp_path / "panda" / "osc"
+    assert sorted(p.name for p in folder.iterdir()) == ["libpanda_osc.so", "meta.json", "panda_osc.c", "panda_osc.h"]
+
+
+def test_generate_urdf_by_path_and_mjcf(tmp_path):
+    for path, frame in ((DATA / "branchy.urdf", "left_tool"), (DATA / "arm.xml", "tip")):
+        result = run("generate", str(path), "--frame", frame, "--out", str(tmp_path))
+        assert result.returncode == 0, result.stderr
+        assert (Path(result.stdout.strip()) / "meta.json").is_file()
