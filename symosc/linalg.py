@@ -115,18 +115,57 @@ def _is_ancestor(parent, j: int, i: int) -> bool:
     return False
 
 
-def spd_inverse(A: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """Inverse of a small SPD matrix by LDLᵀ with clamped pivots.
+@dataclass(frozen=True, eq=False)
+class DenseFactor:
+    """A = L D Lᵀ of a small dense SPD matrix, L unit lower triangular, pivots clamped.
 
-    A = L D Lᵀ (L unit lower), A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹. Pivots below ``PIVOT_FLOOR`` × max diag(A)
-    are raised to that floor: exact on non-singular inputs, finite near singularities.
+    Attributes:
+        L: nested lists, L[i][j] for j < i.
+        D: pivots, each ≥ ``PIVOT_FLOOR`` × max diag(A).
+        clamped: SX flag, 1 if a pivot was raised to the floor (singular task), else 0.
+    """
+
+    L: list
+    D: list
+    clamped: ca.SX
+
+    def solve(self, b: ca.SX) -> ca.SX:
+        """A⁻¹ b by forward substitution, scaling and back substitution (b is m×1)."""
+        m = len(self.D)
+        y = [b[i] for i in range(m)]
+        for i in range(m):
+            for k in range(i):
+                y[i] = y[i] - self.L[i][k] * y[k]
+        x = [y[i] / self.D[i] for i in range(m)]
+        for i in range(m - 1, -1, -1):
+            for k in range(i + 1, m):
+                x[i] = x[i] - self.L[k][i] * x[k]
+        return ca.vertcat(*x)
+
+    def inverse(self) -> ca.SX:
+        """A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹, symmetric."""
+        m = len(self.D)
+        X = ca.SX.eye(m)  # X = L⁻¹, unit lower triangular
+        for i in range(m):
+            for j in range(i):
+                X[i, j] = -sum((self.L[i][k] * X[k, j] for k in range(j, i)), ca.SX(0))
+        inverse = ca.SX.zeros(m, m)
+        for i in range(m):
+            for j in range(i + 1):
+                value = sum((X[k, i] * X[k, j] / self.D[k] for k in range(i, m)), ca.SX(0))
+                inverse[i, j] = value
+                inverse[j, i] = value
+        return inverse
+
+
+def spd_ldl(A: ca.SX) -> DenseFactor:
+    """Square-root-free LDLᵀ of a small SPD matrix with clamped pivots.
+
+    Pivots below ``PIVOT_FLOOR`` × max diag(A) are raised to that floor: exact on
+    non-singular inputs, finite near singularities, and flagged.
 
     Args:
         A: symmetric m×m SX matrix (only the lower triangle is read).
-
-    Returns:
-        ``(A_inv, clamped)``: the symmetric inverse and an SX flag, 1 if a pivot was
-        clamped (the task is at or near a singularity), else 0.
     """
     m = A.shape[0]
     scale = A[0, 0]
@@ -135,7 +174,7 @@ def spd_inverse(A: ca.SX) -> tuple[ca.SX, ca.SX]:
     floor = PIVOT_FLOOR * scale
     L = [[None] * m for _ in range(m)]
     D = [None] * m
-    clamped = 0
+    clamped = ca.SX(0)
     for j in range(m):
         d = A[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
         clamped = ca.fmax(clamped, d < floor)
@@ -143,15 +182,10 @@ def spd_inverse(A: ca.SX) -> tuple[ca.SX, ca.SX]:
         for i in range(j + 1, m):
             s = A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
             L[i][j] = s / D[j]
-    # X = L⁻¹ (unit lower triangular), then A⁻¹ = Xᵀ D⁻¹ X.
-    X = ca.SX.eye(m)
-    for i in range(m):
-        for j in range(i):
-            X[i, j] = -sum((L[i][k] * X[k, j] for k in range(j, i)), ca.SX(0))
-    inverse = ca.SX.zeros(m, m)
-    for i in range(m):
-        for j in range(i + 1):
-            value = sum((X[k, i] * X[k, j] / D[k] for k in range(i, m)), ca.SX(0))
-            inverse[i, j] = value
-            inverse[j, i] = value
-    return inverse, clamped
+    return DenseFactor(L=L, D=D, clamped=clamped)
+
+
+def spd_inverse(A: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Inverse of a small SPD matrix via :func:`spd_ldl`; returns (A⁻¹, clamped flag)."""
+    factor = spd_ldl(A)
+    return factor.inverse(), factor.clamped

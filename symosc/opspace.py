@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from symosc.linalg import TreeFactor, dof_parents, spd_inverse, tree_ldl
+from symosc.linalg import DenseFactor, TreeFactor, dof_parents, spd_ldl, tree_ldl
 from symosc.robot import Task
 from symosc.symbolic import SymbolicModel
 
@@ -37,7 +37,9 @@ class OpspaceModel:
         factor: Lᵀ D L factorisation of M.
         J: task Jacobians J_i (m_i×nv): kept rows of the frame Jacobian (world axes).
         dJdq: J̇_i q̇ (m_i).
+        Y: L⁻ᵀ J_iᵀ (nv×m_i), so that J_i M⁻¹ v = Y_iᵀ D⁻¹ L⁻ᵀ v.
         Minv_JT: M⁻¹ J_iᵀ (nv×m_i).
+        Lambda_factor: clamped LDLᵀ of Λ_i⁻¹, to apply Λ_i without forming it.
         Lambda: Λ_i (m_i×m_i), kg or kg·m².
         Jbar: J̄_i (nv×m_i).
         mu: μ_i (m_i), task Coriolis/centrifugal force.
@@ -50,7 +52,9 @@ class OpspaceModel:
     factor: TreeFactor
     J: tuple
     dJdq: tuple
+    Y: tuple
     Minv_JT: tuple
+    Lambda_factor: tuple
     Lambda: tuple
     Jbar: tuple
     mu: tuple
@@ -104,9 +108,9 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None) -> Opspac
     tasks = tuple(tasks if tasks is not None else sym.robot.tasks)
     factor = tree_ldl(sym.M, dof_parents(sym.robot.model))
     b = sym.h - sym.g  # C(q, q̇) q̇, N·m
-    Js, dJdqs, Minv_JTs, Lambdas, Jbars, mus, ps = [], [], [], [], [], [], []
+    Js, dJdqs, Ys, Minv_JTs, factors, Lambdas, Jbars, mus, ps = ([] for _ in range(9))
     status = ca.SX(0)
-    partial = OpspaceModel(sym, tasks, factor, (), (), (), (), (), (), (), status)
+    partial = OpspaceModel(sym, tasks, factor, (), (), (), (), (), (), (), (), (), status)
     for i, task in enumerate(tasks):
         J, dJdq = task_jacobian(sym, task)
         Y = factor.solve_lt(J.T)  # L⁻ᵀ Jᵀ
@@ -120,16 +124,19 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None) -> Opspac
             Z = ca.mtimes(N_i.T, Minv_JT)
             Lambda_inv = ca.mtimes(J, Z)
             Lambda_inv = 0.5 * (Lambda_inv + Lambda_inv.T)
-        Lambda, clamped = spd_inverse(Lambda_inv)
-        status = ca.fmax(status, clamped)
+        Lambda_factor = spd_ldl(Lambda_inv)
+        Lambda = Lambda_factor.inverse()
+        status = ca.fmax(status, Lambda_factor.clamped)
         Jbar = ca.mtimes(Z, Lambda)
         Js.append(J)
         dJdqs.append(dJdq)
+        Ys.append(Y)
         Minv_JTs.append(Minv_JT)
+        factors.append(Lambda_factor)
         Lambdas.append(Lambda)
         Jbars.append(Jbar)
         mus.append(ca.mtimes(Lambda, ca.mtimes(Minv_JT.T, b) - dJdq))
         ps.append(ca.mtimes(Lambda, ca.mtimes(Minv_JT.T, sym.g)))
-        partial = OpspaceModel(sym, tasks, factor, tuple(Js), tuple(dJdqs), tuple(Minv_JTs),
-                               tuple(Lambdas), tuple(Jbars), tuple(mus), tuple(ps), status)
+        partial = OpspaceModel(sym, tasks, factor, tuple(Js), tuple(dJdqs), tuple(Ys), tuple(Minv_JTs),
+                               tuple(factors), tuple(Lambdas), tuple(Jbars), tuple(mus), tuple(ps), status)
     return partial

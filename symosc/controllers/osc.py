@@ -82,8 +82,24 @@ def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
     return inputs, commands
 
 
+def single_task_torque(sym: SymbolicModel, ops: OpspaceModel, u: ca.SX, tau_null: ca.SX) -> ca.SX:
+    """One task: τ = Jᵀ(Λu + μ + p) + N_2 x with x = g + τ_null, fused to one solve.
+
+    Since μ + p = Λ(J M⁻¹ h − J̇q̇) (Basso eqs. 24-25) and N_2 x = x − JᵀΛ J M⁻¹ x
+    (eq. 15), τ = x + JᵀΛ(u − J̇q̇ + J M⁻¹(h − x)), with J M⁻¹ v = Yᵀ D⁻¹ L⁻ᵀ v and Λ
+    applied through the LDLᵀ of Λ⁻¹: neither M⁻¹, Λ nor J̄ is formed.
+    """
+    x = sym.g + tau_null
+    factor = ops.factor
+    projected = ca.mtimes(ops.Y[0].T, factor.scale(factor.solve_lt(sym.h - x)))
+    force = ops.Lambda_factor[0].solve(u - ops.dJdq[0] + projected)
+    return x + ca.mtimes(ops.J[0].T, force)
+
+
 def osc_torque(sym: SymbolicModel, ops: OpspaceModel, commands: list, tau_null: ca.SX) -> ca.SX:
     """Basso eqs. (20-22) with the null-space torque projected by N_{k+1}."""
+    if len(commands) == 1:
+        return single_task_torque(sym, ops, commands[0], tau_null)
     tau = ca.SX.zeros(sym.robot.nv, 1)
     forces = []  # N_j J_jᵀ Λ_j a_j of higher-priority tasks
     for k, u in enumerate(commands):

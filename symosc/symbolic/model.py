@@ -1,15 +1,16 @@
 """Stage 2: :class:`RobotModel` → :class:`SymbolicModel` (CasADi SX).
 
-Recursive algorithms in the world convention (Featherstone, *Rigid Body Dynamics
-Algorithms*, ch. 5-6; Pinocchio's world-frame variants): one forward pass gives joint
-placements, world motion subspaces S_w, spatial velocities V and velocity-product
-accelerations A (q̈ = 0, no gravity). From them:
+Recursive algorithms in joint (local) frames, as in Featherstone, *Rigid Body Dynamics
+Algorithms* (RBDA) and Pinocchio, where body inertias are constants and joint axes are
+unit vectors, so CasADi folds most products away. One forward pass gives the joint
+placements (parent → child ``(R_i, p_i)`` and world ``(oR_i, op_i)``), body velocities
+v_i and velocity-product accelerations a_i (q̈ = 0, no gravity) in body axes. Then:
 
 - frame placement, frame Jacobian J (LOCAL_WORLD_ALIGNED: frame origin, world axes,
   linear rows first) and J̇q̇ (classical acceleration of the frame origin at q̈ = 0);
-- M by the composite-rigid-body algorithm, M_ij = S_iᵀ I^c_j S_j (i ancestor of j);
-- h = C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm with a_0 = -gravity;
-- g from the composite inertias;
+- M by the composite-rigid-body algorithm (RBDA Table 6.2), composites in body frames;
+- h = C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm (RBDA Table 5.1) with
+  gravity as a base acceleration; g by the same pass at q̇ = 0 (composite form);
 - C with Ṁ − 2C skew-symmetric from the Christoffel symbols of M.
 """
 
@@ -18,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
-import numpy as np
 
 from symosc.robot import RobotModel
 from symosc.symbolic.spatial import (
@@ -37,10 +37,12 @@ class SymbolicModel:
         M: joint-space inertia matrix (nv×nv), kg·m² (Basso eq. 5).
         h: C(q, q̇) q̇ + g(q) (nv), N·m.
         g: gravity torque (nv), N·m.
-        placements: per joint (universe first) world rotation R and position p (m).
-        subspaces: per joint the world motion subspace S_w (6×nv_j, at the world origin).
-        velocities: per joint the world spatial velocity (linear at origin, angular).
-        accelerations: per joint the world spatial acceleration at q̈ = 0, no gravity.
+        placements: per joint (universe first) world rotation oR and position op (m).
+        subspaces: per joint the motion subspace S (6×nv_j, numpy, joint frame).
+        velocities: per joint the body velocity (linear at the joint origin, angular),
+            joint axes (m/s, rad/s).
+        accelerations: per joint the body acceleration at q̈ = 0 without gravity, same
+            point and axes (m/s², rad/s²).
     """
 
     robot: RobotModel
@@ -73,20 +75,27 @@ class SymbolicModel:
         model = self.robot.model
         J = ca.SX.zeros(6, model.nv)
         for k in _support(model, joint):
+            oR, op = self.placements[k]
             S = self.subspaces[k]
-            for c in range(model.nvs[k]):
-                column = model.idx_vs[k] + c
-                J[0:3, column] = S[0:3, c] + ca.cross(S[3:6, c], p)
-                J[3:6, column] = S[3:6, c]
+            axes = ca.mtimes(oR, constant(S[3:6, :]))  # world axes of the joint's rotations
+            linear = ca.mtimes(oR, constant(S[0:3, :])) + ca.mtimes(skew(op - p), axes)
+            J[0:3, model.idx_vs[k]:model.idx_vs[k] + model.nvs[k]] = linear
+            J[3:6, model.idx_vs[k]:model.idx_vs[k] + model.nvs[k]] = axes
         return J
 
     def frame_dJdq(self, name: str) -> ca.SX:
-        """J̇q̇ of frame ``name``: classical acceleration of its origin at q̈ = 0 (m/s², rad/s²)."""
-        joint, _, p = self._frame(name)
+        """J̇q̇ of frame ``name``: classical acceleration of its origin at q̈ = 0, world axes
+        (m/s², rad/s²)."""
+        model = self.robot.model
+        frame = model.frames[model.getFrameId(name)]
+        joint = frame.parentJoint
+        t = constant(frame.placement.translation)  # frame origin in the joint frame (m)
         v_lin, omega = self.velocities[joint]
         a_lin, alpha = self.accelerations[joint]
-        v_point = v_lin + ca.cross(omega, p)
-        return ca.vertcat(a_lin + ca.cross(alpha, p) + ca.cross(omega, v_point), alpha)
+        v_point = v_lin + ca.cross(omega, t)
+        classical = a_lin + ca.cross(alpha, t) + ca.cross(omega, v_point)
+        oR = self.placements[joint][0]
+        return ca.vertcat(ca.mtimes(oR, classical), ca.mtimes(oR, alpha))
 
     def coriolis_matrix(self) -> ca.SX:
         """C(q, q̇) from the Christoffel symbols, so that Ṁ − 2C is skew-symmetric.
@@ -124,83 +133,97 @@ def symbolic_model(robot: RobotModel) -> SymbolicModel:
     q = ca.SX.sym("q", model.nq)
     dq = ca.SX.sym("dq", model.nv)
     zero = ca.SX.zeros(3, 1)
-    placements = [(ca.SX.eye(3), zero)]
-    subspaces = [ca.SX.zeros(6, 0)]
+    gravity = constant(model.gravity.linear)  # m/s², world axes
+    world = [(ca.SX.eye(3), zero)]  # (oR_i, op_i)
+    local = [None]  # (R_i, p_i): joint i's frame in its parent's frame
+    subspaces = [None]
     velocities = [(zero, zero)]
     accelerations = [(zero, zero)]
-    # World-frame spatial inertias (m, h = m c, I_O), later summed into composites.
-    inertias = [(0, zero, ca.SX.zeros(3, 3))]
+    gravities = [-gravity]  # base acceleration -g in each body's axes (RBDA §5.3)
     for j in range(1, model.njoints):
         parent = model.parents[j]
-        joint = model.joints[j]
         iq, iv, nv_j = model.idx_qs[j], model.idx_vs[j], model.nvs[j]
-        R_J, p_J, S_local = joint_transform(joint, q[iq:iq + model.nqs[j]], model.names[j])
+        R_J, p_J, S = joint_transform(model.joints[j], q[iq:iq + model.nqs[j]], model.names[j])
         placement = model.jointPlacements[j]
-        R_parent, p_parent = placements[parent]
-        R_fixed = ca.mtimes(R_parent, constant(placement.rotation))
-        p = p_parent + ca.mtimes(R_parent, constant(placement.translation)) + ca.mtimes(R_fixed, p_J)
-        R = ca.mtimes(R_fixed, R_J)
-        placements.append((R, p))
-        # World motion subspace at the world origin: (R s_lin + p × R s_ang, R s_ang).
-        S_ang = ca.mtimes(R, constant(S_local[3:, :]))
-        S_lin = ca.mtimes(R, constant(S_local[:3, :]))
-        S_lin = S_lin + ca.mtimes(skew(p), S_ang)
-        S = ca.vertcat(S_lin, S_ang)
+        R_place = constant(placement.rotation)
+        R = ca.mtimes(R_place, R_J)
+        p = constant(placement.translation) + ca.mtimes(R_place, p_J)
+        local.append((R, p))
         subspaces.append(S)
-        joint_velocity = ca.mtimes(S, dq[iv:iv + nv_j])
-        v_lin = velocities[parent][0] + joint_velocity[0:3]
-        v_ang = velocities[parent][1] + joint_velocity[3:6]
+        oR_parent, op_parent = world[parent]
+        world.append((ca.mtimes(oR_parent, R), op_parent + ca.mtimes(oR_parent, p)))
+        # Motion transform parent → child: (R, p)⁻¹ acting on (linear, angular).
+        joint_lin = ca.mtimes(constant(S[0:3, :]), dq[iv:iv + nv_j])
+        joint_ang = ca.mtimes(constant(S[3:6, :]), dq[iv:iv + nv_j])
+        v_lin_p, v_ang_p = velocities[parent]
+        v_ang = ca.mtimes(R.T, v_ang_p) + joint_ang
+        v_lin = ca.mtimes(R.T, v_lin_p + ca.cross(v_ang_p, p)) + joint_lin
         velocities.append((v_lin, v_ang))
-        # Ṡ_w = V × S_w for S constant in the joint frame, so A = A_parent + V × (S q̇).
-        c_lin, c_ang = cross_motion(v_lin, v_ang, joint_velocity[0:3], joint_velocity[3:6])
-        accelerations.append((accelerations[parent][0] + c_lin, accelerations[parent][1] + c_ang))
+        a_lin_p, a_ang_p = accelerations[parent]
+        c_lin, c_ang = cross_motion(v_lin, v_ang, joint_lin, joint_ang)  # v × S q̇
+        accelerations.append((ca.mtimes(R.T, a_lin_p + ca.cross(a_ang_p, p)) + c_lin,
+                              ca.mtimes(R.T, a_ang_p) + c_ang))
+        gravities.append(ca.mtimes(R.T, gravities[parent]))
+
+    # Body inertias in body frames: (m, h = m c, I about the joint origin), constants.
+    composite = [None]
+    forces = [None]
+    for j in range(1, model.njoints):
         body = model.inertias[j]
         mass = float(body.mass)
-        com = p + ca.mtimes(R, constant(body.lever))
-        rotational = ca.mtimes(ca.mtimes(R, constant(body.inertia)), R.T) - mass * ca.mtimes(skew(com), skew(com))
-        inertias.append((mass, mass * com, rotational))
-
-    gravity = constant(model.gravity.linear)  # m/s², world axes
-    tau_h = [None] * model.njoints
-    # Backward pass: body forces (Newton–Euler, world frame) and composite inertias.
-    forces = []
-    for j in range(model.njoints):
-        mass, first, rot = inertias[j]
-        if j == 0:
-            forces.append((zero, zero))
-            continue
+        c = constant(body.lever)
+        rotational = constant(body.inertia) - mass * ca.mtimes(skew(c), skew(c))
+        composite.append((mass, mass * c, rotational))
         v_lin, v_ang = velocities[j]
         a_lin, a_ang = accelerations[j]
-        f_lin, f_ang = inertia_times(mass, first, rot, a_lin - gravity, a_ang)
-        m_lin, m_ang = inertia_times(mass, first, rot, v_lin, v_ang)
+        f_lin, f_ang = inertia_times(mass, mass * c, rotational, a_lin + gravities[j], a_ang)
+        m_lin, m_ang = inertia_times(mass, mass * c, rotational, v_lin, v_ang)
         x_lin, x_ang = cross_force(v_lin, v_ang, m_lin, m_ang)
         forces.append((f_lin + x_lin, f_ang + x_ang))
-    composite = list(inertias)
-    forces = list(forces)
+
     M = ca.SX.zeros(model.nv, model.nv)
-    g = ca.SX.zeros(model.nv, 1)
     h = ca.SX.zeros(model.nv, 1)
+    g = ca.SX.zeros(model.nv, 1)
     for j in range(model.njoints - 1, 0, -1):
         parent = model.parents[j]
         iv, nv_j = model.idx_vs[j], model.nvs[j]
-        S = subspaces[j]
-        mass, first, rot = composite[j]
+        S_lin, S_ang = constant(subspaces[j][0:3, :]), constant(subspaces[j][3:6, :])
+        mass, first, rotational = composite[j]
         f_lin, f_ang = forces[j]
-        h[iv:iv + nv_j] = ca.mtimes(S[0:3, :].T, f_lin) + ca.mtimes(S[3:6, :].T, f_ang)
-        g_lin, g_ang = inertia_times(mass, first, rot, -gravity, zero)
-        g[iv:iv + nv_j] = ca.mtimes(S[0:3, :].T, g_lin) + ca.mtimes(S[3:6, :].T, g_ang)
-        F_lin, F_ang = inertia_times(mass, first, rot, S[0:3, :], S[3:6, :])
-        for k in _support(model, j):
-            ik = model.idx_vs[k]
-            block = ca.mtimes(subspaces[k][0:3, :].T, F_lin) + ca.mtimes(subspaces[k][3:6, :].T, F_ang)
-            M[ik:ik + model.nvs[k], iv:iv + nv_j] = block
-            M[iv:iv + nv_j, ik:ik + model.nvs[k]] = block.T
+        h[iv:iv + nv_j] = ca.mtimes(S_lin.T, f_lin) + ca.mtimes(S_ang.T, f_ang)
+        g_lin, g_ang = inertia_times(mass, first, rotational, gravities[j], zero)
+        g[iv:iv + nv_j] = ca.mtimes(S_lin.T, g_lin) + ca.mtimes(S_ang.T, g_ang)
+        # CRBA: F = I^c_j S_j, carried up the support with force transforms (RBDA 6.2).
+        F_lin, F_ang = inertia_times(mass, first, rotational, S_lin, S_ang)
+        M[iv:iv + nv_j, iv:iv + nv_j] = ca.mtimes(S_lin.T, F_lin) + ca.mtimes(S_ang.T, F_ang)
+        k = j
+        while model.parents[k] > 0:
+            R, p = local[k]
+            F_lin = ca.mtimes(R, F_lin)
+            F_ang = ca.mtimes(R, F_ang) + ca.mtimes(skew(p), F_lin)
+            k = model.parents[k]
+            ik, nv_k = model.idx_vs[k], model.nvs[k]
+            block = (ca.mtimes(constant(subspaces[k][0:3, :]).T, F_lin)
+                     + ca.mtimes(constant(subspaces[k][3:6, :]).T, F_ang))
+            M[ik:ik + nv_k, iv:iv + nv_j] = block
+            M[iv:iv + nv_j, ik:ik + nv_k] = block.T
         if parent > 0:
+            R, p = local[j]
+            # Force transform child → parent of the body force: (R f, R n + p × R f).
+            rf = ca.mtimes(R, f_lin)
+            f_parent = forces[parent]
+            forces[parent] = (f_parent[0] + rf, f_parent[1] + ca.mtimes(R, f_ang) + ca.cross(p, rf))
+            # Composite inertia in the parent frame: h' = R h + m p,
+            # I' = R I Rᵀ − [R h]×[p]× − [p]×[R h]× − m [p]×².
+            Rh = ca.mtimes(R, first)
+            P, H = skew(p), skew(Rh)
+            moved = (ca.mtimes(ca.mtimes(R, rotational), R.T) - ca.mtimes(H, P) - ca.mtimes(P, H)
+                     - mass * ca.mtimes(P, P))
             p_mass, p_first, p_rot = composite[parent]
-            composite[parent] = (p_mass + mass, p_first + first, p_rot + rot)
-            forces[parent] = (forces[parent][0] + f_lin, forces[parent][1] + f_ang)
+            composite[parent] = (p_mass + mass, p_first + Rh + mass * p, p_rot + moved)
     return SymbolicModel(
         robot=robot, q=q, dq=dq, M=M, h=h, g=g,
-        placements=tuple(placements), subspaces=tuple(subspaces),
+        placements=tuple(world), subspaces=tuple(subspaces),
         velocities=tuple(velocities), accelerations=tuple(accelerations),
     )
+

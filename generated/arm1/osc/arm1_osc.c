@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: f5e81679edd13b978ade0fefd3d266661dc625a786f48cdde6b53a23af70dd53
+ * spec sha256: 50bf1b7d3ad8a755ca8e688fca9d867985376bba12c4774167bdf8751c8e39bb
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -48,7 +48,6 @@ extern "C" {
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
-#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -64,8 +63,6 @@ extern "C" {
     #define CASADI_SYMBOL_EXPORT
   #endif
 #endif
-
-casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 /* Pre-c99 compatibility */
@@ -90,68 +87,58 @@ static const casadi_int casadi_s1[3] = {3, 1, 1};
 
 /* arm1_osc_tau:(q,dq,x1_d[3],v1_d,a1_d,kp1,kd1,q_rest,kp_null,kd_null)->(tau,status) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
   a0=5.0000000000000000e-01;
   a1=1.;
   a2=arg[0]? arg[0][0] : 0;
   a3=cos(a2);
   a3=(a1-a3);
   a1=(a1-a3);
-  a3=(a0*a1);
-  a4=arg[4]? arg[4][0] : 0;
-  a5=arg[6]? arg[6][0] : 0;
-  a6=arg[3]? arg[3][0] : 0;
-  a7=arg[1]? arg[1][0] : 0;
-  a8=(a3*a7);
-  a6=(a6-a8);
-  a5=(a5*a6);
-  a4=(a4+a5);
-  a5=arg[5]? arg[5][0] : 0;
-  a6=arg[2]? arg[2][1] : 0;
-  a8=sin(a2);
-  a0=(a0*a8);
-  a6=(a6-a0);
-  a5=(a5*a6);
-  a4=(a4+a5);
-  a5=7.9258181818181814e-03;
-  a6=1.1000000000000001e+00;
-  a9=4.7727272727272724e-01;
-  a8=(a9*a8);
-  a8=casadi_sq(a8);
-  a9=(a9*a1);
-  a9=casadi_sq(a9);
-  a8=(a8+a9);
-  a6=(a6*a8);
-  a5=(a5+a6);
-  a5=(a3/a5);
-  a6=(a3*a5);
-  a8=9.9999999999999998e-13;
-  a8=(a8*a6);
-  a9=casadi_fmax(a6,a8);
-  a4=(a4/a9);
-  a0=(a7*a0);
-  a0=(a7*a0);
-  a0=(a0/a9);
-  a4=(a4+a0);
-  a4=(a3*a4);
-  a5=(a5/a9);
-  a9=arg[9]? arg[9][0] : 0;
-  a9=(a9*a7);
-  a7=arg[8]? arg[8][0] : 0;
+  a1=(a0*a1);
+  a3=arg[4]? arg[4][0] : 0;
+  a4=arg[6]? arg[6][0] : 0;
+  a5=arg[3]? arg[3][0] : 0;
+  a6=arg[1]? arg[1][0] : 0;
+  a7=(a1*a6);
+  a5=(a5-a7);
+  a4=(a4*a5);
+  a3=(a3+a4);
+  a4=arg[5]? arg[5][0] : 0;
+  a5=arg[2]? arg[2][1] : 0;
+  a7=sin(a2);
+  a8=(a0*a7);
+  a5=(a5-a8);
+  a4=(a4*a5);
+  a3=(a3+a4);
+  a0=(a0*a6);
+  a0=(a6*a0);
+  a7=(a7*a0);
+  a3=(a3+a7);
+  a7=arg[9]? arg[9][0] : 0;
+  a7=(a7*a6);
+  a6=arg[8]? arg[8][0] : 0;
   a0=arg[7]? arg[7][0] : 0;
   a2=(a2-a0);
-  a7=(a7*a2);
-  a9=(a9+a7);
-  a5=(a5*a9);
-  a3=(a3*a5);
-  a3=(a3-a9);
-  a4=(a4+a3);
-  if (res[0]!=0) res[0][0]=a4;
-  a4=0.;
-  a6=(a6<a8);
-  a6=casadi_fmax(a4,a6);
-  a4=casadi_fmax(a4,a6);
-  if (res[1]!=0) res[1][0]=a4;
+  a6=(a6*a2);
+  a7=(a7+a6);
+  a6=2.5849400000000000e-01;
+  a2=(a7/a6);
+  a2=(a1*a2);
+  a3=(a3+a2);
+  a6=(a1/a6);
+  a6=(a1*a6);
+  a2=9.9999999999999998e-13;
+  a2=(a2*a6);
+  a0=casadi_fmax(a6,a2);
+  a3=(a3/a0);
+  a1=(a1*a3);
+  a1=(a1-a7);
+  if (res[0]!=0) res[0][0]=a1;
+  a1=0.;
+  a6=(a6<a2);
+  a6=casadi_fmax(a1,a6);
+  a1=casadi_fmax(a1,a6);
+  if (res[1]!=0) res[1][0]=a1;
   return 0;
 }
 
@@ -249,56 +236,47 @@ CASADI_SYMBOL_EXPORT int arm1_osc_tau_work_bytes(casadi_int *sz_arg, casadi_int*
 /* arm1_osc_opspace:(q,dq)->(M,h,g,J1,dJdq1,Lambda1,mu1,p1,Jbar1,N1,N2,Jstack,Jstack_inv,status) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
-  a0=7.9258181818181814e-03;
-  a1=1.1000000000000001e+00;
-  a2=4.7727272727272724e-01;
-  a3=arg[0]? arg[0][0] : 0;
-  a4=sin(a3);
-  a5=(a2*a4);
-  a5=casadi_sq(a5);
-  a6=1.;
-  a3=cos(a3);
-  a3=(a6-a3);
-  a3=(a6-a3);
-  a2=(a2*a3);
-  a2=casadi_sq(a2);
-  a5=(a5+a2);
-  a1=(a1*a5);
-  a0=(a0+a1);
+  a0=2.5849400000000000e-01;
   if (res[0]!=0) res[0][0]=a0;
   a1=0.;
   if (res[1]!=0) res[1][0]=a1;
   if (res[2]!=0) res[2][0]=a1;
-  a5=5.0000000000000000e-01;
-  a3=(a5*a3);
-  if (res[3]!=0) res[3][0]=a3;
-  a2=arg[1]? arg[1][0] : 0;
-  a5=(a5*a4);
+  a2=5.0000000000000000e-01;
+  a3=1.;
+  a4=arg[0]? arg[0][0] : 0;
+  a5=cos(a4);
+  a5=(a3-a5);
+  a5=(a3-a5);
   a5=(a2*a5);
-  a2=(a2*a5);
-  a5=(-a2);
-  if (res[4]!=0) res[4][0]=a5;
-  a0=(a3/a0);
-  a5=(a3*a0);
-  a4=9.9999999999999998e-13;
-  a4=(a4*a5);
-  a7=casadi_fmax(a5,a4);
+  if (res[3]!=0) res[3][0]=a5;
+  a4=sin(a4);
+  a6=arg[1]? arg[1][0] : 0;
+  a2=(a2*a6);
+  a6=(a6*a2);
+  a4=(a4*a6);
+  a6=(-a4);
+  if (res[4]!=0) res[4][0]=a6;
+  a0=(a5/a0);
+  a6=(a5*a0);
+  a2=9.9999999999999998e-13;
+  a2=(a2*a6);
+  a7=casadi_fmax(a6,a2);
   a8=(1./a7);
   if (res[5]!=0) res[5][0]=a8;
-  a2=(a2/a7);
-  if (res[6]!=0) res[6][0]=a2;
+  a4=(a4/a7);
+  if (res[6]!=0) res[6][0]=a4;
   if (res[7]!=0) res[7][0]=a1;
   a0=(a0/a7);
   if (res[8]!=0) res[8][0]=a0;
-  if (res[9]!=0) res[9][0]=a6;
-  a7=(a3*a0);
-  a6=(a6-a7);
-  if (res[10]!=0) res[10][0]=a6;
-  if (res[11]!=0) res[11][0]=a3;
+  if (res[9]!=0) res[9][0]=a3;
+  a7=(a5*a0);
+  a3=(a3-a7);
+  if (res[10]!=0) res[10][0]=a3;
+  if (res[11]!=0) res[11][0]=a5;
   if (res[12]!=0) res[12][0]=a0;
-  a5=(a5<a4);
-  a5=casadi_fmax(a1,a5);
-  a1=casadi_fmax(a1,a5);
+  a6=(a6<a2);
+  a6=casadi_fmax(a1,a6);
+  a1=casadi_fmax(a1,a6);
   if (res[13]!=0) res[13][0]=a1;
   return 0;
 }
@@ -409,7 +387,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) {
-  return "f5e81679edd13b978ade0fefd3d266661dc625a786f48cdde6b53a23af70dd53";
+  return "50bf1b7d3ad8a755ca8e688fca9d867985376bba12c4774167bdf8751c8e39bb";
 }
 
 CASADI_SYMBOL_EXPORT const char* arm1_osc_symosc_version(void) {

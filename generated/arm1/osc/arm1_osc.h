@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: f5e81679edd13b978ade0fefd3d266661dc625a786f48cdde6b53a23af70dd53
+ * spec sha256: 50bf1b7d3ad8a755ca8e688fca9d867985376bba12c4774167bdf8751c8e39bb
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       exo4 (description sha256 64283cf61475b3b0eaeeef5fd59707ef6c5ad2fc2a0faf0e47674bcb9db1dcb9)
  * controller:  osc
- * spec sha256: 8776cde6d4d39b69d8375b822fd546b746eaec70a05ef6f56c9ada637fa18ac2
+ * spec sha256: 0be4f3a9f148f31a413ccd54cf2b1e55a76fa5b20e5f5a0f509f083b77ea1361
  * regenerate:  symosc generate exo4 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 9d8a3aed807939ba5848203b1380dae8fcd6ed22da319f3fae49251d00f25c1a)
  * controller:  osc
- * spec sha256: 3f851e860f5d104956cbb5f37b9539229348f403ba1c7d0747a39b1b8c9c41a6
+ * spec sha256: f36d320172ae6b5bc71f0a8adc6ef2def3ec95456a002dfb16e0efdaac73c3a1
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

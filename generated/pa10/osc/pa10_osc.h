@@ -3,7 +3,7 @@
  *
  * robot:       pa10 (description sha256 2f14121bad7df7189c6de164ec69942191734a1af916bb2265163feaed7068ff)
  * controller:  osc
- * spec sha256: 38ff3c3b93c62ab7dbd571406fad5a30fe1332e062eed57a4954cc7cf964fca7
+ * spec sha256: e4fd205ee1fc29984dcbea05439e257483f52664059723f693018f9fb6072bce
  * regenerate:  symosc generate pa10 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

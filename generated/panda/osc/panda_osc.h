@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: 8b9da1e320a9f9368fdea4292427f5a57db3a4d63d24fd4e621a26241221d6a8
+ * spec sha256: cb59eca60441daf9a780bff16dd6726862672af5ffa753e92ebb79296b867d0d
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       pantilt (description sha256 6667d0d36773870314949b37ee5d5712604d05485699757dc6f3fb8a846c0360)
  * controller:  osc
- * spec sha256: 6f62349c1d3a56e5c63bb5aa51357678c699eb0f7ba6dd7360df7c2917e27923
+ * spec sha256: 02caef27312bf9688ad798b56d76dd19436f957285b42baf69b0d5597b465deb
  * regenerate:  symosc generate pantilt --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
