@@ -1,0 +1,160 @@
+"""Numpy reference of the ``osc`` law, evaluated from MuJoCo's own dynamics (robosuite-style).
+
+Same law as :mod:`symosc.controllers.osc` (Basso eqs. 17-25, Vuong eqs. 26, 31-32), but
+every model quantity comes from the MuJoCo plant at the measured state:
+
+* M: ``mj_fullM`` (dense, MuJoCo dof order), mapped to Pinocchio order Tᵀ M T with the
+  orthogonal velocity map T of :func:`symosc.sim.plant.velocity_map`;
+* h = C q̇ + g: ``qfrc_bias`` (after ``mj_fwdPosition`` + ``mj_fwdVelocity``);
+* g: Σ_b m_b J_com,bᵀ (−gravity) with ``mj_jacBodyCom`` (MuJoCo has no separate g);
+* J: ``mj_jacSite`` at the task frame's site: linear velocity of the site origin and
+  angular velocity, world axes = Pinocchio LOCAL_WORLD_ALIGNED, rows linear then angular;
+* J̇q̇: ``mj_jacDot`` (MuJoCo ≥ 3.2; analytic, no finite differences) at the site
+  origin on its body, times q̇: the classical acceleration of the frame origin at q̈ = 0;
+* frame pose: ``site_xpos`` / ``site_xmat``.
+
+Errors, gains and the null-space term are those of the generated controller: position
+x_d − x (m, world), orientation log3(R_d Rᵀ) (rad, world), joints q_d − q, and
+τ_null = −K_nd q̇ − K_np (q ⊖ q_rest). Matrices are inverted densely (``numpy.linalg``);
+no clamping near singularities (``status`` is always 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from symosc.robot import RobotModel
+from symosc.sim.plant import mujoco_state_from_pinocchio, velocity_map
+
+
+def configuration_error(model: pin.Model, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """q ⊖ q_ref (nv), the numpy twin of :func:`symosc.controllers.osc.configuration_error`."""
+    parts = []
+    for j in range(1, model.njoints):
+        iq, nq_j, nv_j = model.idx_qs[j], model.nqs[j], model.nvs[j]
+        if nq_j == nv_j == 1:
+            parts.append(q[iq] - q_ref[iq])
+        elif nq_j == 2 and nv_j == 1:  # (cos θ, sin θ): wrapped angle difference
+            c, s, c_r, s_r = q[iq], q[iq + 1], q_ref[iq], q_ref[iq + 1]
+            parts.append(math.atan2(s * c_r - c * s_r, c * c_r + s * s_r))
+        else:
+            raise NotImplementedError(f"joint '{model.names[j]}': {model.joints[j].shortname()} not supported")
+    return np.array(parts)
+
+
+class ReferenceOSC:
+    """The ``osc`` law in numpy from MuJoCo quantities; call like a generated ``tau``.
+
+    Args:
+        robot: the robot whose tasks, gains and posture defaults are used (the controller's
+            model: pass the nominal robot to compare with a nominally generated library).
+        mj_model: the MuJoCo model the dynamics are read from (e.g. the plant).
+    """
+
+    def __init__(self, robot: RobotModel, mj_model: mujoco.MjModel):
+        self.robot, self.m = robot, mj_model
+        self.d = mujoco.MjData(mj_model)  # scratch data: the measured state goes here
+        self.nv = robot.nv
+        q0 = np.asarray(robot.q_start, dtype=float)
+        self.T = velocity_map(robot.model, mj_model, q0)  # constant for fixed-base robots
+        if robot.floating_base:
+            raise NotImplementedError("ReferenceOSC: floating-base robots are not supported")
+        self.sites = []
+        for task in robot.tasks:
+            site = -1
+            if task.kind != "joints":
+                site = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, task.frame)
+                if site < 0:
+                    raise ValueError(f"no site '{task.frame}' in the MuJoCo model")
+            self.sites.append(site)
+        self._jacp, self._jacr = np.zeros((3, mj_model.nv)), np.zeros((3, mj_model.nv))
+        self._M = np.zeros((mj_model.nv, mj_model.nv))
+        self.defaults = {"q_rest": np.asarray(robot.q_rest, dtype=float),
+                         "kp_null": np.asarray(robot.posture_kp, dtype=float),
+                         "kd_null": np.asarray(robot.posture_kd, dtype=float)}
+        for i, task in enumerate(robot.tasks, start=1):
+            self.defaults.update({f"kp{i}": np.asarray(task.kp), f"kd{i}": np.asarray(task.kd),
+                                  f"v{i}_d": np.zeros(task.dim), f"a{i}_d": np.zeros(task.dim)})
+
+    # -- MuJoCo quantities, in Pinocchio velocity order ------------------------------
+    def _set_state(self, q: np.ndarray, dq: np.ndarray) -> None:
+        qpos, qvel = mujoco_state_from_pinocchio(self.robot.model, self.m, q, dq)
+        self.d.qpos[:], self.d.qvel[:] = qpos, qvel
+        mujoco.mj_fwdPosition(self.m, self.d)  # kinematics, com, CRB (M), site poses
+        mujoco.mj_fwdVelocity(self.m, self.d)  # cvel, cdof_dot, qfrc_bias
+
+    def mass_matrix(self) -> np.ndarray:
+        mujoco.mj_fullM(self.m, self.d, self._M)
+        return self.T.T @ self._M @ self.T
+
+    def bias(self) -> np.ndarray:
+        """h = C q̇ + g (N·m)."""
+        return self.T.T @ self.d.qfrc_bias
+
+    def gravity(self) -> np.ndarray:
+        """g(q) = Σ_b m_b J_com,bᵀ (−gravity) (N·m)."""
+        g = np.zeros(self.m.nv)
+        for body in range(1, self.m.nbody):
+            mujoco.mj_jacBodyCom(self.m, self.d, self._jacp, None, body)
+            g -= self.m.body_mass[body] * (self._jacp.T @ self.m.opt.gravity)
+        return self.T.T @ g
+
+    def frame(self, site: int):
+        """(p (m), R (world <- frame), J (6×nv), J̇q̇ (6)) of a site, Pinocchio order."""
+        mujoco.mj_jacSite(self.m, self.d, self._jacp, self._jacr, site)
+        J = np.vstack([self._jacp, self._jacr]) @ self.T
+        mujoco.mj_jacDot(self.m, self.d, self._jacp, self._jacr, self.d.site_xpos[site],
+                         int(self.m.site_bodyid[site]))
+        dJdq = np.vstack([self._jacp, self._jacr]) @ self.d.qvel
+        return self.d.site_xpos[site].copy(), self.d.site_xmat[site].reshape(3, 3).copy(), J, dJdq
+
+    # -- the law -------------------------------------------------------------------
+    def __call__(self, **values) -> dict[str, np.ndarray]:
+        """τ (nv) and status from ``q``, ``dq`` and the generated function's other inputs."""
+        v = {**self.defaults, **values}
+        q, dq = np.asarray(v["q"], dtype=float), np.asarray(v["dq"], dtype=float)
+        self._set_state(q, dq)
+        model, nv = self.robot.model, self.nv
+        M = self.mass_matrix()
+        h, g = self.bias(), self.gravity()
+        Minv = np.linalg.inv(M)
+        Minv = 0.5 * (Minv + Minv.T)
+        b = h - g  # C q̇
+        tau_null = -v["kd_null"] * dq - v["kp_null"] * configuration_error(model, q, v["q_rest"])
+        tau = np.zeros(nv)
+        N = np.eye(nv)  # N_i (torque space), N_1 = I
+        forces = []
+        for i, (task, site) in enumerate(zip(self.robot.tasks, self.sites), start=1):
+            rows = list(task.rows)
+            if task.kind == "joints":
+                J, dJdq = np.zeros((task.dim, nv)), np.zeros(task.dim)
+                J[np.arange(task.dim), rows] = 1.0
+                error = v[f"x{i}_d"] - configuration_error(model, q, np.zeros(model.nq))[rows]
+            else:
+                p, R, J6, dJdq6 = self.frame(site)
+                J, dJdq = J6[rows], dJdq6[rows]
+                full = np.zeros(6)
+                if task.has_position:
+                    full[:3] = np.asarray(v[f"x{i}_d"]) - p
+                if task.has_orientation:
+                    full[3:] = pin.log3(np.asarray(v[f"R{i}_d"]).reshape(3, 3, order="F") @ R.T)
+                error = full[rows]
+            u = v[f"a{i}_d"] + v[f"kd{i}"] * (v[f"v{i}_d"] - J @ dq) + v[f"kp{i}"] * error
+            Minv_JT = Minv @ J.T
+            Z = Minv_JT if i == 1 else N.T @ Minv_JT  # M⁻¹ N_i J_iᵀ
+            Lambda_inv = J @ Z
+            Lambda = np.linalg.inv(0.5 * (Lambda_inv + Lambda_inv.T))
+            Jbar = Z @ Lambda
+            mu = Lambda @ (Minv_JT.T @ b - dJdq)
+            p_grav = Lambda @ (Minv_JT.T @ g)
+            a = u - Minv_JT.T @ sum(forces) if forces else u
+            force = Lambda @ a
+            tau += N @ (J.T @ (force + mu + p_grav))
+            forces.append(N @ (J.T @ force))
+            N = N - N @ J.T @ Jbar.T  # Basso eq. (19)
+        tau += N @ (g + tau_null)
+        return {"tau": tau, "status": np.zeros(1)}

@@ -1,0 +1,231 @@
+"""Public entry of the closed-loop harness: :func:`simulate` (``symosc simulate``).
+
+Stages: robot (+ optional model error, :mod:`symosc.sim.perturb`) → generated controller
+(cached folder) → plant (:mod:`symosc.sim.plant`, always the nominal model) → references
+(:mod:`symosc.sim.trajectory`) → loop (:mod:`symosc.sim.loop`) → metrics, JSON, plot.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from symosc.errors import InputError
+from symosc.robot import RobotModel, load_robot
+from symosc.sim.loop import LoopOptions, SimRecord, run_loop, task_sites
+from symosc.sim.metrics import summarize, summary_text
+from symosc.sim.perturb import MassPerturbation, apply_perturbation, link_factors
+from symosc.sim.plant import PlantOptions, build_plant
+from symosc.sim.scenario import Scenario, load_scenario
+from symosc.sim.trajectory import build_references
+
+MAX_TIMESTEP = 1e-3  # s: default physics step is the largest <= 1 ms dividing control_dt
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Outcome of :func:`simulate`.
+
+    Attributes:
+        metrics: the JSON document (DESIGN contract 4 plus extra fields).
+        record: the time series.
+        scenario: the scenario run.
+        robot: the nominal robot (plant).
+        controller_robot: the robot the controller was generated from (perturbed or not).
+        folder: the generated controller folder (None for the numpy implementation).
+    """
+
+    metrics: dict
+    record: SimRecord
+    scenario: Scenario
+    robot: RobotModel
+    controller_robot: RobotModel
+    folder: Path | None
+
+    @property
+    def diverged(self) -> bool:
+        return bool(self.metrics["diverged"])
+
+    def summary(self) -> str:
+        """Human-readable summary (what ``symosc simulate`` prints)."""
+        return summary_text(self.metrics)
+
+
+def sim_cache_dir() -> Path:
+    """Where :func:`simulate` generates controllers: ``$SYMOSC_CACHE/sim`` (default
+    ``~/.cache/symosc/sim``)."""
+    return Path(os.environ.get("SYMOSC_CACHE", Path.home() / ".cache" / "symosc")) / "sim"
+
+
+def default_timestep(control_dt: float) -> float:
+    """Largest physics step <= 1 ms that divides ``control_dt`` (s)."""
+    return control_dt / max(1, math.ceil(control_dt / MAX_TIMESTEP - 1e-9))
+
+
+def controller_folder(robot: RobotModel, controller: str, folder: str | Path | None = None) -> Path:
+    """Generate ``controller`` for ``robot`` into the sim cache, or check a given folder.
+
+    Raises:
+        InputError: ``folder`` was generated for another robot, model or controller.
+    """
+    from symosc.api import generate
+
+    if folder is None:
+        return generate(robot, controller, out=sim_cache_dir())
+    folder = Path(folder)
+    meta_path = folder / "meta.json"
+    if not meta_path.is_file():
+        raise InputError(f"{folder}: not a generated folder (no meta.json)")
+    meta = json.loads(meta_path.read_text())
+    if (meta.get("robot", {}).get("source_sha256") != robot.source_sha256
+            or meta.get("controller") != controller or meta["robot"].get("name") != robot.name):
+        raise InputError(f"{meta_path}: generated for robot '{meta.get('robot', {}).get('name')}' "
+                         f"controller '{meta.get('controller')}', not '{robot.name}' '{controller}' "
+                         f"(or its model/mass error differs)")
+    return folder
+
+
+def _model_error(robot: RobotModel, model_error, seed: int) -> MassPerturbation | None:
+    if model_error is None:
+        return None
+    if isinstance(model_error, MassPerturbation):
+        return model_error
+    if isinstance(model_error, dict):
+        return link_factors(robot, factors=model_error, seed=seed)
+    return link_factors(robot, scale=float(model_error), seed=seed)
+
+
+def _gains(robot: RobotModel, gains: dict | None) -> dict:
+    """Validate gain overrides: names of the tau function's gain inputs, broadcast sizes."""
+    sizes = {"kp_null": robot.nv, "kd_null": robot.nv}
+    for i, task in enumerate(robot.tasks, start=1):
+        sizes.update({f"kp{i}": task.dim, f"kd{i}": task.dim})
+    out = {}
+    for name, value in (gains or {}).items():
+        if name not in sizes:
+            raise InputError(f"gains: unknown gain '{name}' (known: {', '.join(sizes)})")
+        array = np.asarray(value, dtype=float)
+        if array.size not in (1, sizes[name]) or not np.all(np.isfinite(array)) or np.any(array < 0):
+            raise InputError(f"gains: '{name}' needs 1 or {sizes[name]} finite values >= 0")
+        out[name] = np.broadcast_to(array.reshape(-1), (sizes[name],)).copy()
+    return out
+
+
+def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
+             scenario: str | Path | Scenario = "line", *, model_error=None, seed: int = 0,
+             json_path: str | Path | None = None, plot_path: str | Path | None = None,
+             implementation: str = "generated", compare_reference: bool = False,
+             probe_null_space: bool = False, folder: str | Path | None = None,
+             timestep: float | None = None, gains: dict | None = None) -> SimulationResult:
+    """Run a controller on the MuJoCo plant of ``robot`` through ``scenario``.
+
+    Args:
+        robot: built-in name, robot folder, URDF/MJCF path or a loaded robot (nominal).
+        controller: controller name (``osc``).
+        scenario: built-in scenario name (``line``, ``hold``, ``sine``, ``push``,
+            ``nullspace``), a scenario TOML path, or a :class:`Scenario`.
+        model_error: None (exact model); a fraction s: every link's mass and inertia
+            scaled by a factor uniform in [1 - s, 1 + s] (seeded); a {link: factor}
+            dict; or a :class:`~symosc.sim.perturb.MassPerturbation`. Controller only:
+            the plant keeps the nominal model.
+        seed: seed of the random mass factors.
+        json_path: write the metrics JSON here.
+        plot_path: write a PNG of errors and torques here.
+        implementation: ``generated`` (the compiled library) or ``numpy``
+            (:class:`~symosc.sim.reference.ReferenceOSC` on MuJoCo's dynamics; exact model only).
+        compare_reference: also evaluate the numpy reference on every measurement and
+            report the torque difference (``reference_agreement`` in the metrics).
+        probe_null_space: record the null-space probe (``null_space`` in the metrics).
+        folder: an already generated controller folder for this (possibly perturbed)
+            robot; default: generate into :func:`sim_cache_dir`.
+        timestep: physics step (s); default the scenario's, else :func:`default_timestep`.
+        gains: constant controller inputs overriding the robot's defaults, e.g.
+            ``{"kp_null": (nv,), "kd_null": (nv,)}`` or ``{"kp1": ..., "kd1": ...}``
+            (gains are run-time inputs of the generated function: no regeneration).
+
+    Returns:
+        The :class:`SimulationResult`.
+
+    Raises:
+        InputError: unknown robot, controller, scenario or implementation; bad options.
+    """
+    from symosc.api import load
+    from symosc.sim.reference import ReferenceOSC
+
+    nominal = robot if isinstance(robot, RobotModel) else load_robot(robot)
+    spec = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if implementation not in ("generated", "numpy"):
+        raise InputError(f"unknown implementation '{implementation}' (generated, numpy)")
+    if nominal.floating_base:
+        raise InputError(f"robot '{nominal.name}': simulate supports fixed-base robots only")
+    perturbation = _model_error(nominal, model_error, seed)
+    ctrl_robot = nominal if perturbation is None else apply_perturbation(nominal, perturbation)
+    control_dt = nominal.control_dt
+    step = timestep or spec.plant.timestep or default_timestep(control_dt)
+    try:
+        mj_model = build_plant(nominal.model, PlantOptions(
+            timestep=step, integrator=spec.plant.integrator, joint_damping=spec.plant.joint_damping,
+            joint_frictionloss=spec.plant.joint_frictionloss))
+    except ValueError as error:
+        raise InputError(f"plant of robot '{nominal.name}': {error}") from None
+
+    generated = None
+    if implementation == "generated":
+        from symosc.controllers import build_controller  # noqa: F401  (validates the name early)
+
+        generated = controller_folder(ctrl_robot, controller, folder)
+        policy = load(generated).tau
+    else:
+        if controller != "osc" or perturbation is not None:
+            raise InputError("implementation 'numpy' exists for controller 'osc' with the exact model only")
+        policy = ReferenceOSC(nominal, mj_model)
+    shadow = ReferenceOSC(nominal, mj_model) if compare_reference else None
+
+    import mujoco
+
+    from symosc.sim.loop import StateMap
+    from symosc.sim.reference import configuration_error
+
+    data = mujoco.MjData(mj_model)
+    StateMap(nominal.model, mj_model).write(data, np.asarray(nominal.q_start, float), np.zeros(nominal.nv))
+    mujoco.mj_kinematics(mj_model, data)
+    poses = [None if s < 0 else (data.site_xpos[s].copy(), data.site_xmat[s].reshape(3, 3).copy())
+             for s in task_sites(nominal, mj_model)]
+    q0 = configuration_error(nominal.model, np.asarray(nominal.q_start, float), np.zeros(nominal.nq))
+    references = build_references(nominal, spec, poses, q0)
+    options = LoopOptions(
+        duration=spec.duration, control_dt=control_dt, delay_steps=spec.delay_steps,
+        q_std=spec.noise.q_std, dq_std=spec.noise.dq_std, noise_seed=spec.noise.seed,
+        effort_limits=tuple(np.asarray(nominal.effort_limits, float).tolist()), wrench=spec.wrench,
+        divergence=spec.divergence, probe_null_space=probe_null_space)
+    try:
+        record = run_loop(nominal, mj_model, policy, references, options, shadow=shadow,
+                          extra_inputs=_gains(nominal, gains))
+    except ValueError as error:
+        raise InputError(f"scenario '{spec.name}' on robot '{nominal.name}': {error}") from None
+
+    name = controller if implementation == "generated" else f"{controller} (numpy reference)"
+    metrics = summarize(nominal, record, controller=name, scenario=spec.name, duration=spec.duration)
+    metrics["implementation"] = implementation
+    metrics["model_error"] = None if perturbation is None else {
+        "kind": "link mass and inertia scale", **perturbation.as_dict(),
+        "controller_robot": ctrl_robot.name}
+    metrics["scenario_description"] = spec.description
+    metrics["gains"] = {k: v.tolist() for k, v in _gains(nominal, gains).items()}
+    if json_path is not None:
+        path = Path(json_path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(metrics, indent=2) + "\n")
+    if plot_path is not None:
+        from symosc.sim.plot import plot_record
+
+        error = "" if perturbation is None else (
+            f", mass error ±{perturbation.scale:.0%} seed {perturbation.seed}" if perturbation.scale is not None
+            else ", mass error (given factors)")
+        plot_record(nominal, record, plot_path, title=f"{nominal.name} {name} {spec.name}{error}")
+    return SimulationResult(metrics, record, spec, nominal, ctrl_robot, generated)
