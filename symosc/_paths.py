@@ -2,29 +2,26 @@
 
 from __future__ import annotations
 
-import importlib.resources
 from pathlib import Path
 
+_PACKAGE = Path(__file__).resolve().parent
 
-def _shipped(package: str, fallback: str) -> Path:
-    """Folder of shipped data: the installed ``package``, else the repository folder."""
-    try:
-        path = Path(str(importlib.resources.files(package)))
-        if path.is_dir():
-            return path
-    except (ModuleNotFoundError, TypeError):
-        pass
-    return Path(__file__).resolve().parent.parent / fallback
+
+def _shipped(name: str) -> Path:
+    """Folder of shipped data: ``symosc/<name>`` when installed (pyproject maps the
+    repository's top-level folder there), else the repository's ``<name>/``."""
+    installed = _PACKAGE / name
+    return installed if installed.is_dir() else _PACKAGE.parent / name
 
 
 def templates_dir() -> Path:
     """The folder of code templates (top-level ``templates/``)."""
-    return _shipped("symosc.templates", "templates")
+    return _shipped("templates")
 
 
 def robots_dir() -> Path:
     """The folder of built-in robots (top-level ``robots/``)."""
-    return _shipped("symosc.robots", "robots")
+    return _shipped("robots")
 
 
 def example_robot_data_dir() -> Path:

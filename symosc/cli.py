@@ -37,7 +37,7 @@ def _generate(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     progress(f"loading {args.robot}")
-    robot = load_robot(args.robot, frame=args.frame)
+    robot = load_robot(args.robot, frame=args.frame, config=args.config)
     progress(f"generating {args.controller} for {robot.name} ({robot.nv} DOF)"
              + ("" if args.no_build else " and compiling"))
     folder = generate(robot, args.controller, out=args.out, build=not args.no_build)
@@ -64,7 +64,8 @@ def _parser() -> argparse.ArgumentParser:
                           help="built-in robot name, robot folder, URDF or MJCF file (default: panda)")
     generate.add_argument("--controller", default="osc", help="controller name (default: osc)")
     generate.add_argument("--frame", help="task frame, for a URDF/MJCF given by path")
-    generate.add_argument("--config", type=Path, help="reserved: controller configuration file (TOML)")
+    generate.add_argument("--config", type=Path,
+                          help="TOML overriding tasks, gains, posture, q_rest (schema: robots/README.md)")
     generate.add_argument("--out", type=Path, default=Path("generated"), help="output directory (default: generated/)")
     generate.add_argument("--no-build", action="store_true", help="write the C files only, do not compile")
     generate.set_defaults(run=_generate)
@@ -75,9 +76,6 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``symosc`` console script."""
     parser = _parser()
     args = parser.parse_args(argv)
-    if getattr(args, "config", None) is not None:
-        print(f"symosc: error: {args.config}: --config is not supported by '{args.command}' yet", file=sys.stderr)
-        return 2
     try:
         return args.run(args)
     except SymoscError as error:

@@ -119,7 +119,7 @@ def builtin_robots() -> list[str]:
 
 
 def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = None,
-               floating_base: bool = False) -> RobotModel:
+               floating_base: bool = False, config: str | Path | None = None) -> RobotModel:
     """Load a built-in robot, a robot folder, a URDF or an MJCF file.
 
     Args:
@@ -130,6 +130,9 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = Non
         floating_base: give a bare URDF a free-flyer root joint (nq = nv + 1); robot
             folders say ``floating_base = true`` in ``[robot]`` instead. MJCF files
             have a floating base when their root body has a free joint.
+        config: a TOML file overriding the metadata: ``[robot]`` fields ``q_rest``,
+            ``q_start``, ``control_dt``, ``effort_limits``; ``[[tasks]]`` (replaces the
+            task list); ``[posture]``. Same schema as ``robots/README.md``.
 
     Returns:
         The validated :class:`RobotModel`.
@@ -140,18 +143,19 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = Non
     """
     text = str(name_or_path)
     path = Path(text)
+    overrides = _read_config(Path(config)) if config is not None else None
     if text in builtin_robots():
-        return _load_folder(robots_dir() / text, frame)
+        return _load_folder(robots_dir() / text, frame, overrides)
     if path.is_dir():
         if not (path / "robot.toml").is_file():
             raise InputError(f"{path}: no robot.toml in this folder")
-        return _load_folder(path, frame)
+        return _load_folder(path, frame, overrides)
     if path.suffix.lower() in (".urdf", ".xml", ".mjcf"):
         if not path.is_file():
             raise InputError(f"{path}: no such file")
         model = _parse_description(path, floating_base)
-        meta = {"name": path.stem}
-        return _assemble(meta, path, model, [], frame, _sha256(path.read_bytes()))
+        meta = {"robot": {"name": path.stem}}
+        return _finish(meta, path, model, frame, path.read_bytes(), overrides, locked=[])
     if path.suffix or "/" in text:
         raise InputError(f"{path}: no such robot file or folder (expected .urdf, .xml or a folder)")
     raise InputError(f"unknown robot '{text}' (built-in: {', '.join(builtin_robots())})")
@@ -161,13 +165,49 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _load_folder(folder: Path, frame: str | None) -> RobotModel:
-    toml_path = folder / "robot.toml"
-    raw = toml_path.read_bytes()
+def _read_toml(path: Path) -> tuple[dict, bytes]:
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    raw = path.read_bytes()
     try:
-        meta = tomllib.loads(raw.decode())
+        return tomllib.loads(raw.decode()), raw
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise InputError(f"{toml_path}: malformed TOML: {error}") from None
+        raise InputError(f"{path}: malformed TOML: {error}") from None
+
+
+CONFIG_ROBOT_FIELDS = {"q_rest", "q_start", "control_dt", "effort_limits"}
+
+
+def _read_config(path: Path) -> tuple[dict, bytes, Path]:
+    """A --config file: validated overrides of the robot metadata."""
+    config, raw = _read_toml(path)
+    unknown = set(config) - {"robot", "tasks", "posture"}
+    if unknown:
+        raise InputError(f"{path}: unknown table(s) {sorted(unknown)} (allowed: robot, tasks, posture)")
+    bad = set(config.get("robot", {})) - CONFIG_ROBOT_FIELDS
+    if bad:
+        raise InputError(f"{path}: field robot.{sorted(bad)[0]} cannot be overridden "
+                         f"(allowed: {', '.join(sorted(CONFIG_ROBOT_FIELDS))})")
+    return config, raw, path
+
+
+def _finish(meta: dict, source: Path, model: pin.Model, frame: str | None, raw: bytes,
+            overrides: tuple | None, locked: list) -> RobotModel:
+    """Apply --config overrides, then assemble the RobotModel."""
+    robot = dict(meta.get("robot", {}))
+    tasks, posture = meta.get("tasks", []), meta.get("posture", {})
+    if overrides is not None:
+        config, config_raw, config_path = overrides
+        robot.update(config.get("robot", {}), _toml=config_path)
+        tasks = config.get("tasks", tasks)
+        posture = {**posture, **config.get("posture", {})}
+        raw = raw + b"\0config\0" + config_raw
+    return _assemble(robot, source, model, tasks, frame, _sha256(raw), posture=posture, locked=locked)
+
+
+def _load_folder(folder: Path, frame: str | None, overrides: tuple | None = None) -> RobotModel:
+    toml_path = folder / "robot.toml"
+    meta, raw = _read_toml(toml_path)
     robot = meta.get("robot")
     if not isinstance(robot, dict) or "source" not in robot:
         raise InputError(f"{toml_path}: missing [robot] table with field 'source'")
@@ -182,10 +222,8 @@ def _load_folder(folder: Path, frame: str | None) -> RobotModel:
     model = _parse_description(description, bool(robot.get("floating_base", False)))
     locked = list(robot.get("locked_joints", []))
     model = _lock_joints(model, locked, robot.get("locked_values", {}), toml_path)
-    robot = dict(robot, name=robot.get("name", folder.name), _toml=toml_path)
-    digest = _sha256(description.read_bytes() + raw)
-    return _assemble(robot, description, model, meta.get("tasks", []), frame, digest,
-                     posture=meta.get("posture", {}), locked=locked)
+    meta = dict(meta, robot=dict(robot, name=robot.get("name", folder.name), _toml=toml_path))
+    return _finish(meta, description, model, frame, description.read_bytes() + raw, overrides, locked)
 
 
 def _parse_description(path: Path, floating_base: bool = False) -> pin.Model:

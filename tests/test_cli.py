@@ -94,3 +94,27 @@ def test_generate_urdf_by_path_and_mjcf(tmp_path):
         result = run("generate", str(path), "--frame", frame, "--out", str(tmp_path))
         assert result.returncode == 0, result.stderr
         assert (Path(result.stdout.strip()) / "meta.json").is_file()
+
+
+def test_generate_with_config_overrides_tasks(tmp_path):
+    result = run("generate", "panda", "--config", str(DATA / "panda_split_tasks.toml"), "--out", str(tmp_path), "--no-build")
+    assert result.returncode == 0, result.stderr
+    import json
+
+    meta = json.loads((Path(result.stdout.strip()) / "meta.json").read_text())
+    assert [t["name"] for t in meta["config"]["tasks"]] == ["position", "orientation"]
+    opspace = next(f for f in meta["functions"] if f["role"] == "opspace")
+    assert {"Lambda1", "Lambda2", "N3", "Jstack", "Jstack_inv"} <= {p["name"] for p in opspace["outputs"]}
+
+
+@pytest.mark.parametrize("text,message", [
+    ("[gains]\nkp = 1\n", "unknown table(s) ['gains']"),
+    ("[robot]\nsource = 'x.urdf'\n", "field robot.source cannot be overridden"),
+    ("[posture]\nkp = [1, 2]\n", "field posture.kp"),
+])
+def test_bad_config_exits_2(tmp_path, text, message):
+    config = tmp_path / "bad.toml"
+    config.write_text(text)
+    result = run("generate", "panda", "--config", str(config), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2 and message in result.stderr and str(config) in result.stderr, result.stderr
+    assert not (tmp_path / "out").exists()

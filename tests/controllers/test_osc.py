@@ -7,7 +7,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import BUILTIN, frame_tasks, pinocchio_quantities, random_state, task_matrices, textbook_opspace
+import symosc
+from conftest import BUILTIN, DATA, frame_tasks, pinocchio_quantities, random_state, task_matrices, textbook_opspace
 from symosc.robot import load_robot
 
 
@@ -64,10 +65,15 @@ def random_inputs(robot, q, rng):
     return inputs
 
 
-@pytest.mark.parametrize("name", BUILTIN)
-def test_compiled_osc_torque_matches_numpy_law(name, generated):
-    controller = generated(name)
-    robot = load_robot(name)
+CONFIGS = [(name, None) for name in BUILTIN] + [
+    ("panda", DATA / "panda_split_tasks.toml"), ("g1_upper", DATA / "g1_three_tasks.toml")]
+
+
+@pytest.mark.parametrize("name,config", CONFIGS, ids=[f"{n}-{c.stem}" if c else n for n, c in CONFIGS])
+def test_compiled_osc_torque_matches_numpy_law(name, config, tmp_path):
+    """Single task (fused form) and task-priority laws (Basso eqs. 20-22) alike."""
+    robot = load_robot(name, config=config)
+    controller = symosc.load(symosc.generate(robot, out=tmp_path))
     rng = np.random.default_rng(17)
     checked, worst = 0, 0.0
     for _ in range(200):
