@@ -70,9 +70,15 @@ def task_metrics(robot: RobotModel, record: SimRecord) -> list[TaskMetrics]:
     return out
 
 
-def relative_difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per step ‖a − b‖ / ‖b‖ (rows are steps)."""
-    scale = np.maximum(np.linalg.norm(b, axis=1), np.finfo(float).tiny)
+#: Per-step relative torque differences are floored at this fraction of the run's largest
+#: ‖τ‖, so steps where τ ≈ 0 (e.g. a gravity-free arm at rest) do not divide by ~0.
+TORQUE_FLOOR = 1e-3
+
+
+def relative_difference(a: np.ndarray, b: np.ndarray, floor: float = 0.0) -> np.ndarray:
+    """Per step ‖a − b‖ / max(‖b‖, floor · max_k ‖b_k‖) (rows are steps)."""
+    norms = np.linalg.norm(b, axis=1)
+    scale = np.maximum(norms, max(floor * float(np.max(norms, initial=0.0)), np.finfo(float).tiny))
     return np.linalg.norm(a - b, axis=1) / scale
 
 
@@ -111,12 +117,19 @@ def summarize(robot: RobotModel, record: SimRecord, *, controller: str, scenario
         "wall_time_s": record.wall_time,
     }
     if record.shadow_tau is not None and tau.size:
-        rel = relative_difference(record.tau_cmd, record.shadow_tau)
+        rel = relative_difference(record.tau_cmd, record.shadow_tau, TORQUE_FLOOR)
+        raw = relative_difference(record.tau_cmd, record.shadow_tau)
+        diff = np.linalg.norm(record.tau_cmd - record.shadow_tau, axis=1)
         doc["reference_agreement"] = {
             "max_rel_tau_diff": float(np.max(rel)),
             "median_rel_tau_diff": float(np.median(rel)),
+            "max_rel_tau_diff_unfloored": float(np.max(raw)),
+            "max_rel_tau_diff_run": float(np.max(diff) / max(np.max(np.linalg.norm(record.shadow_tau, axis=1)),
+                                                           np.finfo(float).tiny)),
             "max_abs_tau_diff": float(np.max(np.abs(record.tau_cmd - record.shadow_tau))),
-            "definition": "per control step ||tau_generated - tau_numpy|| / ||tau_numpy||",
+            "definition": "per control step ||tau_generated - tau_numpy|| / max(||tau_numpy||, "
+                          f"{TORQUE_FLOOR:g} max_k ||tau_numpy_k||); _unfloored: without the floor; "
+                          "_run: max_k ||diff_k|| / max_k ||tau_numpy_k||",
         }
     if record.null_ratio is not None and record.null_ratio.size:
         resolved = ((record.null_acc >= PROBE_RESOLUTION * record.null_total_acc)
