@@ -46,6 +46,19 @@ def _generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _simulate(args: argparse.Namespace) -> int:
+    from symosc.robot import load_robot
+    from symosc.sim.run import simulate
+
+    progress(f"loading {args.robot}")
+    robot = load_robot(args.robot, frame=args.frame, config=args.config)
+    progress(f"simulating {args.controller} on {robot.name}, scenario {args.scenario}")
+    result = simulate(robot, args.controller, args.scenario, model_error=args.mass_error, seed=args.seed,
+                      json_path=args.json, plot_path=args.plot)
+    print(result.summary())
+    return 1 if result.diverged else 0
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="symosc",
@@ -69,6 +82,24 @@ def _parser() -> argparse.ArgumentParser:
     generate.add_argument("--out", type=Path, default=Path("generated"), help="output directory (default: generated/)")
     generate.add_argument("--no-build", action="store_true", help="write the C files only, do not compile")
     generate.set_defaults(run=_generate)
+
+    simulate = commands.add_parser("simulate", help="run a controller on the MuJoCo plant (closed loop)",
+                                   description="Closed-loop MuJoCo run of a generated controller; prints a "
+                                               "summary; exit 1 if the run diverged.")
+    simulate.add_argument("robot", help="built-in robot name, robot folder, URDF or MJCF file")
+    simulate.add_argument("--controller", default="osc", help="controller name (default: osc)")
+    simulate.add_argument("--frame", help="task frame, for a URDF/MJCF given by path")
+    simulate.add_argument("--config", type=Path,
+                          help="TOML overriding tasks, gains, posture, q_rest (schema: robots/README.md)")
+    simulate.add_argument("--scenario", default="line",
+                          help="line (default), hold, sine, push, nullspace, or a scenario TOML file")
+    simulate.add_argument("--json", type=Path, help="write the metrics as JSON to FILE")
+    simulate.add_argument("--plot", type=Path, help="write a PNG of errors and torques to FILE.png")
+    simulate.add_argument("--mass-error", type=float, metavar="FRACTION",
+                          help="generate the controller with link masses/inertias scaled by random "
+                               "factors in [1-FRACTION, 1+FRACTION]; the plant stays nominal")
+    simulate.add_argument("--seed", type=int, default=0, help="seed of the mass-error factors (default: 0)")
+    simulate.set_defaults(run=_simulate)
     return parser
 
 
