@@ -114,31 +114,66 @@ def osc_torque(sym: SymbolicModel, ops: OpspaceModel, commands: list, tau_null: 
     return tau + ops.apply_N(len(commands) + 1, sym.g + tau_null)
 
 
-def build_osc(robot: RobotModel) -> ControllerSpec:
-    """Generate-ready ``osc`` controller of ``robot`` (roles ``tau`` and ``opspace``)."""
-    sym = symbolic_model(robot)
-    ops = opspace(sym)
-    prefix = identifier(f"{robot.name}_osc")
-    q_rest = ca.SX.sym("q_rest", robot.nq)
-    kp_null = ca.SX.sym("kp_null", robot.nv)
+STATE_DOCS = {"q": "joint configuration (rad or m), Pinocchio joint order",
+              "dq": "joint velocity (rad/s or m/s)"}
+
+
+def state_inputs(sym: SymbolicModel) -> list:
+    """The ``q`` and ``dq`` inputs every generated function starts with."""
+    return [("q", sym.q, STATE_DOCS["q"]), ("dq", sym.dq, STATE_DOCS["dq"])]
+
+
+def posture_torque(robot: RobotModel, sym: SymbolicModel, stiffness: bool = True):
+    """τ_null = −K_nd q̇ − K_np (q ⊖ q_rest) (Vuong eqs. 31-32), its inputs and defaults.
+
+    With ``stiffness=False`` only the damping term (and input ``kd_null``) is kept.
+    """
     kd_null = ca.SX.sym("kd_null", robot.nv)
-    tau_null = -kd_null * sym.dq - kp_null * configuration_error(robot, sym.q, q_rest)
-    inputs, commands = task_inputs(sym, ops)
-    tau = osc_torque(sym, ops, commands, tau_null)
-    state = [("q", sym.q, "joint configuration (rad or m), Pinocchio joint order"),
-             ("dq", sym.dq, "joint velocity (rad/s or m/s)")]
-    posture = [("q_rest", q_rest, "posture reference q_rest (rad), Vuong eq. 32"),
-               ("kp_null", kp_null, "posture stiffness K_np (N·m/rad), Vuong eq. 32"),
-               ("kd_null", kd_null, "posture damping K_nd (N·m·s/rad), Vuong eq. 31")]
-    outputs = [("tau", tau, "joint torque command (N·m or N)"),
-               ("status", ops.status, "1 if a task inertia was clamped near a singularity, else 0")]
-    defaults = {"q_rest": robot.q_rest, "kp_null": robot.posture_kp, "kd_null": robot.posture_kd}
+    inputs = [("kd_null", kd_null, "posture damping K_nd (N·m·s/rad), Vuong eq. 31")]
+    defaults = {"kd_null": robot.posture_kd}
+    tau_null = -kd_null * sym.dq
+    if stiffness:
+        q_rest = ca.SX.sym("q_rest", robot.nq)
+        kp_null = ca.SX.sym("kp_null", robot.nv)
+        tau_null = tau_null - kp_null * configuration_error(robot, sym.q, q_rest)
+        inputs = [("q_rest", q_rest, "posture reference q_rest (rad), Vuong eq. 32"),
+                  ("kp_null", kp_null, "posture stiffness K_np (N·m/rad), Vuong eq. 32")] + inputs
+        defaults.update({"q_rest": robot.q_rest, "kp_null": robot.posture_kp})
+    return tau_null, inputs, defaults
+
+
+def task_defaults(robot: RobotModel) -> dict:
+    """Default gains (robot.toml) and zero feed-forward of every task's inputs."""
+    defaults = {}
     for i, task in enumerate(robot.tasks, start=1):
         defaults.update({f"kp{i}": task.kp, f"kd{i}": task.kd,
                          f"v{i}_d": np.zeros(task.dim), f"a{i}_d": np.zeros(task.dim)})
+    return defaults
+
+
+STATUS_DOC = "1 if a task inertia was clamped near a singularity, else 0"
+
+
+def build_osc(robot: RobotModel, controller: str = "osc") -> ControllerSpec:
+    """Generate-ready task-space controller of ``robot`` (roles ``tau`` and ``opspace``).
+
+    Args:
+        robot: the robot (its model is the controller's Â, Ĉ, ĝ).
+        controller: ``osc`` (posture null space, Vuong eqs. 31-32) or ``ct_task``, the
+            task-space PD computed torque of Vuong eq. (7) with gravity, whose null
+            space is only damped (−K_nd q̇), so redundant robots do not drift.
+    """
+    sym = symbolic_model(robot)
+    ops = opspace(sym)
+    prefix = identifier(f"{robot.name}_{controller}")
+    tau_null, posture, defaults = posture_torque(robot, sym, stiffness=controller == "osc")
+    inputs, commands = task_inputs(sym, ops)
+    tau = osc_torque(sym, ops, commands, tau_null)
+    outputs = [("tau", tau, "joint torque command (N·m or N)"), ("status", ops.status, STATUS_DOC)]
     functions = (
-        make_function(f"{prefix}_tau", "tau", state + inputs + posture, outputs, defaults),
+        make_function(f"{prefix}_tau", "tau", state_inputs(sym) + inputs + posture, outputs,
+                      {**defaults, **task_defaults(robot)}),
         opspace_function(prefix, ops),
     )
-    return ControllerSpec(robot=robot, controller="osc", prefix=prefix, functions=functions,
-                          config={"law": "osc", "tasks": [task.__dict__ for task in robot.tasks]})
+    return ControllerSpec(robot=robot, controller=controller, prefix=prefix, functions=functions,
+                          config={"law": controller, "tasks": [task.__dict__ for task in robot.tasks]})
