@@ -7,7 +7,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from conftest import BUILTIN, frame_tasks, pinocchio_quantities, random_state, task_matrices, textbook_opspace
+import symosc
+from conftest import BUILTIN, DATA, frame_tasks, pinocchio_quantities, random_state, task_matrices, textbook_opspace
 from symosc.opspace import opspace
 from symosc.robot import Task, load_robot
 from symosc.symbolic import symbolic_model
@@ -22,10 +23,19 @@ def relative(a, b) -> float:
     return float(np.max(np.abs(a - b)) / max(1.0, np.max(np.abs(b))))
 
 
-@pytest.mark.parametrize("name", BUILTIN)
-def test_compiled_opspace_matches_textbook(name, generated):
-    controller = generated(name)
-    robot = load_robot(name)
+PATHS = {"branchy.urdf": "left_tool", "arm.xml": "tip"}
+
+
+@pytest.mark.parametrize("name", BUILTIN + sorted(PATHS))
+def test_compiled_opspace_matches_textbook(name, generated, tmp_path):
+    """Built-in robots and robots given by path (URDF with continuous/prismatic/fixed
+    joints, MJCF): compiled M, h, g, J, J̇q̇ vs Pinocchio, Λ, J̄, N, μ, p vs textbook."""
+    if name in PATHS:
+        robot = load_robot(DATA / name, frame=PATHS[name])
+        controller = symosc.load(symosc.generate(robot, out=tmp_path))
+    else:
+        controller = generated(name)
+        robot = load_robot(name)
     rng = np.random.default_rng(11)
     checked, worst = 0, {}
     for _ in range(200):
@@ -44,6 +54,8 @@ def test_compiled_opspace_matches_textbook(name, generated):
             worst[key] = max(worst.get(key, 0), relative(out[key].reshape(value.shape), value))
         assert out["status"] == 0
     assert checked >= 100, f"only {checked} well-conditioned states"
+    model_keys = ("M", "h", "g", "J1", "dJdq1")
+    assert max(worst[k] for k in model_keys) < 1e-10, worst
     assert max(worst.values()) < 1e-9, worst
 
 
