@@ -100,6 +100,18 @@ def _model_error(robot: RobotModel, model_error, seed: int) -> MassPerturbation 
     return link_factors(robot, scale=float(model_error), seed=seed)
 
 
+def _accepted_inputs(function):
+    """Wrap a generated function so inputs it does not have (e.g. ``q_rest`` for a
+    controller without a posture term) are dropped instead of refused."""
+    names = {port["name"] for port in function.inputs}
+
+    def call(**values):
+        return function(**{name: value for name, value in values.items() if name in names})
+
+    call.inputs = function.inputs
+    return call
+
+
 def _gains(robot: RobotModel, gains: dict | None) -> dict:
     """Validate gain overrides: names of the tau function's gain inputs, broadcast sizes."""
     sizes = {"kp_null": robot.nv, "kd_null": robot.nv}
@@ -176,10 +188,12 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
 
     generated = None
     if implementation == "generated":
-        from symosc.controllers import build_controller  # noqa: F401  (validates the name early)
-
         generated = controller_folder(ctrl_robot, controller, folder)
-        policy = load(generated).tau
+        loaded = load(generated)
+        if "tau" not in loaded.roles:
+            raise InputError(f"controller '{controller}' has no function of role 'tau' (roles: "
+                             f"{', '.join(loaded.roles)}); simulate runs single-rate 'tau' laws only")
+        policy = _accepted_inputs(loaded.tau)
     else:
         if controller != "osc" or perturbation is not None:
             raise InputError("implementation 'numpy' exists for controller 'osc' with the exact model only")
@@ -198,6 +212,12 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
              for s in task_sites(nominal, mj_model)]
     q0 = configuration_error(nominal.model, np.asarray(nominal.q_start, float), np.zeros(nominal.nq))
     references = build_references(nominal, spec, poses, q0)
+    if implementation == "generated":
+        provided = {"q", "dq", *references.at(0.0)[0], *(gains or {})}
+        missing = [p["name"] for p in policy.inputs if "default" not in p and p["name"] not in provided]
+        if missing:
+            raise InputError(f"controller '{controller}' needs input(s) {', '.join(missing)} that the "
+                             f"scenarios do not provide (they give task references x/R/v/a_d and q_rest)")
     options = LoopOptions(
         duration=spec.duration, control_dt=control_dt, delay_steps=spec.delay_steps,
         q_std=spec.noise.q_std, dq_std=spec.noise.dq_std, noise_seed=spec.noise.seed,
