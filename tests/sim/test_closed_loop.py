@@ -42,13 +42,6 @@ def folder(tmp_path_factory):
     return get
 
 
-def inertia_scaled_posture(robot, w: float = 5.0) -> dict:
-    """Posture gains diag(M(q_rest))·(w², 2w), as pa10/exo4 use (see g1_upper note below)."""
-    M = pin.crba(robot.model, robot.model.createData(), np.asarray(robot.q_rest, float))
-    diag = np.diag(M).copy()
-    return {"kp_null": w * w * diag, "kd_null": 2.0 * w * diag}
-
-
 def task(result, index=0):
     return result.metrics["tasks"][index]
 
@@ -134,8 +127,7 @@ def test_generated_torque_equals_numpy_reference_three_priorities(folder):
     tasks = (g1.tasks[0], Task("right_hand", "position", "right_rubber_hand", (0, 1, 2), (100.0,) * 3, (20.0,) * 3),
              Task("waist", "joints", "", waist, (50.0, 50.0), (14.0, 14.0)))
     robot = dataclasses.replace(g1, name="g1_three", tasks=tasks)
-    result = simulate(robot, "osc", "sine", folder=folder(robot), compare_reference=True,
-                      gains=inertia_scaled_posture(g1))
+    result = simulate(robot, "osc", "sine", folder=folder(robot), compare_reference=True)
     agreement = result.metrics["reference_agreement"]
     print(f"\ng1 three tasks: max relative torque difference {agreement['max_rel_tau_diff']:.3g}")
     assert agreement["max_rel_tau_diff"] < 1e-8
@@ -143,25 +135,16 @@ def test_generated_torque_equals_numpy_reference_three_priorities(folder):
 
 @pytest.mark.parametrize("robot", ["ur5", "pa10", "g1_upper"])
 def test_other_robots_converge(folder, robot):
-    # g1_upper: its robot.toml posture gains (kp 10, kd 2 on every joint) make the null-space
-    # loop unstable at 1 kHz on the wrists (kd·dt/M_ii = 5.5 > 2, wrist roll M_ii = 3.7e-4
-    # kg·m²), see the xfail below; gains are run-time inputs, so they are scaled here.
+    """With their robot.toml gains (g1_upper: posture gains scaled by each joint's inertia,
+    since uniform kd = 2 N·m·s/rad is unstable at 1 kHz on its 4e-4 kg·m² wrists)."""
     model = symosc.load_robot(robot)
-    gains = inertia_scaled_posture(model) if robot == "g1_upper" else None
     for scenario in ("line", "hold"):
-        result = simulate(model, "osc", scenario, folder=folder(robot), gains=gains)
+        result = simulate(model, "osc", scenario, folder=folder(robot))
         print("\n" + result.summary())
         ee = task(result)
         assert not result.diverged
         assert ee["final_pos_m"] < 1e-4 and ee["final_ang_rad"] < 1e-3
         assert result.metrics["saturation_count"] == 0
-
-
-@pytest.mark.xfail(reason="robots/g1_upper/robot.toml posture gains kd = 2 N·m·s/rad are unstable at "
-                          "control_dt = 1 ms on the wrist joints (M_ii ~ 4e-4 kg·m²)", strict=False)
-def test_g1_upper_converges_with_its_default_posture_gains(folder):
-    result = simulate("g1_upper", "osc", "line", folder=folder("g1_upper"))
-    assert result.metrics["saturation_count"] == 0 and task(result)["final_pos_m"] < 1e-4
 
 
 def test_panda_with_30_percent_mass_error_converges_degraded_but_bounded(folder, tmp_path):
