@@ -21,6 +21,7 @@ from symosc.sim.loop import LoopOptions, SimRecord, run_loop, task_sites
 from symosc.sim.metrics import summarize, summary_text
 from symosc.sim.perturb import MassPerturbation, apply_perturbation, link_factors
 from symosc.sim.plant import PlantOptions, build_plant
+from symosc.sim.policies import make_policy
 from symosc.sim.scenario import Scenario, load_scenario
 from symosc.sim.trajectory import build_references
 
@@ -100,23 +101,23 @@ def _model_error(robot: RobotModel, model_error, seed: int) -> MassPerturbation 
     return link_factors(robot, scale=float(model_error), seed=seed)
 
 
-def _accepted_inputs(function):
-    """Wrap a generated function so inputs it does not have (e.g. ``q_rest`` for a
-    controller without a posture term) are dropped instead of refused."""
-    names = {port["name"] for port in function.inputs}
-
-    def call(**values):
-        return function(**{name: value for name, value in values.items() if name in names})
-
-    call.inputs = function.inputs
-    return call
+#: Inputs that are references or state, never gain overrides.
+_NOT_GAINS = {"q", "dq", "q_rest"}
 
 
-def _gains(robot: RobotModel, gains: dict | None) -> dict:
-    """Validate gain overrides: names of the tau function's gain inputs, broadcast sizes."""
-    sizes = {"kp_null": robot.nv, "kd_null": robot.nv}
-    for i, task in enumerate(robot.tasks, start=1):
-        sizes.update({f"kp{i}": task.dim, f"kd{i}": task.dim})
+def _gains(robot: RobotModel, gains: dict | None, inputs: list | None = None) -> dict:
+    """Validate constant input overrides (gains, friction estimates) and broadcast sizes.
+
+    Names are the policy's inputs that have defaults (e.g. ``kp1``, ``kd_null``, mrosc's
+    ``K``, ``K_I``, ``fv_hat``); without ``inputs`` the task and posture gains.
+    """
+    if inputs is None:
+        sizes = {"kp_null": robot.nv, "kd_null": robot.nv}
+        for i, task in enumerate(robot.tasks, start=1):
+            sizes.update({f"kp{i}": task.dim, f"kd{i}": task.dim})
+    else:
+        sizes = {p["name"]: p["shape"][0] * p["shape"][1] for p in inputs
+                 if "default" in p and p["name"] not in _NOT_GAINS and not p["name"].endswith("_d")}
     out = {}
     for name, value in (gains or {}).items():
         if name not in sizes:
@@ -133,12 +134,14 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
              json_path: str | Path | None = None, plot_path: str | Path | None = None,
              implementation: str = "generated", compare_reference: bool = False,
              probe_null_space: bool = False, folder: str | Path | None = None,
-             timestep: float | None = None, gains: dict | None = None) -> SimulationResult:
+             timestep: float | None = None, gains: dict | None = None,
+             control_dt: float | None = None, outer_dt: float | None = None) -> SimulationResult:
     """Run a controller on the MuJoCo plant of ``robot`` through ``scenario``.
 
     Args:
         robot: built-in name, robot folder, URDF/MJCF path or a loaded robot (nominal).
-        controller: controller name (``osc``).
+        controller: controller name (``osc``, ``ct_task``, ``ct_joint``, ``mrosc``; see
+            :func:`symosc.sim.policies.make_policy` for how each is driven).
         scenario: built-in scenario name (``line``, ``hold``, ``sine``, ``push``,
             ``nullspace``), a scenario TOML path, or a :class:`Scenario`.
         model_error: None (exact model); a fraction s: every link's mass and inertia
@@ -158,7 +161,10 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
         timestep: physics step (s); default the scenario's, else :func:`default_timestep`.
         gains: constant controller inputs overriding the robot's defaults, e.g.
             ``{"kp_null": (nv,), "kd_null": (nv,)}`` or ``{"kp1": ..., "kd1": ...}``
-            (gains are run-time inputs of the generated function: no regeneration).
+            (gains are run-time inputs of the generated function: no regeneration);
+            also mrosc's ``K``, ``K_I``, ``fv_hat``, ``fc_hat`` and ct_joint's ``kp``, ``kd``.
+        control_dt: control period (s), default the robot's (the inner period of mrosc).
+        outer_dt: outer-loop period of mrosc (s), default its meta.json ``outer_dt``.
 
     Returns:
         The :class:`SimulationResult`.
@@ -177,7 +183,7 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
         raise InputError(f"robot '{nominal.name}': simulate supports fixed-base robots only")
     perturbation = _model_error(nominal, model_error, seed)
     ctrl_robot = nominal if perturbation is None else apply_perturbation(nominal, perturbation)
-    control_dt = nominal.control_dt
+    control_dt = control_dt or nominal.control_dt
     step = timestep or spec.plant.timestep or default_timestep(control_dt)
     try:
         mj_model = build_plant(nominal.model, PlantOptions(
@@ -189,11 +195,9 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
     generated = None
     if implementation == "generated":
         generated = controller_folder(ctrl_robot, controller, folder)
-        loaded = load(generated)
-        if "tau" not in loaded.roles:
-            raise InputError(f"controller '{controller}' has no function of role 'tau' (roles: "
-                             f"{', '.join(loaded.roles)}); simulate runs single-rate 'tau' laws only")
-        policy = _accepted_inputs(loaded.tau)
+        policy = make_policy(load(generated), ctrl_robot, control_dt, outer_dt)
+        if probe_null_space and policy.stateful:
+            raise InputError(f"controller '{controller}': the null-space probe needs a stateless 'tau' law")
     else:
         if controller != "osc" or perturbation is not None:
             raise InputError("implementation 'numpy' exists for controller 'osc' with the exact model only")
@@ -225,7 +229,7 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
         divergence=spec.divergence, probe_null_space=probe_null_space)
     try:
         record = run_loop(nominal, mj_model, policy, references, options, shadow=shadow,
-                          extra_inputs=_gains(nominal, gains))
+                          extra_inputs=_gains(nominal, gains, getattr(policy, "inputs", None)))
     except ValueError as error:
         raise InputError(f"scenario '{spec.name}' on robot '{nominal.name}': {error}") from None
 
@@ -236,7 +240,7 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
         "kind": "link mass and inertia scale", **perturbation.as_dict(),
         "controller_robot": ctrl_robot.name}
     metrics["scenario_description"] = spec.description
-    metrics["gains"] = {k: v.tolist() for k, v in _gains(nominal, gains).items()}
+    metrics["gains"] = {k: v.tolist() for k, v in _gains(nominal, gains, getattr(policy, "inputs", None)).items()}
     if json_path is not None:
         path = Path(json_path)
         path.parent.mkdir(parents=True, exist_ok=True)

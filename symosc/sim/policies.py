@@ -1,0 +1,155 @@
+"""Generated controllers as closed-loop policies: ``policy(q=, dq=, **inputs) → {tau, status}``.
+
+- single-rate laws (role ``tau`` fed by task references): the function itself;
+- ``ct_joint`` (inputs ``q_d, dq_d, ddq_d``): the scenario's task references mapped to
+  joint references by inverse kinematics on the controller's model (damped Newton steps
+  warm-started at the previous solution; q̇_d = J⁺ẋ_d, q̈_d = J⁺(ẍ_d − J̇q̇_d), with the
+  null space drawn to q_rest for redundant robots);
+- multi-rate laws (roles ``outer_loop``, ``inner_loop``, Vuong eqs. 25-30): the outer loop
+  every ``outer_every`` calls, the inner loop at every call, the integral state z kept
+  here. Such a policy has state: call it once per control step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from symosc.errors import InputError
+from symosc.robot import RobotModel
+
+
+def _filtered(function):
+    """Call ``function`` with only the inputs it has (others, e.g. q_rest, dropped)."""
+    names = {port["name"] for port in function.inputs}
+
+    def call(**values):
+        return function(**{name: value for name, value in values.items() if name in names})
+
+    return call
+
+
+class SingleRatePolicy:
+    """A ``tau`` function fed directly by the scenario's references."""
+
+    stateful = False
+
+    def __init__(self, function):
+        self.inputs = function.inputs
+        self._call = _filtered(function)
+
+    def __call__(self, **values) -> dict:
+        out = self._call(**values)
+        return {"tau": out["tau"], "status": out.get("status", np.zeros(1))}
+
+
+class JointReferencePolicy:
+    """``ct_joint`` (Vuong eq. 6) tracking the task references through inverse kinematics."""
+
+    stateful = True  # warm start of the inverse kinematics
+    ITERATIONS, DAMPING, NULL_GAIN = 20, 1e-10, 0.1
+
+    def __init__(self, function, robot: RobotModel):
+        if len(robot.tasks) != 1 or robot.tasks[0].kind == "joints":
+            raise InputError("ct_joint in simulate needs exactly one frame task to map to joint references")
+        self.inputs = [p for p in function.inputs if p["name"] not in ("q_d", "dq_d", "ddq_d")]
+        self._call = _filtered(function)
+        self.robot, self.model = robot, robot.model
+        self.data = robot.model.createData()
+        self.task = robot.tasks[0]
+        self.frame = robot.model.getFrameId(self.task.frame)
+        self.q_d = None
+
+    def _task_error(self, q, values):
+        pin.framesForwardKinematics(self.model, self.data, q)
+        placement = self.data.oMf[self.frame]
+        full = np.zeros(6)
+        if self.task.has_position:
+            full[:3] = np.asarray(values["x1_d"]) - placement.translation
+        if self.task.has_orientation:
+            full[3:] = pin.log3(np.asarray(values["R1_d"]) @ placement.rotation.T)
+        return full[list(self.task.rows)]
+
+    def _jacobian(self, q):
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame, pin.LOCAL_WORLD_ALIGNED)
+        return J.reshape(6, self.model.nv)[list(self.task.rows)]
+
+    def joint_references(self, values, q_measured) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q_d, q̇_d, q̈_d) realising the task references (x_d, R_d, ẋ_d, ẍ_d)."""
+        q = np.array(q_measured if self.q_d is None else self.q_d, dtype=float)
+        q_rest = np.asarray(values.get("q_rest", self.robot.q_rest), dtype=float)
+        for _ in range(self.ITERATIONS):
+            J = self._jacobian(q)
+            pinv = J.T @ np.linalg.inv(J @ J.T + self.DAMPING * np.eye(len(J)))
+            null = np.eye(self.model.nv) - pinv @ J
+            step = pinv @ self._task_error(q, values) + self.NULL_GAIN * null @ pin.difference(self.model, q, q_rest)
+            q = pin.integrate(self.model, q, step)
+            if np.linalg.norm(step) < 1e-13:
+                break
+        self.q_d = q
+        J = self._jacobian(q)
+        pinv = np.linalg.pinv(J)
+        dq_d = pinv @ np.asarray(values["v1_d"], dtype=float)
+        pin.forwardKinematics(self.model, self.data, q, dq_d, np.zeros(self.model.nv))
+        dJdq = pin.getFrameClassicalAcceleration(self.model, self.data, self.frame, pin.LOCAL_WORLD_ALIGNED).vector
+        ddq_d = pinv @ (np.asarray(values["a1_d"], dtype=float) - dJdq[list(self.task.rows)])
+        return q, dq_d, ddq_d
+
+    def __call__(self, q, dq, **values) -> dict:
+        q_d, dq_d, ddq_d = self.joint_references(values, q)
+        out = self._call(q=q, dq=dq, q_d=q_d, dq_d=dq_d, ddq_d=ddq_d, **values)
+        return {"tau": out["tau"], "status": np.zeros(1)}
+
+
+class MultiRatePolicy:
+    """``mrosc``: outer loop (Vuong eqs. 25-27, 31-32) every ``outer_every`` control steps,
+    inner PI computed-torque loop (eqs. 28-30) at every step of period ``dt``."""
+
+    stateful = True
+
+    def __init__(self, outer, inner, dt: float, outer_every: int):
+        if outer_every < 1:
+            raise InputError(f"mrosc: the outer period must be a multiple >= 1 of the inner period {dt} s")
+        self.inputs = outer.inputs + [p for p in inner.inputs if p["name"] not in
+                                      ("q", "dq", "ddq_d", "dq_d0", "elapsed", "z", "dt")]
+        self._outer, self._inner = _filtered(outer), _filtered(inner)
+        self.dt, self.outer_every = dt, outer_every
+        self.step = 0
+        self.z = None
+        self.last = None
+
+    def __call__(self, q, dq, **values) -> dict:
+        if self.step % self.outer_every == 0:
+            self.last = self._outer(q=q, dq=dq, **values)
+        if self.z is None:
+            self.z = np.zeros_like(np.asarray(dq, dtype=float))
+        elapsed = (self.step % self.outer_every) * self.dt
+        out = self._inner(q=q, dq=dq, ddq_d=self.last["ddq_d"], dq_d0=self.last["dq_d0"],
+                          elapsed=[elapsed], z=self.z, dt=[self.dt], **values)
+        self.z = out["z_next"]
+        self.step += 1
+        return {"tau": out["tau"], "status": self.last["status"]}
+
+
+def make_policy(controller, robot: RobotModel, control_dt: float, outer_dt: float | None = None):
+    """The closed-loop policy of a loaded generated controller.
+
+    Args:
+        controller: a :class:`symosc.codegen.load.Controller`.
+        robot: the controller's robot (for the inverse kinematics of ``ct_joint``).
+        control_dt: the loop's control period (s) — the inner period of multi-rate laws.
+        outer_dt: outer period of multi-rate laws (s); default from meta.json.
+    """
+    roles = controller.roles
+    if "outer_loop" in roles and "inner_loop" in roles:
+        outer_dt = outer_dt or controller.meta["config"]["outer_dt"]
+        every = int(round(outer_dt / control_dt))
+        if every < 1 or abs(every * control_dt - outer_dt) > 1e-9 * outer_dt:
+            raise InputError(f"mrosc: outer period {outer_dt} s is not a multiple of the control period {control_dt} s")
+        return MultiRatePolicy(controller.outer_loop, controller.inner_loop, control_dt, every)
+    if "tau" not in roles:
+        raise InputError(f"controller has no 'tau' or outer/inner loop functions (roles: {', '.join(roles)})")
+    names = {p["name"] for p in controller.tau.inputs}
+    if {"q_d", "dq_d", "ddq_d"} <= names:
+        return JointReferencePolicy(controller.tau, robot)
+    return SingleRatePolicy(controller.tau)
