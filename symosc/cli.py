@@ -54,7 +54,8 @@ def _simulate(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot, frame=args.frame, config=args.config)
     progress(f"simulating {args.controller} on {robot.name}, scenario {args.scenario}")
     result = simulate(robot, args.controller, args.scenario, model_error=args.mass_error, seed=args.seed,
-                      json_path=args.json, plot_path=args.plot)
+                      json_path=args.json, plot_path=args.plot, control_dt=args.control_dt,
+                      outer_dt=args.outer_dt)
     print(result.summary())
     return 1 if result.diverged else 0
 
@@ -99,6 +100,9 @@ def _parser() -> argparse.ArgumentParser:
                           help="generate the controller with link masses/inertias scaled by random "
                                "factors in [1-FRACTION, 1+FRACTION]; the plant stays nominal")
     simulate.add_argument("--seed", type=int, default=0, help="seed of the mass-error factors (default: 0)")
+    simulate.add_argument("--control-dt", type=float, metavar="T",
+                          help="control period in s (default: the robot's; mrosc: the inner-loop period)")
+    simulate.add_argument("--outer-dt", type=float, metavar="T", help="mrosc outer-loop period in s (default: 4 × control)")
     simulate.set_defaults(run=_simulate)
     return parser
 
