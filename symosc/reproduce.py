@@ -1,0 +1,322 @@
+"""Reproductions of Vuong et al.'s experiments in MuJoCo, each with a Markdown report.
+
+- :func:`fig2`: the 1-DOF arm (Fig. 1) under joint-space (eq. 6) and task-space (eq. 7)
+  PD computed torque at the discrete gain limit (Lemma 1, eq. 24): the sampling period
+  that gives the paper's limit w < 200, MuJoCo stable at 0.98 × and diverging at 1.02 ×
+  the predicted limit (exact model, Â = 1.2 A, one-step delay), and y_q − y_x (Fig. 2b).
+- :func:`fig4`: the PA10 moves 0.2 m along y in 2 s (Fig. 4) under conventional OSC and
+  the multi-rate OSC (eqs. 25-32), with link-mass errors in the controller and joint
+  friction in the plant, each tuned to its largest stable task gain.
+
+Run: ``python -m symosc.reproduce fig2|fig4 [--out DIR]`` (writes ``DIR/vuong_figN.md``
+and ``.png``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from symosc.gains.discrete import period_for_limit, pi_k_max, w_max_closed_form
+from symosc.robot import RobotModel, load_robot
+from symosc.sim.run import simulate
+from symosc.sim.scenario import load_scenario
+
+#: Fig. 2: the paper's limit w < 200 rad/s (Vuong eq. 24).
+PAPER_LIMIT = 200.0
+#: Brackets around a predicted limit: stable below, diverging above (issue acceptance).
+BRACKET = (0.98, 1.02)
+#: A torque whose second difference exceeds this fraction of its RMS "chatters".
+CHATTER = 0.5
+
+
+def _unlimited(robot: RobotModel) -> RobotModel:
+    """The robot without effort limits: the paper's simulation model had none."""
+    return dataclasses.replace(robot, effort_limits=np.full(robot.nv, np.inf))
+
+
+def _pd_gains(controller: str, robot: RobotModel, w: float) -> dict:
+    """k_p = w², k_v = 2w (Vuong eq. 24) on the joints (ct_joint) or the task rows."""
+    if controller == "ct_joint":
+        return {"kp": [w * w] * robot.nv, "kd": [2 * w] * robot.nv}
+    m = robot.tasks[0].dim
+    return {"kp1": [w * w] * m, "kd1": [2 * w] * m}
+
+
+@dataclass(frozen=True)
+class StabilityCheck:
+    """Predicted limit and the MuJoCo verdicts just below and above it."""
+
+    robot: str
+    case: str
+    controller: str
+    w_predicted: float
+    stable_below: bool
+    diverged_above: bool
+
+    @property
+    def agrees(self) -> bool:
+        return self.stable_below and self.diverged_above
+
+
+def _late_error(result) -> tuple[float, float]:
+    """(initial error, largest error over the last quarter of the run) of task 1's first row."""
+    error = np.abs(np.asarray(result.record.task_errors[0])[:, 0])
+    return float(error[0]), float(error[3 * len(error) // 4:].max())
+
+
+def _stable(result) -> bool:
+    """Converging: the error in the last quarter is below 1 % of the initial step."""
+    initial, late = _late_error(result)
+    return not result.diverged and late < 0.01 * initial
+
+
+def _diverging(result) -> bool:
+    """Diverging: stopped at the error threshold, or oscillating beyond the initial step
+    (growth that the arm's nonlinearity turns into a limit cycle still counts)."""
+    initial, late = _late_error(result)
+    return result.diverged or late > initial
+
+
+def fig2(out: Path | None = None, robots: tuple[str, ...] = ("arm1", "pa10")) -> tuple[list[StabilityCheck], Path | None]:
+    """Vuong Fig. 2 and Lemma 1: predicted discrete gain limits against MuJoCo.
+
+    Args:
+        out: report folder (None: no report).
+        robots: robots to check (the 1-DOF arm of Fig. 1 first: the plots use it).
+    """
+    T = period_for_limit(PAPER_LIMIT)  # s: w_max T = 1 for Ω = I (ZOH, eq. 24)
+    step = dataclasses.replace(load_scenario("step"), duration=4.0)  # s: slow modes near the limit
+    checks = []
+    for name in robots:
+        nominal = _unlimited(load_robot(name))
+        heavier = {joint: 1.2 for joint in nominal.joint_names}  # Â = 1.2 A: Ω = 1.2 I
+        cases = [("exact model", None, step, w_max_closed_form(1.0, T)),
+                 ("Â = 1.2 A", heavier, step, w_max_closed_form(1.2, T)),
+                 ("one-step delay", None, dataclasses.replace(step, delay_steps=1),
+                  w_max_closed_form(1.0, T, delay=True))]
+        for case, error, scenario, w_max in cases:
+            for controller in ("ct_joint", "ct_task"):
+                runs = [simulate(nominal, controller, scenario, control_dt=T, model_error=error,
+                                 gains=_pd_gains(controller, nominal, f * w_max)) for f in BRACKET]
+                checks.append(StabilityCheck(name, case, controller, w_max, _stable(runs[0]), _diverging(runs[1])))
+    path = None
+    if out is not None:
+        path = _fig2_report(Path(out), _unlimited(load_robot(robots[0])), T, checks)
+    return checks, path
+
+
+def _fig2_report(out: Path, robot: RobotModel, T: float, checks: list[StabilityCheck]) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    figure, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for w in (50.0, 100.0, 150.0, 0.98 * PAPER_LIMIT):
+        runs = {c: simulate(robot, c, "step", control_dt=T, gains=_pd_gains(c, robot, w))
+                for c in ("ct_joint", "ct_task")}
+        t = runs["ct_joint"].record.t
+        y = {c: -r.record.task_errors[0][:, 0] for c, r in runs.items()}  # y − y_d (m)
+        axes[0].plot(t, 1e3 * (y["ct_joint"] + 0.05), label=f"w = {w:.0f}")
+        axes[1].plot(t, 1e6 * (y["ct_joint"] - y["ct_task"]), label=f"w = {w:.0f}")
+    axes[0].set(xlabel="t (s)", ylabel="y_q − y_0 (mm)", title="joint-space CT, 5 cm step", xlim=(0, 0.3))
+    axes[1].set(xlabel="t (s)", ylabel="y_q − y_x (µm)", title="joint- minus task-space CT (Fig. 2b)", xlim=(0, 0.3))
+    for axis in axes:
+        axis.legend()
+        axis.grid(True)
+    figure.tight_layout()
+    figure.savefig(out / "vuong_fig2.png", dpi=110)
+    plt.close(figure)
+    rows = "\n".join(
+        f"| {c.robot} | {c.case} | {c.controller} | {c.w_predicted:.2f} | {'stable' if c.stable_below else 'NOT stable'} | "
+        f"{'diverged' if c.diverged_above else 'did NOT diverge'} | {'yes' if c.agrees else 'no'} |" for c in checks)
+    text = f"""# Vuong et al., Fig. 2: discrete gain limit of PD computed torque
+
+Controllers `ct_joint` (Vuong eq. 6) and `ct_task` (eq. 7), gains k_v = 2w, k_p = w²
+(eq. 24), zero-order hold with sampling period **T = {1e3 * T:.3f} ms**: the period at
+which the predicted limit is the paper's w < {PAPER_LIMIT:.0f} (w_max T = 1/λ_max(Ω) for
+the exact ZOH discretisation, Jury's test; `symosc.gains.discrete`). Plant: MuJoCo, RK4
+with a 0.5 ms step (exact for a torque held over T on the constant-inertia arm1), no effort
+limits (the paper's model had none); scenario `step` (5 cm step of the task's first row:
+arm1's tip y, the PA10 tool's x). On the PA10, `ct_task` is the full pose OSC of eq. (7)
+with a damped null space; the limits use λ of Ω = A⁻¹Â (Ω = I, 1.2 I).
+
+Verdicts (4 s runs): *stable* = the error over the last second is below 1 % of the initial
+step; *diverged* = the error reached the 0.45 m threshold, or oscillates beyond the initial
+step over the last second.
+
+| robot | case | controller | predicted w_max (rad/s) | MuJoCo at 0.98 w_max | at 1.02 w_max | agrees |
+|---|---|---|---:|---|---|---|
+{rows}
+
+Joint- and task-space limits coincide (Lemma 1) in every case. Model error Ω = A⁻¹Â
+lowers the limit to 1/(λ T); a one-step computation delay lowers it further.
+
+![responses](vuong_fig2.png)
+
+Plots: {robot.name}. The right panel is Fig. 2(b): the difference of the tip responses of
+the joint- and task-space controllers, which grows as w approaches the limit.
+
+Reproduce: `python -m symosc.reproduce fig2 --out DIR`.
+"""
+    path = out / "vuong_fig2.md"
+    path.write_text(text)
+    return path
+
+
+# --- Fig. 4 -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class TunedRun:
+    """A controller tuned to its largest stable task bandwidth w, and its errors."""
+
+    label: str
+    controller: str
+    w_max: float
+    w_used: float
+    rms_xyz_mm: tuple[float, float, float]
+    max_xyz_mm: tuple[float, float, float]
+    saturations: int
+
+
+def _chatters(result) -> bool:
+    tau = result.record.tau
+    if len(tau) < 3:
+        return True
+    rough = np.sqrt((np.diff(tau, 2, axis=0) ** 2).mean(0)) / (np.sqrt((tau ** 2).mean(0)) + 1e-3)
+    return bool(np.max(rough) > CHATTER)
+
+
+def _fine(result) -> bool:
+    """No divergence, no saturation, no chattering: the paper's "first sign of instability"."""
+    return not result.diverged and result.metrics["saturation_count"] == 0 and not _chatters(result)
+
+
+def _largest_stable(run, low: float = 10.0, high: float = 3000.0, iterations: int = 10) -> float:
+    """Bisection (geometric) on w for the largest w whose run is :func:`_fine`."""
+    if not _fine(run(low)):
+        return 0.0
+    for _ in range(iterations):
+        middle = np.sqrt(low * high)
+        low, high = (middle, high) if _fine(run(middle)) else (low, middle)
+    return low
+
+
+def fig4(out: Path | None = None, mass_error: float = 0.2, seed: int = 0, damping: float = 0.5,
+         friction: float = 1.0, margin: float = 0.9) -> tuple[list[TunedRun], Path | None]:
+    """Vuong Fig. 4: PA10 line, conventional OSC vs multi-rate OSC under model error.
+
+    Args:
+        out: report folder (None: no report).
+        mass_error: controller link masses/inertias scaled by U[1 − e, 1 + e] (seeded).
+        seed: seed of the mass factors.
+        damping, friction: plant-only joint viscous damping (N·m·s/rad) and dry friction (N·m).
+        margin: each controller runs at ``margin`` × its largest stable w.
+    """
+    robot = load_robot("pa10")
+    line = load_scenario("line")
+    scenario = dataclasses.replace(line, plant=dataclasses.replace(line.plant, joint_damping=damping,
+                                                                    joint_frictionloss=friction))
+    dt = robot.control_dt
+    # Inner PI loop: half its discrete limit for Ω eigenvalues up to 1 + e (K_I = αK).
+    alpha = 0.5
+    K = 0.5 * pi_k_max([1.0 - mass_error, 1.0 + mass_error], alpha, dt)
+    inner = {"K": [K] * robot.nv, "K_I": [alpha * K] * robot.nv,
+             "fv_hat": [damping] * robot.nv, "fc_hat": [friction] * robot.nv}
+    setups = [("conventional OSC, 1 kHz", "osc", {}, None),
+              ("multi-rate OSC, outer 1 kHz, inner 1 kHz", "mrosc", inner, dt),
+              ("multi-rate OSC, outer 250 Hz, inner 1 kHz", "mrosc", inner, 4 * dt)]
+    runs = []
+    for label, controller, extra, outer_dt in setups:
+        def run(w, controller=controller, extra=extra, outer_dt=outer_dt):
+            return simulate(robot, controller, scenario, model_error=mass_error, seed=seed, outer_dt=outer_dt,
+                            gains={**_pd_gains(controller, robot, w), **extra})
+        w_max = _largest_stable(run)
+        result = run(margin * w_max)
+        errors = np.asarray(result.record.task_errors[0])[:, :3]
+        runs.append(TunedRun(label, controller, w_max, margin * w_max,
+                             tuple(1e3 * np.sqrt((errors ** 2).mean(0))), tuple(1e3 * np.abs(errors).max(0)),
+                             int(result.metrics["saturation_count"])))
+        if out is not None:
+            runs[-1] = (runs[-1], result)
+    if out is None:
+        return runs, None
+    return [r for r, _ in runs], _fig4_report(Path(out), runs, mass_error, seed, damping, friction, K, alpha)
+
+
+def _fig4_report(out: Path, runs, mass_error, seed, damping, friction, K, alpha) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    figure, axes = plt.subplots(1, 3, figsize=(13, 3.8), sharex=True)
+    for tuned, result in runs:
+        errors = np.asarray(result.record.task_errors[0])[:, :3]
+        for axis, k in zip(axes, range(3)):
+            axis.plot(result.record.t, 1e3 * errors[:, k], label=f"{tuned.label} (w = {tuned.w_used:.0f})")
+    for axis, name in zip(axes, "xyz"):
+        axis.set(xlabel="t (s)", ylabel=f"{name} error (mm)", title=f"tracking error in {name} (Fig. 4{'bcd'['xyz'.index(name)]})")
+        axis.grid(True)
+    axes[0].legend(fontsize=7)
+    figure.tight_layout()
+    figure.savefig(out / "vuong_fig4.png", dpi=110)
+    plt.close(figure)
+    rows = "\n".join(
+        f"| {t.label} | {t.w_max:.0f} | {t.w_used:.0f} | " + " | ".join(f"{v:.4f}" for v in t.rms_xyz_mm)
+        + " | " + " | ".join(f"{v:.4f}" for v in t.max_xyz_mm) + f" | {t.saturations} |" for t, _ in runs)
+    best = min(runs, key=lambda r: np.linalg.norm(r[0].rms_xyz_mm))[0]
+    conventional = runs[0][0]
+    multirate = [t for t, _ in runs[1:]]
+    better = all(np.linalg.norm(t.rms_xyz_mm) < np.linalg.norm(conventional.rms_xyz_mm) for t in multirate)
+    verdict = ("holds: every multi-rate variant tracks better than the conventional OSC" if better else
+               "does not hold here: the conventional OSC, tuned to its own largest stable gain, tracks "
+               "at least as well as a multi-rate variant")
+    text = f"""# Vuong et al., Fig. 4: PA10, 0.2 m along y in 2 s, conventional vs multi-rate OSC
+
+Plant: nominal PA10 in MuJoCo (1 ms step) with joint viscous damping {damping} N·m·s/rad and
+dry friction {friction} N·m on every joint. Controllers: generated from the PA10 with every
+link's mass and inertia scaled by U[{1 - mass_error:.2f}, {1 + mass_error:.2f}] (seed {seed}), the
+"identified model" Â, Ĉ, ĝ. The multi-rate inner loop (Vuong eqs. 28-30) uses K = {K:.0f} 1/s,
+K_I = {alpha} K (half the PI loop's discrete limit for Ω eigenvalues in [{1 - mass_error:.1f}, {1 + mass_error:.1f}])
+and friction estimates equal to the plant's. Each controller is tuned as in the paper to the
+first sign of instability: the largest task bandwidth w (k_p = w², k_v = 2w on every task row)
+with no divergence, no torque saturation and no chattering (second difference of τ below
+{CHATTER} of its RMS), found by bisection; it then runs at 0.9 of that w. Scenario `line`
+(minimum-jerk, 2 s, plus 0.5 s settle).
+
+| controller | largest stable w | w used | RMS x (mm) | RMS y | RMS z | max x | max y | max z | saturations |
+|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|
+{rows}
+
+Lowest RMS error: **{best.label}**. The paper's claim (multi-rate tracks better under model
+error) {verdict}.
+
+![errors](vuong_fig4.png)
+
+Reproduce: `python -m symosc.reproduce fig4 --out DIR`.
+"""
+    path = out / "vuong_fig4.md"
+    path.write_text(text)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m symosc.reproduce", description=__doc__.split("\n\n")[0])
+    parser.add_argument("figure", choices=("fig2", "fig4"))
+    parser.add_argument("--out", type=Path, default=Path("reports"), help="report folder (default: reports/)")
+    args = parser.parse_args(argv)
+    _, path = (fig2 if args.figure == "fig2" else fig4)(args.out)
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
