@@ -60,6 +60,17 @@ def _simulate(args: argparse.Namespace) -> int:
     return 1 if result.diverged else 0
 
 
+def _verify(args: argparse.Namespace) -> int:
+    from symosc.gains.verify import run_verify
+
+    progress(f"verifying the gain conditions of {args.controller} on {args.robot}")
+    result = run_verify(args.robot, args.controller, config=args.config, dt=args.dt, frame=args.frame,
+                        mass_error=args.mass_error, seed=args.seed, report=args.report, json_path=args.json,
+                        progress=progress)
+    print(result.summary())
+    return 0 if result.all_hold else 1
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="symosc",
@@ -104,6 +115,25 @@ def _parser() -> argparse.ArgumentParser:
                           help="control period in s (default: the robot's; mrosc: the inner-loop period)")
     simulate.add_argument("--outer-dt", type=float, metavar="T", help="mrosc outer-loop period in s (default: 4 × control)")
     simulate.set_defaults(run=_simulate)
+
+    verify = commands.add_parser("verify", help="check the gain conditions of a controller (Vuong et al.)",
+                                 description="Discrete-time gain limits and Lyapunov conditions with robot "
+                                             "constants bounded over the joint-limit box; exit 1 if a "
+                                             "required condition fails.")
+    verify.add_argument("robot", help="built-in robot name, robot folder, URDF or MJCF file")
+    verify.add_argument("--controller", default="osc", help="osc (default), ct_task, ct_joint or mrosc")
+    verify.add_argument("--frame", help="task frame, for a URDF/MJCF given by path")
+    verify.add_argument("--config", type=Path, help="TOML with [gains]/[mrosc] kp, kv, k, alpha, inner_dt, "
+                                                    "outer_dt, [verify] samples, seed, mass_error, and robot overrides")
+    verify.add_argument("--dt", type=float, metavar="T",
+                        help="sampling period in s (default: the robot's control_dt; mrosc: the inner-loop period)")
+    verify.add_argument("--report", type=Path, help="write the report to FILE.md, or FILE.html with plots")
+    verify.add_argument("--json", type=Path, help="write the result as JSON to FILE (DESIGN.md contract 5)")
+    verify.add_argument("--mass-error", type=float, metavar="FRACTION",
+                        help="controller model Â with link masses/inertias scaled by random factors in "
+                             "[1-FRACTION, 1+FRACTION] (default: Â = A)")
+    verify.add_argument("--seed", type=int, help="seed of the sampled states and mass-error factors (default: 0)")
+    verify.set_defaults(run=_verify)
     return parser
 
 

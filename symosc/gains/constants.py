@@ -124,6 +124,10 @@ def robot_constants(robot: RobotModel, samples: Samples, model: RobotModel | Non
     out: dict[str, Constant] = {}
     for name in names:
         symbol, sense, fn = DEFINITIONS[name]
+        if same and name.startswith("omega_"):
+            out[name] = Constant(name, symbol, 1.0, 1.0, tuple(float(v) for v in samples.q[0]),
+                                 "exact: Â = A ⇒ Ω_q = A⁻¹Â = I and Ω_x = Λ⁻¹Λ̂ = I", over, len(samples.q))
+            continue
         values = np.asarray(fn(samples.A, samples.Ahat, samples.J), dtype=float)
         order = np.argsort(-sense * values)
         best_i = int(order[0])

@@ -151,7 +151,8 @@ def schur_condition(kp: float, kv: float, k: float, sigma: float) -> Verdict:
                "kp_interval_for_kv": _kp_interval(c, 0.0, beta),
                "min_kv_for_kp": 1.0 + kp * kp / (4.0 * (kp - beta)) if kp > beta else None,
                "min_kv_any_kp": 1.0 + beta, "kp_at_min_kv": 2.0 * beta,
-               "max_k_for_kp_kv": 4.0 * (kp - kp * kp / (4.0 * c)) / sigma if c > 0 and sigma > 0 else None,
+               "max_k_for_kp_kv": 4.0 * (kp - kp * kp / (4.0 * c)) / sigma
+               if c > 0 and sigma > 0 and kp < 4.0 * c else None,
                "w_interval_eq24": _w_interval(beta, 0.0)}
     holds = kp > beta and c * (kp - beta) > kp * kp / 4.0 and k > 0
     return Verdict(bool(holds and margin > 0), margin, details)
@@ -179,8 +180,8 @@ def block_condition(kp: float, kv: float, k: float, alpha: float, lam_min: float
                "margin_units": "λ₁ - rhs, 1/s² (SI)",
                "kp_interval_for_kv": _kp_interval(c, rhs, rhs) if math.isfinite(rhs) else None,
                "min_kv_for_kp": 1.0 + rhs + kp * kp / (4.0 * (kp - rhs)) if kp > rhs else None,
-               "max_k_for_kp_kv": (math.sqrt(max(l1, 0) / coefficient) if paper else max(l1, 0) / coefficient)
-               if d > 0 else None,
+               "max_k_for_kp_kv": (math.sqrt(l1 / coefficient) if paper else l1 / coefficient)
+               if d > 0 and l1 > 0 else None,
                "w_interval_eq24": _w_interval(rhs, rhs) if math.isfinite(rhs) else None}
     return Verdict(all(v > 0 for v in parts.values()), l1 - rhs, details)
 

@@ -1,0 +1,307 @@
+"""Gain-condition report of ``symosc verify``: Markdown, or HTML with embedded plots.
+
+The report is built once as a list of blocks (headings, paragraphs, tables, formulas,
+lists, images) and rendered to Markdown (``.md``) or to standalone HTML (``.html``:
+the same content, plots as base64 PNG, formulas typeset by MathJax when online).
+Numbers are printed with :func:`fmt` (6 significant digits) so tests can find them.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from pathlib import Path
+
+import numpy as np
+
+from symosc.gains import discrete as dsc
+from symosc.gains import lyapunov as lya
+
+IMPLICIT = [
+    "K_I = αK: the paper's D term is the minimum eigenvalue of [[1+λ, αλ], [αλ, α²λ]], which is the "
+    "(w̃, z) block of Q_s only when K_I = αK; P (39) is built on s = w̃ + αz, the error the PI law "
+    "acts on exactly when K_I = αK. With K_I = γK that block is ≻ 0 iff λ(γ−α)² < 4αγ for every "
+    "eigenvalue λ of Â (sympy), so γ must equal α unless Â is tiny.",
+    "Scalar gains K_p = k_p I, K_v = k_v I, K = kI (the scalar reduction of (41)).",
+    "Q (40) is not symmetric; only Q_s = (Q + Qᵀ)/2 matters (V̇ = −XᵀQX = −XᵀQ_sX).",
+    "The reduction uses λ_min(Â) for the (w̃, z) block, and k_H = k_J λ_max(A⁻¹) λ_max(Â) ≥ ‖J A⁻¹ Â‖ "
+    "for the coupling; A, Â, J depend on q, so the constants must bound them over the whole set visited "
+    "(here: the joint-limit box).",
+    "The nominal system (35) adds −A⁻¹C − αI − A⁻¹K on w̃ and −αA⁻¹C on z; for (36) to equal (34) B's "
+    "third entry must be (A⁻¹C + αI + A⁻¹K)w̃ + αA⁻¹C z + …: the printed B lacks A⁻¹K w̃ and has the "
+    "opposite sign on αA⁻¹C z. B is linear in X, so ζ₂ in (43) contains K, α and ‖A⁻¹C‖.",
+    "Signs: with x̃ = x_d − x and w̃ = q̇ − q̇_d, (25)-(29) give x̃̈ + K_v x̃̇ + K_p x̃ = −J ẇ̃ (the paper "
+    "writes +J ẇ̃) and A ẇ̃ = Ã q̈_d − ÂK w̃ − ÂK_I z − H̃ with Ã = Â − A. Flipping the sign of the coupling "
+    "blocks leaves Q_s's definiteness unchanged (congruence with diag(I, −I)), so the conditions stand.",
+    "Eq. (30) restarts q̇_d at the measured q̇ at every outer sample (w̃ = 0 then); the continuous "
+    "analysis treats q̇_d as the integral of q̈_d without restarts.",
+    "(41) as printed has (α+1)k² where the block-norm bound gives (1+α²)k: it implies the corrected "
+    "form only when (α+1)k ≥ 1+α²; for small k it is not sufficient (counterexample in the tests). "
+    "The restriction α < 1 is not needed: with K_I = αK the exact Schur form does not depend on α.",
+    "With the critically damped gains of eq. (24) (k_p = w², k_v = 2w), k_v > k_p/4 + 1 holds only for "
+    "w ∈ (4 − 2√3, 4 + 2√3) ≈ (0.54, 7.46) 1/s in SI units: the Lyapunov function (39) with identity "
+    "weights is a sufficient, unit-dependent certificate, far more restrictive than stability itself.",
+    "The analysis is continuous-time; the discrete limits are a separate condition (Sec. II.B).",
+]
+
+
+def fmt(x) -> str:
+    """Number format of the report (6 significant digits; '—' for None)."""
+    if x is None:
+        return "—"
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "no"
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(fmt(v) for v in x) + "]"
+    if isinstance(x, float) and not np.isfinite(x):
+        return str(x)
+    return f"{float(x):.6g}"
+
+
+def _blocks(result, images: bool) -> list[tuple]:
+    d = result.to_json()
+    g = result.gains
+    b: list[tuple] = [("h", 1, f"Gain conditions: {result.robot} / {result.controller}"),
+                      ("p", ("**All required conditions hold.**" if result.all_hold
+                             else "**Some required condition fails** (exit code 1).")),
+                      ("p", f"Sampling period T = {fmt(result.dt)} s; controller model Â: {result.model_label}. "
+                            "Equation numbers refer to Vuong, Ang, Lim, Lim, *An Analysis of the Operational "
+                            "Space Control of Robots*.")]
+    b += [("h", 2, "Gains"), ("table", ["gain", "value"], [[k, fmt(v)] for k, v in g.as_dict().items() if k != "source"]),
+          ("p", f"Source: {g.source}.")]
+    rows = []
+    for name, c in result.constants.items():
+        rows.append([name, f"${c.symbol}$", fmt(c.value), c.how,
+                     f"{fmt(c.guaranteed)} ({c.guaranteed_how})" if c.guaranteed is not None else "none"])
+    first = next(iter(result.constants.values()))
+    b += [("h", 2, "Robot constants"),
+          ("table", ["constant", "definition", "value", "how obtained", "guaranteed bound"], rows),
+          ("p", f"Set: {first.over}. Sampled estimates of a sup (inf) are from inside: lower (upper) bounds "
+                "of the true value, refined by local optimisation; only the 'guaranteed' column is a bound "
+                "valid for every state."),
+          ("h", 2, "Conditions"),
+          ("table", ["id", "source", "holds", "margin", "decides exit code"],
+           [[c["id"], c["source"], "holds" if c["holds"] else "**fails**", fmt(c["margin"]),
+             "yes" if c["required"] else "no (informative)"] for c in d["conditions"]])]
+    for c in d["conditions"]:
+        det = c["details"]
+        b += [("h", 3, f"{c['id']} — {'holds' if c['holds'] else 'FAILS'}"),
+              ("p", f"Source: {c['source']}. Margin {fmt(c['margin'])} ({det.get('margin_units', 'see details')})."),
+              ("math", c["latex"])]
+        items = [f"{k}: {fmt(v) if not isinstance(v, dict) else ', '.join(f'{a} = {fmt(x)}' for a, x in v.items())}"
+                 for k, v in det.items() if k not in ("margin_units",) and not isinstance(v, str)]
+        items += [f"{k}: {v}" for k, v in det.items() if isinstance(v, str) and k != "margin_units"]
+        b.append(("list", items))
+        b.append(("p", _smallest(c["id"], det, g)))
+    b += _discrete_blocks(d["discrete"])
+    if result.controller == "mrosc":
+        b += [("h", 2, "Assumptions the paper's sketch (Sec. IV) leaves implicit"), ("list", IMPLICIT)]
+    if images:
+        b += [("h", 2, "Plots"), ("img", _plot_radius(result), "Spectral radius of the discrete loop against w "
+                                  "(eq. (24) gains) for the extreme eigenvalues of Ω of each model-error case.")]
+        if "q_min_eigenvalue" in result.plots:
+            b += [("img", _plot_q(result), "Left: smallest scaled eigenvalue of Q_s over the sampled states. "
+                                           "Right: (k_p, k_v) region of each Q condition, given k, α.")]
+    return b
+
+
+def _smallest(cid: str, det: dict, g) -> str:
+    """Sentence with the smallest (or largest) gains satisfying a condition."""
+    if cid.startswith("discrete_inner"):
+        return f"Largest inner gain: k < {fmt(det['k_max'])} 1/s (α = {fmt(g.alpha)})."
+    if cid.startswith("discrete"):
+        eq = det["largest_gains_eq24"]
+        text = f"Largest gains on eq. (24): w < {fmt(eq['w'])} (k_p < {fmt(eq['kp'])}, k_v < {fmt(eq['kv'])})."
+        if "largest_gains" in det:
+            text += (f" General PD: k_v < {fmt(det['largest_gains']['kv_max'])}, and for k_v = {fmt(g.kv)}: "
+                     f"k_p < {fmt(det['largest_gains']['kp_max_for_kv'])}.")
+        return text
+    if cid == "lyapunov_P":
+        return "Smallest gains: any k_v > 1 with k > 0, α > 0."
+    if "kp_interval_for_kv" in det:
+        parts = [f"for k_v = {fmt(g.kv)}: k_p ∈ {fmt(det['kp_interval_for_kv'])}" if det["kp_interval_for_kv"]
+                 else f"no k_p works with k_v = {fmt(g.kv)}",
+                 f"for k_p = {fmt(g.kp)}: k_v > {fmt(det['min_kv_for_kp'])}" if det.get("min_kv_for_kp")
+                 else f"no k_v works with k_p = {fmt(g.kp)}"]
+        if det.get("min_kv_any_kp") is not None:
+            parts.append(f"smallest k_v overall {fmt(det['min_kv_any_kp'])} (at k_p = {fmt(det['kp_at_min_kv'])})")
+        if det.get("max_k_for_kp_kv") is not None:
+            parts.append(f"for these k_p, k_v: k < {fmt(det['max_k_for_kp_kv'])}")
+        parts.append(f"on eq. (24) (k_p = w², k_v = 2w): w ∈ {fmt(det['w_interval_eq24'])}"
+                     if det.get("w_interval_eq24") else "no w on eq. (24) satisfies it")
+        return "Smallest gains (k, α fixed): " + "; ".join(parts) + "."
+    return ""
+
+
+def _discrete_blocks(disc: dict) -> list[tuple]:
+    if not disc:
+        return []
+    rows = [[c["label"], fmt(c["lambda_omega_q"]), fmt(c["lambda_omega_x"]), fmt(c["w_max_joint"]),
+             fmt(c["w_max_task"]), fmt(c["w_max_joint_delay"]), fmt(c["w_max_task_delay"]),
+             fmt(c["lemma1"]["interlacing_violations"]), fmt(c["lemma1"]["max_lambda_max_difference"])]
+            + ([fmt(c.get("k_max_inner"))] if "k_max_inner" in c else []) for c in disc.get("cases", [])]
+    header = ["Â", "λ(Ω_q)", "λ(Ω_x)", "w_max joint", "w_max task", "joint, delay", "task, delay",
+              "interlacing violations", "max_q (λ_max(Ω_q) − λ_max(Ω_x))"]
+    if rows and len(rows[0]) > len(header):
+        header.append("k_max inner")
+    t = disc["T_for_paper_w_limit"]
+    out = [("h", 2, "Discrete-time limits (Lemma 1, eqs. (16)-(21), (24))"),
+           ("p", f"T = {fmt(disc['dt'])} s, Â: {disc['model']}: w_max = {fmt(disc['w_max'])} 1/s "
+                 f"(joint {fmt(disc['w_max_joint'])}, task {fmt(disc['w_max_task'])}; with a one-step delay "
+                 f"joint {fmt(disc['w_max_joint_delay'])}, task {fmt(disc['w_max_task_delay'])}). Closed forms: "
+                 f"joint {fmt(disc['w_max_closed_form_joint'])}, task {fmt(disc['w_max_closed_form_task'])}."),
+           ("math", r"\Phi = \begin{bmatrix}1 - \lambda k_p T^2/2 & T - \lambda k_v T^2/2\\ -\lambda k_p T & "
+                    r"1 - \lambda k_v T\end{bmatrix},\quad w_{\max} T = \min(1/\lambda_{\max}, 4)\ \text{(no delay)}"),
+           ("p", f"The paper's limit w < {fmt(t['w_limit'])} (eq. (24)) is reached at T = {fmt(t['no_delay'])} s "
+                 f"without delay and T = {fmt(t['delay'])} s with a one-step delay. Vuong's printed eq. (18), "
+                 f"taken literally, would give w_max T = {fmt(disc['paper_eq18_literal_wT'])}; it is not the "
+                 "transition matrix of (16) and is not used."),
+           ("table", header, rows),
+           ("p", "Lemma 1 says the joint- and task-space limits coincide; that holds state by state for a square "
+                 "J (Ω_x = JΩ_qJ⁻¹). For a redundant robot Ω_x = Λ⁻¹Λ̂ has eigenvalues interlaced inside those "
+                 "of Ω_q, so the task-space limit is never lower; over the box the extreme eigenvalues, and "
+                 "hence the limits, may still nearly coincide (last table column).")]
+    if "w_max_outer" in disc:
+        out.append(("p", f"mrosc: outer loop (T_out = {fmt(disc['outer_dt'])} s, λ = 1) w_max = "
+                         f"{fmt(disc['w_max_outer'])} (delay {fmt(disc['w_max_outer_delay'])}); inner PI loop "
+                         f"(T_in = {fmt(disc['inner_dt'])} s) k_max = {fmt(disc['k_max_inner'])} "
+                         f"(delay {fmt(disc['k_max_inner_delay'])})."))
+    return out
+
+
+def _figure_png(fig) -> str:
+    buffer = io.BytesIO()
+    fig.tight_layout()
+    fig.savefig(buffer, format="png", dpi=100)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return base64.b64encode(buffer.getvalue()).decode()
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _plot_radius(result) -> str:
+    plt = _pyplot()
+    disc = result.discrete
+    fig, ax = plt.subplots(figsize=(7, 4))
+    T = disc["dt"]
+    ws = np.linspace(1e-3, 1.6 / T, 400)
+    for case in disc.get("cases", [])[:4]:
+        lam = case["lambda_omega_x"][1]
+        for delay, style in ((False, "-"), (True, "--")):
+            build = dsc.delayed_pd_matrix if delay else dsc.zoh_pd_matrix
+            ax.plot(ws, [dsc.spectral_radius(build(lam, w * w, 2 * w, T)) for w in ws], style, lw=1,
+                    label=f"{case['label'][:28]} λ={lam:.3g}{' delay' if delay else ''}")
+    ax.axhline(1.0, color="k", lw=0.6)
+    ax.axvline(result.gains.w, color="tab:red", lw=0.8, ls=":", label=f"w = {result.gains.w:.3g}")
+    ax.set_xlabel("w (1/s), k_p = w², k_v = 2w")
+    ax.set_ylabel("spectral radius")
+    ax.set_ylim(0.5, 1.6)
+    ax.legend(fontsize=6)
+    return _figure_png(fig)
+
+
+def _plot_q(result) -> str:
+    plt = _pyplot()
+    g = result.gains
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    values = result.plots["q_min_eigenvalue"]
+    left.hist(values, bins=60)
+    left.axvline(0.0, color="k", lw=0.8)
+    left.set_xlabel("scaled λ_min(Q_s) per sampled state")
+    c = result.constants
+    kps = np.geomspace(max(g.kp, 1.0) * 1e-3, max(g.kp, 1.0) * 1e3, 120)
+    kvs = np.geomspace(1.0 + 1e-3, max(g.kv, 2.0) * 1e3, 120)
+    for name, test, color in (
+            ("exact", lambda kp, kv: lya.schur_condition(kp, kv, g.k, c["sigma"].value).holds, "tab:green"),
+            ("corrected", lambda kp, kv: lya.block_condition(kp, kv, g.k, g.alpha, c["lambda_min_Ahat"].value,
+                                                             c["k_H"].value, False).holds, "tab:blue"),
+            ("paper (41)", lambda kp, kv: lya.block_condition(kp, kv, g.k, g.alpha, c["lambda_min_Ahat"].value,
+                                                              c["k_H"].value, True).holds, "tab:orange")):
+        grid = np.array([[test(kp, kv) for kp in kps] for kv in kvs], dtype=float)
+        if grid.any():
+            right.contour(kps, kvs, grid, levels=[0.5], colors=[color])
+        right.plot([], [], color=color, label=name + ("" if grid.any() else " (empty here)"))
+    right.plot(kps, 2 * np.sqrt(kps), "k:", lw=0.8, label="eq. (24): k_v = 2√k_p")
+    right.plot([g.kp], [g.kv], "r*", ms=10, label="given gains")
+    right.set_xscale("log"), right.set_yscale("log")
+    right.set_xlabel("k_p"), right.set_ylabel("k_v")
+    right.set_title(f"Q > 0 regions (inside the curves), k = {g.k:g}, α = {g.alpha:g}", fontsize=9)
+    right.legend(fontsize=7)
+    return _figure_png(fig)
+
+
+def render_markdown(blocks: list[tuple]) -> str:
+    """Markdown of :func:`_blocks` (images are skipped)."""
+    out = []
+    for block in blocks:
+        kind = block[0]
+        if kind == "h":
+            out.append("#" * block[1] + " " + block[2])
+        elif kind == "p":
+            out.append(block[1])
+        elif kind == "math":
+            out.append("$$\n" + block[1] + "\n$$")
+        elif kind == "list":
+            out.append("\n".join(f"- {item}" for item in block[1]))
+        elif kind == "table":
+            header, rows = block[1], block[2]
+            cell = lambda s: str(s).replace("|", r"\|")
+            out.append("\n".join(["| " + " | ".join(map(cell, header)) + " |",
+                                  "|" + "---|" * len(header)] + ["| " + " | ".join(map(cell, r)) + " |" for r in rows]))
+    return "\n\n".join(out) + "\n"
+
+
+def render_html(blocks: list[tuple], title: str) -> str:
+    """Standalone HTML of :func:`_blocks` with embedded PNG plots."""
+    body = []
+    for block in blocks:
+        kind = block[0]
+        if kind == "h":
+            body.append(f"<h{block[1]}>{html.escape(block[2])}</h{block[1]}>")
+        elif kind == "p":
+            text = html.escape(block[1])
+            while "**" in text:
+                text = text.replace("**", "<b>", 1).replace("**", "</b>", 1)
+            body.append(f"<p>{text}</p>")
+        elif kind == "math":
+            body.append(f"<div class='math'>\\[{html.escape(block[1])}\\]</div>")
+        elif kind == "list":
+            body.append("<ul>" + "".join(f"<li>{html.escape(i)}</li>" for i in block[1]) + "</ul>")
+        elif kind == "table":
+            head = "".join(f"<th>{html.escape(str(h))}</th>" for h in block[1])
+            rows = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in block[2])
+            body.append(f"<table><tr>{head}</tr>{rows}</table>")
+        elif kind == "img":
+            body.append(f"<figure><img src='data:image/png;base64,{block[1]}'/>"
+                        f"<figcaption>{html.escape(block[2])}</figcaption></figure>")
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse}"
+             "td,th{border:1px solid #bbb;padding:2px 6px;font-size:13px}img{max-width:100%}")
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            f"<style>{style}</style><script async src='https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js'>"
+            f"</script></head><body>{''.join(body)}</body></html>\n")
+
+
+def write_report(result, path: str | Path) -> Path:
+    """Write the report of a :class:`~symosc.gains.verify.VerificationResult`.
+
+    ``.html``/``.htm`` → HTML with plots; anything else → Markdown.
+    """
+    path = Path(path)
+    is_html = path.suffix.lower() in (".html", ".htm")
+    blocks = _blocks(result, images=is_html)
+    text = render_html(blocks, f"{result.robot} / {result.controller}") if is_html else render_markdown(blocks)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
