@@ -197,12 +197,13 @@ def _plot_radius(result) -> str:
     fig, ax = plt.subplots(figsize=(7, 4))
     T = disc["dt"]
     ws = np.linspace(1e-3, 1.6 / T, 400)
-    for case in disc.get("cases", [])[:4]:
+    names = ["given Â", "uniform ×1.2", "uniform ×0.8", "random ±20 %"]
+    for i, (name, case) in enumerate(zip(names, disc.get("cases", []))):
         lam = case["lambda_omega_x"][1]
         for delay, style in ((False, "-"), (True, "--")):
             build = dsc.delayed_pd_matrix if delay else dsc.zoh_pd_matrix
-            ax.plot(ws, [dsc.spectral_radius(build(lam, w * w, 2 * w, T)) for w in ws], style, lw=1,
-                    label=f"{case['label'][:28]} λ={lam:.3g}{' delay' if delay else ''}")
+            ax.plot(ws, [dsc.spectral_radius(build(lam, w * w, 2 * w, T)) for w in ws], style, lw=1, color=f"C{i}",
+                    label=f"{name}: λ_max(Ω_x) = {lam:.4g}{', one-step delay' if delay else ''}")
     ax.axhline(1.0, color="k", lw=0.6)
     ax.axvline(result.gains.w, color="tab:red", lw=0.8, ls=":", label=f"w = {result.gains.w:.3g}")
     ax.set_xlabel("w (1/s), k_p = w², k_v = 2w")
@@ -220,9 +221,11 @@ def _plot_q(result) -> str:
     left.hist(values, bins=60)
     left.axvline(0.0, color="k", lw=0.8)
     left.set_xlabel("scaled λ_min(Q_s) per sampled state")
+    left.set_title(f"{int(np.sum(values <= 0))} of {values.size} states indefinite", fontsize=9)
     c = result.constants
-    kps = np.geomspace(max(g.kp, 1.0) * 1e-3, max(g.kp, 1.0) * 1e3, 120)
-    kvs = np.geomspace(1.0 + 1e-3, max(g.kv, 2.0) * 1e3, 120)
+    beta = g.k * c["sigma"].value / 4.0
+    kps = np.geomspace(max(min(g.kp, beta), 1e-6) * 1e-2, max(g.kp, 4 * beta, 1.0) * 1e2, 120)
+    kvs = np.geomspace(1.0 + 1e-3, max(g.kv, 2 * beta, 2.0) * 1e2, 120)
     for name, test, color in (
             ("exact", lambda kp, kv: lya.schur_condition(kp, kv, g.k, c["sigma"].value).holds, "tab:green"),
             ("corrected", lambda kp, kv: lya.block_condition(kp, kv, g.k, g.alpha, c["lambda_min_Ahat"].value,
