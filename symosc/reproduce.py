@@ -6,7 +6,8 @@
   the predicted limit (exact model, Â = 1.2 A, one-step delay), and y_q − y_x (Fig. 2b).
 - :func:`fig4`: the PA10 moves 0.2 m along y in 2 s (Fig. 4) under conventional OSC and
   the multi-rate OSC (eqs. 25-32), with link-mass errors in the controller and joint
-  friction in the plant, each tuned to its largest stable task gain.
+  friction in the plant, each tuned to its largest stable task gain, compared at equal
+  task-loop rates.
 
 Run: ``python -m symosc.reproduce fig2|fig4 [--out DIR]`` (writes ``DIR/vuong_figN.md``
 and ``.png``).
@@ -30,7 +31,9 @@ from symosc.sim.scenario import load_scenario
 PAPER_LIMIT = 200.0
 #: Brackets around a predicted limit: stable below, diverging above (issue acceptance).
 BRACKET = (0.98, 1.02)
-#: A torque whose second difference exceeds this fraction of its RMS "chatters".
+#: Torque roughness (RMS of the second difference over RMS, worst joint) counted as
+#: chattering: above this fraction, or above twice the controller's own roughness at the
+#: lowest gain (the multi-rate law's torque has a sawtooth at the outer rate by design).
 CHATTER = 0.5
 
 
@@ -64,8 +67,11 @@ class StabilityCheck:
 
 
 def _late_error(result) -> tuple[float, float]:
-    """(initial error, largest error over the last quarter of the run) of task 1's first row."""
-    error = np.abs(np.asarray(result.record.task_errors[0])[:, 0])
+    """(initial error, largest error over the last quarter of the run): norm of task 1's
+    position rows (m), or of all its rows for an orientation-only task."""
+    task = result.robot.tasks[0]
+    rows = [k for k, r in enumerate(task.rows) if r < 3] or list(range(task.dim))
+    error = np.linalg.norm(np.asarray(result.record.task_errors[0])[:, rows], axis=1)
     return float(error[0]), float(error[3 * len(error) // 4:].max())
 
 
@@ -144,7 +150,7 @@ which the predicted limit is the paper's w < {PAPER_LIMIT:.0f} (w_max T = 1/λ_m
 the exact ZOH discretisation, Jury's test; `symosc.gains.discrete`). Plant: MuJoCo, RK4
 with a 0.5 ms step (exact for a torque held over T on the constant-inertia arm1), no effort
 limits (the paper's model had none); scenario `step` (5 cm step of the task's first row:
-arm1's tip y, the PA10 tool's x). On the PA10, `ct_task` is the full pose OSC of eq. (7)
+arm1's tip y, the PA10 tool's y; errors are norms of the position rows). On the PA10, `ct_task` is the full pose OSC of eq. (7)
 with a damped null space; the limits use λ of Ω = A⁻¹Â (Ω = I, 1.2 I).
 
 Verdicts (4 s runs): *stable* = the error over the last second is below 1 % of the initial
@@ -185,31 +191,34 @@ class TunedRun:
     saturations: int
 
 
-def _chatters(result) -> bool:
+def _roughness(result) -> float:
+    """max over joints of RMS(Δ²τ) / (RMS(τ) + 1e-3 N·m)."""
     tau = result.record.tau
     if len(tau) < 3:
-        return True
-    rough = np.sqrt((np.diff(tau, 2, axis=0) ** 2).mean(0)) / (np.sqrt((tau ** 2).mean(0)) + 1e-3)
-    return bool(np.max(rough) > CHATTER)
+        return np.inf
+    return float(np.max(np.sqrt((np.diff(tau, 2, axis=0) ** 2).mean(0)) / (np.sqrt((tau ** 2).mean(0)) + 1e-3)))
 
 
-def _fine(result) -> bool:
+def _fine(result, baseline: float) -> bool:
     """No divergence, no saturation, no chattering: the paper's "first sign of instability"."""
-    return not result.diverged and result.metrics["saturation_count"] == 0 and not _chatters(result)
+    return (not result.diverged and result.metrics["saturation_count"] == 0
+            and _roughness(result) <= max(CHATTER, 2.0 * baseline))
 
 
 def _largest_stable(run, low: float = 10.0, high: float = 3000.0, iterations: int = 10) -> float:
     """Bisection (geometric) on w for the largest w whose run is :func:`_fine`."""
-    if not _fine(run(low)):
+    first = run(low)
+    baseline = _roughness(first)
+    if not _fine(first, baseline):
         return 0.0
     for _ in range(iterations):
         middle = np.sqrt(low * high)
-        low, high = (middle, high) if _fine(run(middle)) else (low, middle)
+        low, high = (middle, high) if _fine(run(middle), baseline) else (low, middle)
     return low
 
 
 def fig4(out: Path | None = None, mass_error: float = 0.2, seed: int = 0, damping: float = 0.5,
-         friction: float = 1.0, margin: float = 0.9) -> tuple[list[TunedRun], Path | None]:
+         friction: float = 1.0, margin: float = 0.9, iterations: int = 10) -> tuple[list[TunedRun], Path | None]:
     """Vuong Fig. 4: PA10 line, conventional OSC vs multi-rate OSC under model error.
 
     Args:
@@ -218,39 +227,52 @@ def fig4(out: Path | None = None, mass_error: float = 0.2, seed: int = 0, dampin
         seed: seed of the mass factors.
         damping, friction: plant-only joint viscous damping (N·m·s/rad) and dry friction (N·m).
         margin: each controller runs at ``margin`` × its largest stable w.
+        iterations: bisection steps of the gain search (geometric, on [10, 3000] rad/s).
+
+    The comparison pairs each multi-rate controller with the conventional OSC at the rate
+    of its outer (task) loop; with equal outer and inner rates the multi-rate law reduces
+    to the conventional one (q̇_d = q̇ at every sample), so the inner loop must be faster.
     """
     robot = load_robot("pa10")
     line = load_scenario("line")
     scenario = dataclasses.replace(line, plant=dataclasses.replace(line.plant, joint_damping=damping,
                                                                     joint_frictionloss=friction))
-    dt = robot.control_dt
-    # Inner PI loop: half its discrete limit for Ω eigenvalues up to 1 + e (K_I = αK).
+    dt = robot.control_dt  # 1 ms
+    # Inner PI loop: half its discrete limit for Ω eigenvalues up to 1 + e (K_I = αK), at the
+    # inner period. Friction estimate: the plant's viscous part only; a Coulomb estimate
+    # (tanh(q̇/0.01) · f_c) acts as negative damping of slope f_c/0.01 while the plant's dry
+    # friction sticks, and destabilises the light wrist joints.
     alpha = 0.5
-    K = 0.5 * pi_k_max([1.0 - mass_error, 1.0 + mass_error], alpha, dt)
-    inner = {"K": [K] * robot.nv, "K_I": [alpha * K] * robot.nv,
-             "fv_hat": [damping] * robot.nv, "fc_hat": [friction] * robot.nv}
-    setups = [("conventional OSC, 1 kHz", "osc", {}, None),
-              ("multi-rate OSC, outer 1 kHz, inner 1 kHz", "mrosc", inner, dt),
-              ("multi-rate OSC, outer 250 Hz, inner 1 kHz", "mrosc", inner, 4 * dt)]
+
+    def inner(period):
+        K = 0.5 * pi_k_max([1.0 - mass_error, 1.0 + mass_error], alpha, period)
+        return {"K": [K] * robot.nv, "K_I": [alpha * K] * robot.nv,
+                "fv_hat": [damping] * robot.nv, "fc_hat": [0.0] * robot.nv}
+
+    # (label, controller, extra inputs, control period = torque rate, outer period)
+    setups = [("conventional OSC, 250 Hz", "osc", {}, 4 * dt, None),
+              ("multi-rate OSC, outer 250 Hz, inner 1 kHz", "mrosc", inner(dt), dt, 4 * dt),
+              ("conventional OSC, 1 kHz", "osc", {}, dt, None),
+              ("multi-rate OSC, outer 1 kHz, inner 4 kHz", "mrosc", inner(dt / 4), dt / 4, dt)]
     runs = []
-    for label, controller, extra, outer_dt in setups:
-        def run(w, controller=controller, extra=extra, outer_dt=outer_dt):
-            return simulate(robot, controller, scenario, model_error=mass_error, seed=seed, outer_dt=outer_dt,
-                            gains={**_pd_gains(controller, robot, w), **extra})
-        w_max = _largest_stable(run)
+    for label, controller, extra, control_dt, outer_dt in setups:
+        def run(w, controller=controller, extra=extra, control_dt=control_dt, outer_dt=outer_dt):
+            return simulate(robot, controller, scenario, model_error=mass_error, seed=seed, control_dt=control_dt,
+                            outer_dt=outer_dt, gains={**_pd_gains(controller, robot, w), **extra})
+        w_max = _largest_stable(run, iterations=iterations)
         result = run(margin * w_max)
         errors = np.asarray(result.record.task_errors[0])[:, :3]
-        runs.append(TunedRun(label, controller, w_max, margin * w_max,
-                             tuple(1e3 * np.sqrt((errors ** 2).mean(0))), tuple(1e3 * np.abs(errors).max(0)),
-                             int(result.metrics["saturation_count"])))
-        if out is not None:
-            runs[-1] = (runs[-1], result)
+        tuned = TunedRun(label, controller, w_max, margin * w_max,
+                         tuple(1e3 * np.sqrt((errors ** 2).mean(0))), tuple(1e3 * np.abs(errors).max(0)),
+                         int(result.metrics["saturation_count"]))
+        runs.append((tuned, result))
+    tuned = [t for t, _ in runs]
     if out is None:
-        return runs, None
-    return [r for r, _ in runs], _fig4_report(Path(out), runs, mass_error, seed, damping, friction, K, alpha)
+        return tuned, None
+    return tuned, _fig4_report(Path(out), runs, mass_error, seed, damping, friction, alpha)
 
 
-def _fig4_report(out: Path, runs, mass_error, seed, damping, friction, K, alpha) -> Path:
+def _fig4_report(out: Path, runs, mass_error, seed, damping, friction, alpha) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -272,32 +294,44 @@ def _fig4_report(out: Path, runs, mass_error, seed, damping, friction, K, alpha)
     rows = "\n".join(
         f"| {t.label} | {t.w_max:.0f} | {t.w_used:.0f} | " + " | ".join(f"{v:.4f}" for v in t.rms_xyz_mm)
         + " | " + " | ".join(f"{v:.4f}" for v in t.max_xyz_mm) + f" | {t.saturations} |" for t, _ in runs)
-    best = min(runs, key=lambda r: np.linalg.norm(r[0].rms_xyz_mm))[0]
-    conventional = runs[0][0]
-    multirate = [t for t, _ in runs[1:]]
-    better = all(np.linalg.norm(t.rms_xyz_mm) < np.linalg.norm(conventional.rms_xyz_mm) for t in multirate)
-    verdict = ("holds: every multi-rate variant tracks better than the conventional OSC" if better else
-               "does not hold here: the conventional OSC, tuned to its own largest stable gain, tracks "
-               "at least as well as a multi-rate variant")
+    pairs = [(runs[i][0], runs[i + 1][0]) for i in range(0, len(runs), 2)]
+    better = [np.linalg.norm(m.rms_xyz_mm) < np.linalg.norm(c.rms_xyz_mm) for c, m in pairs]
+    lines = "\n".join(f"- task loop at the rate of *{c.label}*: multi-rate RMS ‖e‖ "
+                       f"{np.linalg.norm(m.rms_xyz_mm):.4f} mm vs conventional {np.linalg.norm(c.rms_xyz_mm):.4f} mm "
+                       f"→ multi-rate {'better' if b else 'not better'}" for (c, m), b in zip(pairs, better))
+    verdict = ("holds in simulation at both rates" if all(better) else
+               "holds at some rates only" if any(better) else "does not hold in simulation")
+    slow_multirate, fast_conventional = runs[1][0], runs[2][0]
+    a, b = np.linalg.norm(fast_conventional.rms_xyz_mm), np.linalg.norm(slow_multirate.rms_xyz_mm)
+    torque_rate = (f"At equal *torque* rate (1 kHz) the conventional OSC tracks better ({a:.4f} mm vs "
+                   f"{b:.4f} mm for the multi-rate law with a 250 Hz task loop): the advantage needs the task "
+                   f"loop at the conventional controller's rate and a faster inner loop." if a < b else
+                   f"Even at equal torque rate (1 kHz) the multi-rate law with a 250 Hz task loop tracks better "
+                   f"({b:.4f} mm vs {a:.4f} mm for the conventional OSC).")
     text = f"""# Vuong et al., Fig. 4: PA10, 0.2 m along y in 2 s, conventional vs multi-rate OSC
 
 Plant: nominal PA10 in MuJoCo (1 ms step) with joint viscous damping {damping} N·m·s/rad and
 dry friction {friction} N·m on every joint. Controllers: generated from the PA10 with every
 link's mass and inertia scaled by U[{1 - mass_error:.2f}, {1 + mass_error:.2f}] (seed {seed}), the
-"identified model" Â, Ĉ, ĝ. The multi-rate inner loop (Vuong eqs. 28-30) uses K = {K:.0f} 1/s,
-K_I = {alpha} K (half the PI loop's discrete limit for Ω eigenvalues in [{1 - mass_error:.1f}, {1 + mass_error:.1f}])
-and friction estimates equal to the plant's. Each controller is tuned as in the paper to the
+"identified model" Â, Ĉ, ĝ. The multi-rate inner loop (Vuong eqs. 28-30) uses K at half the
+PI loop's discrete limit for Ω eigenvalues in [{1 - mass_error:.1f}, {1 + mass_error:.1f}] at its period, K_I = {alpha} K,
+and the plant's viscous friction as its estimate (no Coulomb estimate: its smoothed sign
+acts as negative damping while the plant's dry friction sticks). Each multi-rate controller
+is compared with the conventional OSC running at the rate of its outer (task) loop: with
+equal rates the multi-rate law reduces to the conventional one. Each controller is tuned as in the paper to the
 first sign of instability: the largest task bandwidth w (k_p = w², k_v = 2w on every task row)
-with no divergence, no torque saturation and no chattering (second difference of τ below
-{CHATTER} of its RMS), found by bisection; it then runs at 0.9 of that w. Scenario `line`
+with no divergence, no torque saturation and no chattering (RMS of the second difference of
+τ below max({CHATTER}, 2 × its value at w = 10) of its RMS), found by bisection; it then runs at 0.9 of that w. Scenario `line`
 (minimum-jerk, 2 s, plus 0.5 s settle).
 
 | controller | largest stable w | w used | RMS x (mm) | RMS y | RMS z | max x | max y | max z | saturations |
 |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|
 {rows}
 
-Lowest RMS error: **{best.label}**. The paper's claim (multi-rate tracks better under model
-error) {verdict}.
+{lines}
+
+The paper's claim (multi-rate tracks better under model error) **{verdict}**, when the
+task loops run at the same rate. {torque_rate}
 
 ![errors](vuong_fig4.png)
 
