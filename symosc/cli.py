@@ -71,6 +71,17 @@ def _verify(args: argparse.Namespace) -> int:
     return 0 if result.all_hold else 1
 
 
+def _bench(args: argparse.Namespace) -> int:
+    from symosc.bench import bench, format_table, write_json
+
+    result = bench(args.robot, args.controller, states=args.states, repeats=args.repeats,
+                   pinocchio_cpp=not args.no_cpp, python=not args.no_python, progress=progress)
+    print(format_table(result))
+    if args.json:
+        write_json(result, args.json)
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="symosc",
@@ -94,6 +105,19 @@ def _parser() -> argparse.ArgumentParser:
     generate.add_argument("--out", type=Path, default=Path("generated"), help="output directory (default: generated/)")
     generate.add_argument("--no-build", action="store_true", help="write the C files only, do not compile")
     generate.set_defaults(run=_generate)
+
+    bench = commands.add_parser("bench", help="time the generated controller against Pinocchio and MuJoCo",
+                                description="Time the generated functions (C loop, batched, from Python) against a "
+                                            "Pinocchio C++ baseline, Pinocchio/MuJoCo + numpy; print ns/call and ratios.")
+    bench.add_argument("robot", nargs="?", default="panda",
+                       help="built-in robot, robot folder, URDF/MJCF, or 'talos' (default: panda)")
+    bench.add_argument("--controller", default="osc", help="controller name (default: osc)")
+    bench.add_argument("--json", type=Path, help="write the results and ratios to this JSON file")
+    bench.add_argument("--states", type=int, default=64, help="number of random states (default: 64)")
+    bench.add_argument("--repeats", type=int, default=15, help="timing repeats, median reported (default: 15)")
+    bench.add_argument("--no-cpp", action="store_true", help="skip the Pinocchio C++ baseline")
+    bench.add_argument("--no-python", action="store_true", help="skip the Python contenders")
+    bench.set_defaults(run=_bench)
 
     simulate = commands.add_parser("simulate", help="run a controller on the MuJoCo plant (closed loop)",
                                    description="Closed-loop MuJoCo run of a generated controller; prints a "

@@ -45,13 +45,14 @@ def cache_dir() -> Path:
     return Path(os.environ.get("SYMOSC_CACHE", Path.home() / ".cache" / "symosc"))
 
 
-def compile_library(c_file: Path, library: Path, spec_sha256: str) -> Path:
+def compile_library(c_file: Path, library: Path, spec_sha256: str, flags: tuple[str, ...] = BUILD_FLAGS) -> Path:
     """Compile ``c_file`` into ``library`` (copied from the cache when already built).
 
     Args:
         c_file: generated C file.
         library: destination path of the shared library.
         spec_sha256: the spec hash (part of the cache key).
+        flags: compiler flags (default :data:`BUILD_FLAGS`).
 
     Returns:
         ``library``.
@@ -61,13 +62,15 @@ def compile_library(c_file: Path, library: Path, spec_sha256: str) -> Path:
     """
     compiler = find_compiler()
     source = Path(c_file).read_bytes()
-    key = hashlib.sha256(source + compiler.encode() + " ".join(BUILD_FLAGS).encode()).hexdigest()
+    for included in _local_includes(c_file, source):
+        source += included
+    key = hashlib.sha256(source + compiler.encode() + " ".join(flags).encode()).hexdigest()
     cached = cache_dir() / f"{spec_sha256[:16]}-{key[:16]}{library.suffix}"
     if not cached.is_file():
         cached.parent.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(dir=cached.parent, suffix=library.suffix)
         os.close(handle)
-        command = [compiler, *BUILD_FLAGS, "-o", temporary, str(c_file), "-lm"]
+        command = [compiler, *flags, "-o", temporary, str(c_file), "-lm"]
         result = subprocess.run(command, capture_output=True, text=True)
         if result.returncode != 0:
             os.unlink(temporary)
@@ -76,3 +79,12 @@ def compile_library(c_file: Path, library: Path, spec_sha256: str) -> Path:
         os.replace(temporary, cached)
     shutil.copyfile(cached, library)
     return library
+
+
+def _local_includes(c_file: Path, source: bytes) -> list[bytes]:
+    """Bytes of the files ``c_file`` includes with ``#include "name"`` from its folder."""
+    import re
+
+    names = re.findall(rb'^#include "([^"/]+)"', source, flags=re.M)
+    return [(Path(c_file).parent / n.decode()).read_bytes() for n in names
+            if (Path(c_file).parent / n.decode()).is_file()]

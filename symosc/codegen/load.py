@@ -66,10 +66,61 @@ class GeneratedFunction:
             raise RuntimeError(f"{self.name} returned {code}")
         return {port["name"]: self._squeeze(port, out.copy()) for port, out in zip(self.outputs, self._out)}
 
+    def bind(self, **arrays) -> "BoundCall":
+        """A zero-argument fast call on caller-owned, preallocated arrays.
+
+        Each given input or output array is used in place (float64, Fortran-contiguous,
+        the port's shape or its flat size); the others get private buffers, inputs
+        filled with their defaults (missing inputs without a default are zeros). Write
+        new values into the input arrays, call the result, read its ``outputs``: no
+        allocation or copying per call. A bound call has its own work vectors, so two
+        bound calls may run in two threads (ctypes releases the GIL).
+        """
+        return BoundCall(self, arrays)
+
     @staticmethod
     def _squeeze(port: dict, array: np.ndarray) -> np.ndarray:
         rows, cols = port["shape"]
         return array.reshape(rows) if cols == 1 else array
+
+
+def _buffer(port: dict, given) -> np.ndarray:
+    shape = tuple(port["shape"])
+    if given is None:
+        return np.zeros(shape, order="F")
+    if (not isinstance(given, np.ndarray) or given.dtype != np.float64 or not given.flags.f_contiguous
+            or given.size != shape[0] * shape[1]):
+        raise TypeError(f"'{port['name']}': bind needs a Fortran-contiguous float64 array of "
+                        f"{shape[0] * shape[1]} values (shape {list(shape)})")
+    return given
+
+
+class BoundCall:
+    """See :meth:`GeneratedFunction.bind`. ``inputs``/``outputs``: {name: array}."""
+
+    def __init__(self, function: GeneratedFunction, arrays: dict):
+        names = {p["name"] for p in function.inputs + function.outputs}
+        unknown = set(arrays) - names
+        if unknown:
+            raise TypeError(f"{function.name}: unknown port(s) {sorted(unknown)}")
+        self.inputs = {p["name"]: _buffer(p, arrays.get(p["name"])) for p in function.inputs}
+        for name, default in function._defaults.items():
+            if name not in arrays:
+                self.inputs[name][...] = default
+        self.outputs = {p["name"]: _buffer(p, arrays.get(p["name"])) for p in function.outputs}
+        ins, outs = list(self.inputs.values()), list(self.outputs.values())
+        self._arg = (_double_p * max(len(ins), 1))(*[a.ctypes.data_as(_double_p) for a in ins])
+        self._res = (_double_p * max(len(outs), 1))(*[a.ctypes.data_as(_double_p) for a in outs])
+        self._iw = np.zeros_like(function._iw)
+        self._w = np.zeros_like(function._w)
+        self._eval = function._eval
+        self._args = (self._arg, self._res, self._iw.ctypes.data_as(ctypes.POINTER(_int)),
+                      self._w.ctypes.data_as(_double_p), 0)
+        self.name = function.name
+
+    def __call__(self) -> int:
+        """Evaluate; returns the C function's code (0 on success)."""
+        return self._eval(*self._args)
 
 
 class Controller:

@@ -103,8 +103,15 @@ def render(spec: ControllerSpec) -> dict[str, str]:
     }
     environment = _environment()
     stamp = environment.get_template("header.c.j2")
-    c_text = (stamp.render(context, file=spec.prefix + ".c") + body
-              + environment.get_template("api.c.j2").render(context))
+    from symosc.codegen.batch import BATCH_FLAGS, render_batch
+
+    batch_text, needs_single = render_batch(
+        spec, digest, "/* symosc: batch-major kernels, compiled only with -DSYMOSC_BATCH (see meta.json batch). */")
+    single = body + environment.get_template("api.c.j2").render(context)
+    if not needs_single:
+        single = "#ifndef SYMOSC_BATCH\n" + single + "#endif /* SYMOSC_BATCH */\n"
+    c_text = (stamp.render(context, file=spec.prefix + ".c") + single
+              + "\n#ifdef SYMOSC_BATCH\n" + batch_text + "#endif /* SYMOSC_BATCH */\n")
     h_text = (stamp.render(context, file=spec.prefix + ".h") + header
               + environment.get_template("api.h.j2").render(context))
     meta = {
@@ -125,6 +132,8 @@ def render(spec: ControllerSpec) -> dict[str, str]:
         "config": spec.config,
         "library": library_name(spec.prefix),
         "build": {"flags": list(BUILD_FLAGS)},
+        "batch": {"source": spec.prefix + ".c", "library": library_name(spec.prefix + "_batch"),
+                  "flags": list(BATCH_FLAGS)},
         "conventions": {
             "jacobians": "frame origin, world axes (LOCAL_WORLD_ALIGNED), rows linear then angular",
             "orientation_error": "log3(R_d R^T), world axes",

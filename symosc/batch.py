@@ -1,0 +1,172 @@
+"""Batched evaluation of generated functions: N states in one call, both cores, SIMD.
+
+    import symosc
+    from symosc.batch import BatchEvaluator
+    controller = symosc.load("generated/panda/osc")
+    tau = BatchEvaluator(controller, "tau")          # a role or a function name
+    out = tau(q=Q, dq=DQ, x1_d=X, R1_d=R)            # Q: (N, 7), R: (N, 3, 3), ...
+    out["tau"]                                       # (N, 7)
+
+Inputs are numpy arrays of shape (N, rows) for vector ports, (N, rows, cols) for
+matrices, or one unbatched value (rows,) / (rows, cols) shared by every state; omitted
+inputs take their meta.json default. Any strides are accepted (float64 arrays are used
+in place, never copied). Outputs are (N, rows) / (N, rows, cols) arrays, newly allocated
+or the caller's (``outputs=``, e.g. from :meth:`BatchEvaluator.allocate`).
+
+The work runs in ``lib<prefix>_batch.so``, compiled on first use from the folder's
+``<prefix>_batch.c`` (:mod:`symosc.codegen.batch`) for this CPU with
+:data:`~symosc.codegen.batch.BATCH_FLAGS`, cached like the single-call library and
+refused when its spec hash differs from meta.json. Results equal single calls bit for bit.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from pathlib import Path
+
+import numpy as np
+
+from symosc.errors import InputError
+
+_long_p = ctypes.POINTER(ctypes.c_long)
+_double_p = ctypes.POINTER(ctypes.c_double)
+
+
+def default_threads() -> int:
+    """Cores available to this process."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - macOS
+        return max(1, os.cpu_count() or 1)
+
+
+def load_batch_library(controller) -> ctypes.CDLL:
+    """Build (cached) and load the batch library of a loaded controller, hash-checked."""
+    from symosc.codegen.build import compile_library
+
+    meta, folder = controller.meta, Path(controller.folder)
+    entry = meta.get("batch")
+    if entry is None or not (folder / entry["source"]).is_file():
+        raise InputError(f"{folder}: no batch source in this generated folder; regenerate with `symosc generate`")
+    cached = getattr(controller, "_batch_library", None)
+    if cached is not None:
+        return cached
+    library_path = folder / entry["library"]
+    if not library_path.is_file():
+        compile_library(folder / entry["source"], library_path, meta["spec_sha256"], flags=tuple(entry["flags"]))
+    library = ctypes.CDLL(str(library_path.resolve()))
+    prefix = Path(meta["library"]).stem.removeprefix("lib")
+    stamp = getattr(library, f"{prefix}_spec_sha256")
+    stamp.restype = ctypes.c_char_p
+    if stamp().decode() != meta["spec_sha256"]:
+        raise InputError(f"{library_path}: spec hash does not match meta.json; delete it or regenerate")
+    controller._batch_library = library
+    return library
+
+
+class BatchEvaluator:
+    """One generated function evaluated over many states (see the module docstring).
+
+    Attributes:
+        name: the function name.
+        inputs, outputs: the meta.json ports.
+        threads: threads used per call.
+        lanes: states per SIMD block (8 with AVX-512, 4 with AVX, 2 otherwise).
+    """
+
+    def __init__(self, controller, function: str, threads: int | None = None):
+        entries = controller.meta["functions"]
+        matches = [i for i, f in enumerate(entries) if function in (f["name"], f["role"])]
+        if not matches:
+            raise InputError(f"no function or role '{function}' (have {[f['name'] for f in entries]})")
+        self.index = matches[0]
+        entry = entries[self.index]
+        self.name, self.inputs, self.outputs = entry["name"], entry["inputs"], entry["outputs"]
+        library = load_batch_library(controller)
+        prefix = Path(controller.meta["library"]).stem.removeprefix("lib")
+        self._eval = getattr(library, f"{prefix}_batch_eval")
+        self._eval.restype = ctypes.c_int
+        self._eval.argtypes = [ctypes.c_int, ctypes.c_long, ctypes.POINTER(_double_p), _long_p,
+                               ctypes.POINTER(_double_p), _long_p, ctypes.c_int]
+        lanes = getattr(library, f"{prefix}_batch_lanes")
+        lanes.restype = ctypes.c_int
+        self.lanes = int(lanes())
+        self.threads = threads or default_threads()
+        self._defaults = {p["name"]: np.reshape(p["default"], self._natural(p), order="F")
+                          for p in self.inputs if "default" in p}
+
+    @staticmethod
+    def _natural(port: dict) -> tuple[int, ...]:
+        rows, cols = port["shape"]
+        return (rows,) if cols == 1 else (rows, cols)
+
+    def allocate(self, count: int) -> dict[str, np.ndarray]:
+        """Output arrays for ``count`` states: {name: (count, rows[, cols])}."""
+        return {p["name"]: np.empty((count, *self._natural(p))) for p in self.outputs}
+
+    def _strides(self, port: dict, array: np.ndarray, batched: bool) -> tuple[int, int, int]:
+        strides = [s // 8 for s in array.strides]
+        if not batched:
+            strides = [0] + strides
+        if len(strides) == 2:  # vector port: no column stride
+            strides.append(0)
+        return strides[0], strides[1], strides[2]
+
+    def _prepare(self, port: dict, value, what: str):
+        natural = self._natural(port)
+        array = np.asarray(value, dtype=np.float64)
+        rows, cols = port["shape"]
+        if cols == 1 and array.ndim == 3 and array.shape[2] == 1:
+            array = array[:, :, 0]
+        if cols == 1 and rows > 1 and array.shape == (rows, 1):
+            array = array[:, 0]
+        if array.ndim == len(natural) and array.shape != natural and array.size == rows * cols:
+            array = np.reshape(array, natural, order="F")
+        batched = array.ndim == len(natural) + 1
+        if array.shape[batched:] != natural:
+            raise InputError(f"{self.name}: {what} '{port['name']}' has shape {array.shape}, expected "
+                             f"(N, {', '.join(map(str, natural))}) or {natural}")
+        if any(s % 8 for s in array.strides):
+            array = np.ascontiguousarray(array)
+        return array, batched
+
+    def __call__(self, outputs: dict[str, np.ndarray] | None = None, **values) -> dict[str, np.ndarray]:
+        unknown = set(values) - {p["name"] for p in self.inputs}
+        if unknown:
+            raise InputError(f"{self.name}: unknown input(s) {sorted(unknown)}")
+        arrays, strides, count = [], [], None
+        for port in self.inputs:
+            value = values.get(port["name"], self._defaults.get(port["name"]))
+            if value is None:
+                raise InputError(f"{self.name}: missing input '{port['name']}' ({port['doc']})")
+            array, batched = self._prepare(port, value, "input")
+            if batched:
+                if count is not None and len(array) != count:
+                    raise InputError(f"{self.name}: input '{port['name']}' has {len(array)} states, others {count}")
+                count = len(array)
+            arrays.append(array)
+            strides += self._strides(port, array, batched)
+        if count is None:
+            raise InputError(f"{self.name}: no batched input (give at least one (N, ...) array)")
+        result = outputs if outputs is not None else self.allocate(count)
+        out_arrays, out_strides = [], []
+        for port in self.outputs:
+            array = result[port["name"]]
+            if array.dtype != np.float64 or array.shape != (count, *self._natural(port)) or any(s % 8 for s in array.strides):
+                raise InputError(f"{self.name}: output '{port['name']}' must be float64 of shape "
+                                 f"{(count, *self._natural(port))}")
+            out_arrays.append(array)
+            out_strides += self._strides(port, array, True)
+        arg = (_double_p * len(arrays))(*[a.ctypes.data_as(_double_p) for a in arrays])
+        res = (_double_p * len(out_arrays))(*[a.ctypes.data_as(_double_p) for a in out_arrays])
+        code = self._eval(self.index, count, arg, (ctypes.c_long * len(strides))(*strides), res,
+                          (ctypes.c_long * len(out_strides))(*out_strides), self.threads)
+        if code != 0:
+            raise RuntimeError(f"{self.name}: batch evaluation returned {code}")
+        return result
+
+
+def evaluate(controller, function: str, threads: int | None = None, **values) -> dict[str, np.ndarray]:
+    """One-shot :class:`BatchEvaluator` call: ``evaluate(ctrl, "tau", q=Q, dq=DQ, ...)``."""
+    return BatchEvaluator(controller, function, threads)(**values)

@@ -1,0 +1,167 @@
+"""The Pinocchio C++ baseline of ``symosc bench``: the same ``osc`` torque, hand-written.
+
+``templates/pinocchio_osc.cpp.j2`` is a C++ program computing the single-task ``osc``
+torque with Pinocchio's algorithms (crba, nonLinearEffects, computeGeneralizedGravity,
+computeFrameJacobian and getFrameClassicalAcceleration in LOCAL_WORLD_ALIGNED) and Eigen
+LLT solves. It is built once, header-only, from the ``pin`` wheel's headers
+(``<site-packages>/cmeel.prefix/include``) and Eigen (the ``cmeel-eigen`` wheel or
+``/usr/include/eigen3``), and cached like the generated libraries. The robot is handed
+to it as a text file written from symosc's (reduced) Pinocchio model, so both sides use
+exactly the same kinematics and inertias.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import jinja2
+import numpy as np
+
+from symosc import __version__
+from symosc._paths import templates_dir
+from symosc.codegen.build import cache_dir
+from symosc.errors import InputError
+from symosc.robot import RobotModel
+
+#: Flags of the baseline build: the generated code's optimisation level, no -ffast-math.
+CXX_FLAGS = ("-O3", "-DNDEBUG", "-std=c++17")
+#: Pinocchio's exported compile definitions (its CMake config), needed header-only.
+PINOCCHIO_DEFINES = ("-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+                     "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12")
+SUPPORTED_JOINTS = {"RX", "RY", "RZ", "PX", "PY", "PZ", "RevoluteUnaligned", "PrismaticUnaligned"}
+
+
+class BaselineUnavailable(RuntimeError):
+    """The C++ baseline cannot be built here (no headers, no C++ compiler, ...)."""
+
+
+def include_dirs() -> list[Path]:
+    """Pinocchio, Boost and Eigen header folders, or raise :class:`BaselineUnavailable`."""
+    prefix = Path(sys.prefix)
+    candidates = []
+    try:
+        import pinocchio
+
+        path = Path(pinocchio.__file__).resolve()
+        candidates += [p for p in path.parents if p.name == "cmeel.prefix"]
+    except ImportError:  # pragma: no cover - pin is a dependency
+        pass
+    import site
+
+    candidates += [Path(s) / "cmeel.prefix" for s in site.getsitepackages()]
+    candidates.append(prefix / "cmeel.prefix")
+    include = next((c / "include" for c in candidates if (c / "include" / "pinocchio" / "multibody.hpp").is_file()), None)
+    if include is None:
+        raise BaselineUnavailable("Pinocchio C++ headers not found (pip install pin)")
+    eigen = next((e for e in (include / "eigen3", Path("/usr/include/eigen3"), Path("/usr/local/include/eigen3"))
+                  if (e / "Eigen" / "Cholesky").is_file()), None)
+    if eigen is None:
+        raise BaselineUnavailable("Eigen headers not found (pip install cmeel-eigen, or apt-get install libeigen3-dev)")
+    return [include, eigen]
+
+
+def find_cxx() -> str:
+    import shutil
+
+    for candidate in ([os.environ["CXX"]] if os.environ.get("CXX") else ["c++", "g++", "clang++"]):
+        path = shutil.which(candidate)
+        if path:
+            return path
+    raise BaselineUnavailable("no C++ compiler found (install g++ or set CXX)")
+
+
+def build_baseline(progress=None) -> Path:
+    """Compile (or reuse from the cache) the baseline program; returns its path.
+
+    Raises:
+        BaselineUnavailable: headers or compiler missing, or the build failed.
+    """
+    source = jinja2.Template((templates_dir() / "pinocchio_osc.cpp.j2").read_text(),
+                             keep_trailing_newline=True).render(symosc_version=__version__)
+    cxx = find_cxx()
+    includes = include_dirs()
+    command_tail = [*CXX_FLAGS, *PINOCCHIO_DEFINES, *[f"-I{p}" for p in includes]]
+    key = hashlib.sha256((source + cxx + " ".join(command_tail)).encode()).hexdigest()[:16]
+    binary = cache_dir() / f"pinocchio_osc-{key}"
+    if binary.is_file():
+        return binary
+    binary.parent.mkdir(parents=True, exist_ok=True)
+    if progress:
+        progress("building the Pinocchio C++ baseline (header-only, about a minute, once)")
+    with tempfile.TemporaryDirectory(prefix="symosc-pin-") as work:
+        cpp = Path(work, "pinocchio_osc.cpp")
+        cpp.write_text(source)
+        temporary = Path(work, "pinocchio_osc")
+        result = subprocess.run([cxx, *command_tail, "-o", str(temporary), str(cpp)], capture_output=True, text=True)
+        if result.returncode != 0:
+            first = next((line for line in result.stderr.splitlines() if "error" in line), result.stderr.strip())
+            raise BaselineUnavailable(f"C++ baseline build failed: {first[:300]}")
+        os.replace(temporary, binary)
+    return binary
+
+
+def _numbers(values) -> str:
+    return " ".join(repr(float(v)) for v in np.asarray(values, dtype=float).ravel())
+
+
+def model_text(robot: RobotModel) -> str:
+    """The baseline's model file: joints, placements, inertias, task frame and rows.
+
+    Raises:
+        BaselineUnavailable: a joint kind or task the baseline does not implement.
+    """
+    model = robot.model
+    task = robot.tasks[0]
+    if task.kind == "joints" or len(robot.tasks) != 1:
+        raise BaselineUnavailable("the C++ baseline implements one frame task (pose, position or orientation)")
+    lines = [str(model.njoints - 1)]
+    for j in range(1, model.njoints):
+        kind = model.joints[j].shortname().removeprefix("JointModel")
+        if kind not in SUPPORTED_JOINTS:
+            raise BaselineUnavailable(f"joint '{model.names[j]}': {kind} joints are not in the C++ baseline")
+        axis = np.asarray(getattr(model.joints[j], "axis", np.zeros(3)), dtype=float)
+        placement = model.jointPlacements[j]
+        inertia = model.inertias[j]
+        lines.append(" ".join([kind, str(model.parents[j]), _numbers(axis), _numbers(placement.rotation),
+                               _numbers(placement.translation), repr(float(inertia.mass)),
+                               _numbers(inertia.lever), _numbers(inertia.inertia)]))
+    frame = model.frames[model.getFrameId(task.frame)]
+    lines.append(" ".join([str(frame.parentJoint), _numbers(frame.placement.rotation),
+                           _numbers(frame.placement.translation)]))
+    lines.append(_numbers(model.gravity.linear))
+    lines.append(" ".join([str(len(task.rows)), *[str(r) for r in task.rows]]))
+    return "\n".join(lines) + "\n"
+
+
+#: Order of the tau inputs in the baseline's state file.
+STATE_ORDER = ("q", "dq", "x1_d", "R1_d", "v1_d", "a1_d", "kp1", "kd1", "q_rest", "kp_null", "kd_null")
+
+
+def run_baseline(robot: RobotModel, inputs: dict[str, np.ndarray], repeats: int, iterations: int,
+                 progress=None) -> tuple[float, float, np.ndarray]:
+    """Time the baseline on the states ``inputs`` ({name: (N, ...) column-major flat}).
+
+    Returns:
+        (median ns/call, best ns/call, tau (N, nv) of the first pass).
+    """
+    binary = build_baseline(progress)
+    text = model_text(robot)
+    count = len(inputs["q"])
+    blocks = [np.asarray(inputs[name], dtype=float).reshape(count, len(inputs[name][0]), -1)
+              .transpose(0, 2, 1).reshape(count, -1) for name in STATE_ORDER if name in inputs]
+    with tempfile.TemporaryDirectory(prefix="symosc-pin-run-") as work:
+        model_file, states_file, out_file = (Path(work, n) for n in ("model.txt", "states.bin", "tau.bin"))
+        model_file.write_text(text)
+        np.ascontiguousarray(np.hstack(blocks)).tofile(states_file)
+        result = subprocess.run([str(binary), str(model_file), str(states_file), str(out_file),
+                                 str(repeats), str(iterations)], capture_output=True, text=True)
+        if result.returncode != 0:
+            raise InputError(f"Pinocchio C++ baseline failed: {result.stderr.strip()[:300]}")
+        median, best, _ = result.stdout.split()
+        tau = np.fromfile(out_file).reshape(count, robot.nv)
+    return float(median), float(best), tau

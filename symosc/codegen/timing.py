@@ -1,0 +1,106 @@
+"""Timing of generated functions: a C loop over given states, and batched evaluation.
+
+The C loop (``templates/bench_loop.c.j2``) is compiled with the library's own flags
+(:data:`symosc.codegen.build.BUILD_FLAGS`, minus ``-shared -fPIC``) together with the
+generated C file, reads the states from a binary file, writes every output of the first
+pass (so results can be checked) and prints the median and best ns per call.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import jinja2
+import numpy as np
+
+from symosc import __version__
+from symosc._paths import templates_dir
+from symosc.codegen.build import BUILD_FLAGS, find_compiler
+from symosc.errors import InputError
+
+
+def _size(port: dict) -> int:
+    rows, cols = port["shape"]
+    return rows * cols
+
+
+def _offsets(ports: list[dict]) -> list[int]:
+    offsets = [0]
+    for port in ports:
+        offsets.append(offsets[-1] + _size(port))
+    return offsets
+
+
+def iterations_for(instructions: int, budget_ns: float = 2e7) -> int:
+    """Loop length so one repeat takes about ``budget_ns`` (≈ 0.2 ns per instruction)."""
+    return max(1000, int(budget_ns / (0.2 * instructions + 20)))
+
+
+def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndarray], repeats: int = 15,
+                iterations: int | None = None, flags: tuple[str, ...] | None = None) -> dict:
+    """Call ``entry`` from a C loop on the states ``inputs`` ({name: (N, rows, cols)}).
+
+    Returns:
+        {"median_ns", "best_ns", "outputs": {name: (N, rows, cols) arrays}}.
+    """
+    from symosc.bench import flat_column_major
+
+    prefix = Path(meta["library"]).stem.removeprefix("lib")
+    ins, outs = entry["inputs"], entry["outputs"]
+    in_offsets, out_offsets = _offsets(ins), _offsets(outs)
+    source = jinja2.Template((templates_dir() / "bench_loop.c.j2").read_text(), keep_trailing_newline=True).render(
+        symosc_version=__version__, function=entry["name"], header=f"{prefix}.h", n_in=len(ins), n_out=len(outs),
+        per_state=in_offsets[-1], per_output=out_offsets[-1],
+        in_offsets=", ".join(map(str, in_offsets)), out_offsets=", ".join(map(str, out_offsets)))
+    states = flat_column_major(inputs, ins)
+    count = len(states)
+    flags = tuple(f for f in (flags or BUILD_FLAGS) if f not in ("-shared", "-fPIC"))
+    iterations = iterations or iterations_for(entry.get("instructions", 5000))
+    with tempfile.TemporaryDirectory(prefix="symosc-loop-") as work:
+        harness, binary = Path(work, "harness.c"), Path(work, "harness")
+        harness.write_text(source)
+        states.tofile(Path(work, "states.bin"))
+        command = [find_compiler(), *flags, "-I", str(folder), "-o", str(binary), str(harness),
+                   str(Path(folder) / f"{prefix}.c"), "-lm"]
+        result = subprocess.run(command, capture_output=True, text=True)
+        if result.returncode != 0:
+            raise InputError(f"timing harness of {entry['name']} failed to compile: {result.stderr.strip()[:300]}")
+        run = subprocess.run([str(binary), str(Path(work, "states.bin")), str(Path(work, "out.bin")),
+                              str(repeats), str(iterations)], capture_output=True, text=True, check=True)
+        median, best, _ = run.stdout.split()
+        flat = np.fromfile(Path(work, "out.bin")).reshape(count, out_offsets[-1])
+    outputs = {}
+    for port, start, stop in zip(outs, out_offsets, out_offsets[1:]):
+        rows, cols = port["shape"]
+        outputs[port["name"]] = flat[:, start:stop].reshape(count, cols, rows).transpose(0, 2, 1)
+    return {"median_ns": float(median), "best_ns": float(best), "outputs": outputs}
+
+
+def time_batch(controller, values: dict[str, np.ndarray], repeats: int = 5, count: int = 200_000) -> list[dict]:
+    """Batched evaluation of every function over ``count`` states (tiled from ``values``).
+
+    Returns:
+        rows {"name", "ns" (per state, wall clock), "states_per_s", "threads"}.
+    """
+    from symosc.batch import BatchEvaluator
+
+    rows = []
+    for function in controller.functions.values():
+        names = [p["name"] for p in function.inputs]
+        tiled = {n: np.resize(values[n], (count, *values[n].shape[1:])) for n in names}
+        evaluator = BatchEvaluator(controller, function.name)
+        outputs = evaluator.allocate(count)
+        evaluator(outputs=outputs, **tiled)  # warm up (threads, pages)
+        times = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            evaluator(outputs=outputs, **tiled)
+            times.append(time.perf_counter() - start)
+        per_state = 1e9 * float(np.median(times)) / count
+        rows.append({"name": f"symosc {function.role} batch ({evaluator.threads} threads, {evaluator.lanes} lanes)",
+                     "function": function.name, "ns": per_state, "best_ns": 1e9 * min(times) / count,
+                     "states_per_s": 1e9 / per_state, "threads": evaluator.threads})
+    return rows

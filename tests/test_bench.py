@@ -1,0 +1,65 @@
+"""symosc bench: structure of the results and the numerical agreement of the contenders.
+
+Timings are measured, never asserted. The Pinocchio C++ baseline takes about a minute
+to build header-only, so it is exercised here only through its model file; the
+benchmark itself (README) runs it.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from symosc.bench import bench, bench_states, format_table
+from symosc.codegen.pinocchio_cpp import BaselineUnavailable, model_text
+from symosc.robot import load_robot
+
+
+def test_bench_python_contenders_agree_with_symosc():
+    result = bench("pantilt", states=8, repeats=2, pinocchio_cpp=False)
+    names = [row["name"] for row in result["rows"]]
+    assert "symosc tau (C loop)" in names and "Pinocchio Python + numpy" in names
+    assert any(name.startswith("symosc tau batch") for name in names)
+    assert all(row["ns"] > 0 for row in result["rows"] if "overhead" not in row["name"])
+    for key in ("pinocchio_python_tau_max_rel_err", "mujoco_numpy_tau_max_rel_err"):
+        assert result["checks"][key] < 1e-10, key
+    assert result["checks"]["symosc_python_tau_max_rel_err"] == 0.0
+    assert not any(name.startswith("Pinocchio C++") for name in names) and format_table(result)
+
+
+def test_bench_cli_writes_json(tmp_path):
+    out = tmp_path / "bench.json"
+    command = [sys.executable, "-m", "symosc.cli", "bench", "arm1", "--controller", "osc", "--no-cpp",
+               "--no-python", "--states", "4", "--repeats", "2", "--json", str(out)]
+    result = subprocess.run(command, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert "arm1_osc" not in result.stderr
+    assert "symosc tau (C loop)" in result.stdout
+    data = json.loads(out.read_text())
+    assert data["robot"] == "arm1" and data["nv"] == 1
+    assert set(data["ratios"]) == {row["name"] for row in data["rows"]}
+
+
+def test_bench_states_are_reproducible_and_well_conditioned():
+    robot = load_robot("panda")
+    entry = {"inputs": [{"name": "q", "shape": [7, 1]}, {"name": "R1_d", "shape": [3, 3]},
+                        {"name": "kp1", "shape": [6, 1], "default": [1.0] * 6}]}
+    a, b = bench_states(robot, entry, 6, seed=4), bench_states(robot, entry, 6, seed=4)
+    np.testing.assert_array_equal(a["q"], b["q"])
+    assert a["R1_d"].shape == (6, 3, 3)
+    np.testing.assert_allclose(np.einsum("nij,nkj->nik", a["R1_d"], a["R1_d"]), np.broadcast_to(np.eye(3), (6, 3, 3)),
+                               atol=1e-12)
+    np.testing.assert_array_equal(a["kp1"][:, :, 0], np.ones((6, 6)))
+
+
+def test_baseline_model_file_describes_the_reduced_model():
+    robot = load_robot("panda")
+    lines = model_text(robot).splitlines()
+    assert int(lines[0]) == robot.model.njoints - 1 == 7
+    assert lines[-1].split()[0] == "6"  # pose task: six rows
+    with pytest.raises(BaselineUnavailable):
+        model_text(load_robot("tests/data/branchy.urdf", frame="left_tool"))  # continuous joints
