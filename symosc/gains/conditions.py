@@ -91,7 +91,10 @@ def lyapunov_conditions(g, constants: dict, states) -> tuple[list[Condition], di
         exact.details | {"constants": used, "sigma_from_paper_constants": sigma_scalar,
                          "holds_with_paper_constants": exact_scalar.holds,
                          "margin_with_paper_constants": exact_scalar.margin,
-                         "assumption": "scalar gains K_p = k_p I, K_v = k_v I, K = kI, K_I = αK"}))
+                         "assumption": "scalar gains K_p = k_p I, K_v = k_v I, K = kI, K_I = αK",
+                         "max_k_with_discrete_outer_loop": _k_compatible(g, sigma),
+                         "note": ("needs k_v > 1 + kσ/4 while the discrete outer loop needs k_v < 2/T_out "
+                                  "(Lemma 1, λ = 1): both hold only for k < 4(2/T_out - 1)/σ")}))
     check = sampled_q(states, kp, kv, k, alpha)
     out.append(Condition(
         "lyapunov_Q_sampled", "Vuong eq. (40) on the sampled states (Q_s from A(q), Â(q), J(q))",
@@ -101,6 +104,17 @@ def lyapunov_conditions(g, constants: dict, states) -> tuple[list[Condition], di
         {"count": check["count"], "indefinite": check["indefinite"], "argmin_q": check["argq"],
          "set": states.box, "margin_units": "scaled eigenvalue (dimensionless)"}, required=False))
     return out, {"q_min_eigenvalue": check["values"]}
+
+
+def _k_compatible(g, sigma: float) -> float | None:
+    """Largest k for which the exact Q > 0 form and the discrete outer limit can both hold.
+
+    Exact form (Schur, eq. (40)): ``k_v - 1 > β = kσ/4``; discrete outer loop (Vuong
+    Lemma 1 with λ = 1): ``k_v < 2/T_out``. Hence ``k < 4(2/T_out - 1)/σ`` (necessary).
+    """
+    if not g.outer_dt or sigma <= 0:
+        return None
+    return 4.0 * (2.0 / g.outer_dt - 1.0) / sigma
 
 
 def condition_dict(c: Condition, jsonable) -> dict:

@@ -33,7 +33,6 @@ from symosc.gains import discrete as dsc
 from symosc.gains.conditions import Condition, condition_dict, lyapunov_conditions
 from symosc.gains.config import Gains, default_gains, with_overrides
 from symosc.gains.constants import Constant, robot_constants
-from symosc.gains.lyapunov_check import sampled_q
 from symosc.gains.sampling import Evaluator, model_robot, sample_states
 from symosc.robot import RobotModel
 
