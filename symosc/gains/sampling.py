@@ -91,6 +91,36 @@ def pinocchio_evaluator(robot: RobotModel, task: int = 0) -> Evaluator:
     return evaluate
 
 
+def compiled_evaluator(controller, threads: int | None = None) -> Evaluator:
+    """``q ↦ (M, J1)`` from a generated controller's ``opspace`` function, batched.
+
+    Args:
+        controller: ``symosc.load(folder)`` of any controller with an ``opspace`` role
+            (its M and J1 are the same quantities as :func:`pinocchio_evaluator`'s).
+        threads: threads of the batched call (default: all cores).
+
+    Returns:
+        An evaluator whose ``batch`` attribute runs ``symosc.batch.BatchEvaluator`` over all
+        states at once (dq = 0; M and J do not depend on it).
+    """
+    from symosc.batch import BatchEvaluator
+
+    batch_eval = BatchEvaluator(controller, "opspace", threads)
+
+    def batch(qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        qs = np.ascontiguousarray(qs, dtype=float)
+        out = batch_eval(q=qs, dq=np.zeros((len(qs), qs.shape[1])))
+        M, J = out["M"], out["J1"]
+        return M.reshape(len(qs), qs.shape[1], -1), J.reshape(len(qs), -1, qs.shape[1])
+
+    def evaluate(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        M, J = batch(np.asarray(q, dtype=float)[None])
+        return M[0], J[0]
+
+    evaluate.batch = batch
+    return evaluate
+
+
 def evaluate_many(evaluator: Evaluator, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Apply an evaluator to every row of ``qs``; uses ``evaluator.batch`` when present."""
     batch = getattr(evaluator, "batch", None)

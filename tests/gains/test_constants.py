@@ -75,3 +75,13 @@ def test_sampler_takes_any_callable_and_a_batch_evaluator():
     data = robot.model.createData()
     M = pin.crba(robot.model, data, qs[7])
     assert np.allclose(a.A[7], np.triu(M) + np.triu(M, 1).T)
+
+
+def test_compiled_batch_evaluator_matches_pinocchio(tmp_path):
+    from symosc.gains.sampling import compiled_evaluator
+
+    robot = symosc.load_robot("pa10")
+    controller = symosc.load(symosc.generate(robot, "osc", out=tmp_path))
+    a = sample_states(robot, 2000, evaluator=compiled_evaluator(controller))
+    b = sample_states(robot, 2000)
+    assert np.max(np.abs(a.A - b.A)) < 1e-12 and np.max(np.abs(a.J - b.J)) < 1e-12
