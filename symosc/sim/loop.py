@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from symosc.robot import RobotModel
-from symosc.sim.plant import joint_mapping, mujoco_state_from_pinocchio, pinocchio_state_from_mujoco
+from symosc.sim.plant import joint_mapping, mujoco_state_from_pinocchio, pinocchio_state_from_mujoco, task_sites
 from symosc.sim.reference import configuration_error
 from symosc.sim.scenario import DivergenceSpec, WrenchSpec
 from symosc.sim.trajectory import References
@@ -143,19 +143,6 @@ class StateMap:
     def set_ctrl(self, d: mujoco.MjData, tau: np.ndarray) -> None:
         """Actuator controls from a Pinocchio-order torque (motors, gear 1)."""
         d.ctrl[self.actuators] = tau[self.act_dofs]
-
-
-def task_sites(robot: RobotModel, mj_model: mujoco.MjModel) -> list[int]:
-    """Site id of every task frame (-1 for joint tasks)."""
-    sites = []
-    for task in robot.tasks:
-        site = -1
-        if task.kind != "joints":
-            site = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, task.frame)
-            if site < 0:
-                raise ValueError(f"no site '{task.frame}' in the plant")
-        sites.append(site)
-    return sites
 
 
 def task_errors(robot: RobotModel, d: mujoco.MjData, sites: list[int], targets: list[dict],

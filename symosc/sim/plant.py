@@ -363,3 +363,16 @@ def velocity_map(model, mj_model, q) -> np.ndarray:
         if jm.kind == "free_flyer":
             tmat[d:d + 3, i:i + 3] = _free_pose(model, jm, np.asarray(q)[jm.idx_q:jm.idx_q + 7]).rotation
     return tmat
+
+
+def task_sites(robot, mj_model: mujoco.MjModel) -> list[int]:
+    """Site id of every task frame of a :class:`~symosc.robot.RobotModel` (-1 for joint tasks)."""
+    sites = []
+    for task in robot.tasks:
+        site = -1
+        if task.kind != "joints":
+            site = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, task.frame)
+            if site < 0:
+                raise ValueError(f"no site '{task.frame}' in the plant")
+        sites.append(site)
+    return sites

@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from symosc.robot import RobotModel
-from symosc.sim.plant import mujoco_state_from_pinocchio, velocity_map
+from symosc.sim.plant import mujoco_state_from_pinocchio, task_sites, velocity_map
 
 
 def configuration_error(model: pin.Model, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
@@ -63,14 +63,7 @@ class ReferenceOSC:
         self.T = velocity_map(robot.model, mj_model, q0)  # constant for fixed-base robots
         if robot.floating_base:
             raise NotImplementedError("ReferenceOSC: floating-base robots are not supported")
-        self.sites = []
-        for task in robot.tasks:
-            site = -1
-            if task.kind != "joints":
-                site = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, task.frame)
-                if site < 0:
-                    raise ValueError(f"no site '{task.frame}' in the MuJoCo model")
-            self.sites.append(site)
+        self.sites = task_sites(robot, mj_model)
         self._jacp, self._jacr = np.zeros((3, mj_model.nv)), np.zeros((3, mj_model.nv))
         self._M = np.zeros((mj_model.nv, mj_model.nv))
         self.defaults = {"q_rest": np.asarray(robot.q_rest, dtype=float),

@@ -17,10 +17,10 @@ import numpy as np
 
 from symosc.errors import InputError
 from symosc.robot import RobotModel, load_robot
-from symosc.sim.loop import LoopOptions, SimRecord, run_loop, task_sites
+from symosc.sim.loop import LoopOptions, SimRecord, run_loop
 from symosc.sim.metrics import summarize, summary_text
 from symosc.sim.perturb import MassPerturbation, apply_perturbation, link_factors
-from symosc.sim.plant import PlantOptions, build_plant
+from symosc.sim.plant import PlantOptions, build_plant, task_sites
 from symosc.sim.policies import make_policy
 from symosc.sim.scenario import Scenario, load_scenario
 from symosc.sim.trajectory import build_references
