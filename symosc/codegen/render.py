@@ -20,6 +20,7 @@ import jinja2
 
 from symosc import __version__
 from symosc._paths import templates_dir
+from symosc.codegen.emit import replace_bodies
 from symosc.controllers.spec import ControllerSpec, FunctionSpec, Port
 
 CODEGEN_OPTIONS = {"with_header": True, "verbose": False, "casadi_int": "long long int", "casadi_real": "double"}
@@ -49,6 +50,7 @@ def _casadi_sources(spec: ControllerSpec) -> tuple[str, str]:
     with tempfile.TemporaryDirectory(prefix="symosc-cg-") as folder:
         generator.generate(folder + os.sep)
         body = Path(folder, spec.prefix + ".c").read_text()
+        body = replace_bodies(body, [(f.name, f.function) for f in spec.functions])
         header = Path(folder, spec.prefix + ".h").read_text()
     return body, header
 

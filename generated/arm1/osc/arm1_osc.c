@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 50bf1b7d3ad8a755ca8e688fca9d867985376bba12c4774167bdf8751c8e39bb
+ * spec sha256: 1e38d7c45328132b12fb6e593e65a60e4499f5fd3aec5ab1d29ea7a99543f1e7
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -88,58 +88,56 @@ static const casadi_int casadi_s1[3] = {3, 1, 1};
 
 /* arm1_osc_tau:(q,dq,x1_d[3],v1_d,a1_d,kp1,kd1,q_rest,kp_null,kd_null)->(tau,status) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
-  a0=5.0000000000000000e-01;
-  a1=1.;
-  a2=arg[0]? arg[0][0] : 0;
-  a3=cos(a2);
-  a3=(a1-a3);
-  a1=(a1-a3);
-  a1=(a0*a1);
-  a3=arg[4]? arg[4][0] : 0;
-  a4=arg[6]? arg[6][0] : 0;
-  a5=arg[3]? arg[3][0] : 0;
-  a6=arg[1]? arg[1][0] : 0;
-  a7=(a1*a6);
-  a5=(a5-a7);
-  a4=(a4*a5);
-  a3=(a3+a4);
-  a4=arg[5]? arg[5][0] : 0;
-  a5=arg[2]? arg[2][1] : 0;
-  a7=sin(a2);
-  a8=(a0*a7);
-  a5=(a5-a8);
-  a4=(a4*a5);
-  a3=(a3+a4);
-  a0=(a0*a6);
-  a0=(a6*a0);
-  a7=(a7*a0);
-  a3=(a3+a7);
-  a7=arg[9]? arg[9][0] : 0;
-  a7=(a7*a6);
-  a6=arg[8]? arg[8][0] : 0;
-  a0=arg[7]? arg[7][0] : 0;
-  a2=(a2-a0);
-  a6=(a6*a2);
-  a7=(a7+a6);
-  a6=2.5849400000000000e-01;
-  a2=(a7/a6);
-  a2=(a1*a2);
-  a3=(a3+a2);
-  a6=(a1/a6);
-  a6=(a1*a6);
-  a2=9.9999999999999998e-13;
-  a2=(a2*a6);
-  a0=casadi_fmax(a6,a2);
-  a3=(a3/a0);
-  a1=(a1*a3);
-  a1=(a1-a7);
-  if (res[0]!=0) res[0][0]=a1;
-  a1=0.;
-  a6=(a6<a2);
-  a6=casadi_fmax(a1,a6);
-  a1=casadi_fmax(a1,a6);
-  if (res[1]!=0) res[1][0]=a1;
+  static const casadi_real zero[3] = {0};
+  const casadi_real* x0 = arg[0] ? arg[0] : zero;
+  const casadi_real* x1 = arg[1] ? arg[1] : zero;
+  const casadi_real* x2 = arg[2] ? arg[2] : zero;
+  const casadi_real* x3 = arg[3] ? arg[3] : zero;
+  const casadi_real* x4 = arg[4] ? arg[4] : zero;
+  const casadi_real* x5 = arg[5] ? arg[5] : zero;
+  const casadi_real* x6 = arg[6] ? arg[6] : zero;
+  const casadi_real* x7 = arg[7] ? arg[7] : zero;
+  const casadi_real* x8 = arg[8] ? arg[8] : zero;
+  const casadi_real* x9 = arg[9] ? arg[9] : zero;
+  casadi_real* r0 = res[0];
+  casadi_real* r1 = res[1];
+  (void)iw; (void)w; (void)mem;
+  const casadi_real t3 = cos(x0[0]);
+  const casadi_real t4 = 1.0-t3;
+  const casadi_real t5 = 1.0-t4;
+  const casadi_real t6 = 0.5*t5;
+  const casadi_real t11 = t6*x1[0];
+  const casadi_real t12 = x3[0]-t11;
+  const casadi_real t13 = x6[0]*t12;
+  const casadi_real t14 = x4[0]+t13;
+  const casadi_real t17 = sin(x0[0]);
+  const casadi_real t18 = 0.5*t17;
+  const casadi_real t19 = x2[1]-t18;
+  const casadi_real t20 = x5[0]*t19;
+  const casadi_real t21 = t14+t20;
+  const casadi_real t22 = 0.5*x1[0];
+  const casadi_real t23 = x1[0]*t22;
+  const casadi_real t24 = t17*t23;
+  const casadi_real t25 = t21+t24;
+  const casadi_real t27 = x9[0]*x1[0];
+  const casadi_real t30 = x0[0]-x7[0];
+  const casadi_real t31 = x8[0]*t30;
+  const casadi_real t32 = t27+t31;
+  const casadi_real t34 = t32/0.258494;
+  const casadi_real t35 = t6*t34;
+  const casadi_real t36 = t25+t35;
+  const casadi_real t37 = t6/0.258494;
+  const casadi_real t38 = t6*t37;
+  const casadi_real t40 = 1e-12*t38;
+  const casadi_real t41 = (t38>t40 || t40!=t40 ? t38 : t40);
+  const casadi_real t42 = t36/t41;
+  const casadi_real t43 = t6*t42;
+  const casadi_real t44 = t43-t32;
+  if (r0) r0[0] = t44;
+  const casadi_real t46 = t38<t40;
+  const casadi_real t47 = (0.0>t46 || t46!=t46 ? 0.0 : t46);
+  const casadi_real t48 = (0.0>t47 || t47!=t47 ? 0.0 : t47);
+  if (r1) r1[0] = t48;
   return 0;
 }
 
@@ -236,49 +234,59 @@ CASADI_SYMBOL_EXPORT int arm1_osc_tau_work_bytes(casadi_int *sz_arg, casadi_int*
 
 /* arm1_osc_opspace:(q,dq)->(M,h,g,J1,dJdq1,Lambda1,mu1,p1,Jbar1,N1,N2,Jstack,Jstack_inv,status) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
-  a0=2.5849400000000000e-01;
-  if (res[0]!=0) res[0][0]=a0;
-  a1=0.;
-  if (res[1]!=0) res[1][0]=a1;
-  if (res[2]!=0) res[2][0]=a1;
-  a2=5.0000000000000000e-01;
-  a3=1.;
-  a4=arg[0]? arg[0][0] : 0;
-  a5=cos(a4);
-  a5=(a3-a5);
-  a5=(a3-a5);
-  a5=(a2*a5);
-  if (res[3]!=0) res[3][0]=a5;
-  a4=sin(a4);
-  a6=arg[1]? arg[1][0] : 0;
-  a2=(a2*a6);
-  a6=(a6*a2);
-  a4=(a4*a6);
-  a6=(-a4);
-  if (res[4]!=0) res[4][0]=a6;
-  a0=(a5/a0);
-  a6=(a5*a0);
-  a2=9.9999999999999998e-13;
-  a2=(a2*a6);
-  a7=casadi_fmax(a6,a2);
-  a8=(1./a7);
-  if (res[5]!=0) res[5][0]=a8;
-  a4=(a4/a7);
-  if (res[6]!=0) res[6][0]=a4;
-  if (res[7]!=0) res[7][0]=a1;
-  a0=(a0/a7);
-  if (res[8]!=0) res[8][0]=a0;
-  if (res[9]!=0) res[9][0]=a3;
-  a7=(a5*a0);
-  a3=(a3-a7);
-  if (res[10]!=0) res[10][0]=a3;
-  if (res[11]!=0) res[11][0]=a5;
-  if (res[12]!=0) res[12][0]=a0;
-  a6=(a6<a2);
-  a6=casadi_fmax(a1,a6);
-  a1=casadi_fmax(a1,a6);
-  if (res[13]!=0) res[13][0]=a1;
+  static const casadi_real zero[1] = {0};
+  const casadi_real* x0 = arg[0] ? arg[0] : zero;
+  const casadi_real* x1 = arg[1] ? arg[1] : zero;
+  casadi_real* r0 = res[0];
+  casadi_real* r1 = res[1];
+  casadi_real* r2 = res[2];
+  casadi_real* r3 = res[3];
+  casadi_real* r4 = res[4];
+  casadi_real* r5 = res[5];
+  casadi_real* r6 = res[6];
+  casadi_real* r7 = res[7];
+  casadi_real* r8 = res[8];
+  casadi_real* r9 = res[9];
+  casadi_real* r10 = res[10];
+  casadi_real* r11 = res[11];
+  casadi_real* r12 = res[12];
+  casadi_real* r13 = res[13];
+  (void)iw; (void)w; (void)mem;
+  const casadi_real t5 = cos(x0[0]);
+  const casadi_real t6 = 1.0-t5;
+  const casadi_real t7 = 1.0-t6;
+  const casadi_real t8 = 0.5*t7;
+  if (r3) r3[0] = t8;
+  if (r11) r11[0] = t8;
+  const casadi_real t9 = sin(x0[0]);
+  const casadi_real t11 = 0.5*x1[0];
+  const casadi_real t12 = x1[0]*t11;
+  const casadi_real t13 = t9*t12;
+  const casadi_real t14 = -t13;
+  if (r4) r4[0] = t14;
+  const casadi_real t15 = t8/0.258494;
+  const casadi_real t16 = t8*t15;
+  const casadi_real t18 = 1e-12*t16;
+  const casadi_real t19 = (t16>t18 || t18!=t18 ? t16 : t18);
+  const casadi_real t20 = 1./t19;
+  if (r5) r5[0] = t20;
+  const casadi_real t21 = t13/t19;
+  if (r6) r6[0] = t21;
+  const casadi_real t22 = t15/t19;
+  if (r8) r8[0] = t22;
+  if (r12) r12[0] = t22;
+  const casadi_real t23 = t8*t22;
+  const casadi_real t24 = 1.0-t23;
+  if (r10) r10[0] = t24;
+  const casadi_real t25 = t16<t18;
+  const casadi_real t26 = (0.0>t25 || t25!=t25 ? 0.0 : t25);
+  const casadi_real t27 = (0.0>t26 || t26!=t26 ? 0.0 : t26);
+  if (r13) r13[0] = t27;
+  if (r0) r0[0] = 0.258494;
+  if (r1) r1[0] = 0.0;
+  if (r2) r2[0] = 0.0;
+  if (r7) r7[0] = 0.0;
+  if (r9) r9[0] = 1.0;
   return 0;
 }
 
@@ -388,7 +396,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) {
-  return "50bf1b7d3ad8a755ca8e688fca9d867985376bba12c4774167bdf8751c8e39bb";
+  return "1e38d7c45328132b12fb6e593e65a60e4499f5fd3aec5ab1d29ea7a99543f1e7";
 }
 
 CASADI_SYMBOL_EXPORT const char* arm1_osc_symosc_version(void) {
@@ -442,7 +450,7 @@ void sincos(double, double*, double*);
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "50bf1b7d3ad8a755ca8e688fca9d867985376bba12c4774167bdf8751c8e39bb"; }
+CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "1e38d7c45328132b12fb6e593e65a60e4499f5fd3aec5ab1d29ea7a99543f1e7"; }
 static void symosc_block0(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
   const double* p0[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p0[l] = in[0] + idx[l] * st[0];
   const long r0 = st[1], c0 = st[2];

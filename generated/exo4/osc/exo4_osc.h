@@ -3,7 +3,7 @@
  *
  * robot:       exo4 (description sha256 64283cf61475b3b0eaeeef5fd59707ef6c5ad2fc2a0faf0e47674bcb9db1dcb9)
  * controller:  osc
- * spec sha256: 0be4f3a9f148f31a413ccd54cf2b1e55a76fa5b20e5f5a0f509f083b77ea1361
+ * spec sha256: cdc3345cccfd0a26c19c8f8cb981123570c6f17bf056967a9abc2f0034696e05
  * regenerate:  symosc generate exo4 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

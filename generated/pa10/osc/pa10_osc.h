@@ -3,7 +3,7 @@
  *
  * robot:       pa10 (description sha256 2f14121bad7df7189c6de164ec69942191734a1af916bb2265163feaed7068ff)
  * controller:  osc
- * spec sha256: e4fd205ee1fc29984dcbea05439e257483f52664059723f693018f9fb6072bce
+ * spec sha256: 43aed8552da3a5ea2e0fe952fe3af40de9bfa1de6ccad42da5757d5e56e34c65
  * regenerate:  symosc generate pa10 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

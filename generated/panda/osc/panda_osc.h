@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: cb59eca60441daf9a780bff16dd6726862672af5ffa753e92ebb79296b867d0d
+ * spec sha256: a3744b7c149b14624a1d8cfc45a7c3ec9db12d726a1fa7b8fb8ba03b6c0101db
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

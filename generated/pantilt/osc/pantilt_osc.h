@@ -3,7 +3,7 @@
  *
  * robot:       pantilt (description sha256 6667d0d36773870314949b37ee5d5712604d05485699757dc6f3fb8a846c0360)
  * controller:  osc
- * spec sha256: 02caef27312bf9688ad798b56d76dd19436f957285b42baf69b0d5597b465deb
+ * spec sha256: b3a79f81c4281ffabb85cfcd82f5a7e4daa75781533c6d2e2b94ac168464dfd3
  * regenerate:  symosc generate pantilt --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

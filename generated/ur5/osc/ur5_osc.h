@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: 3facf8ae9204cfb41b64274159ad9e921c12f1ba095dda82a502cb3a9ef305a1
+ * spec sha256: ba28808e5098f81e83c254661bd173d64ffde76102fb038a8b549cfec45c4ca5
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -1,0 +1,148 @@
+"""Scalar C bodies of SX functions from their instruction DAG.
+
+:func:`scalar_body` writes the body of CasADi's ``static int casadi_fK(arg, res, iw, w,
+mem)`` for one function: one ``const casadi_real`` per instruction in CasADi's order,
+inputs and constants read where they are used (no copies into work variables), each
+output written as soon as it is known. (A greedy register-pressure reordering was tried
+and was 2-10 % slower than CasADi's depth-first order: GCC does better on it.)
+Operations are CasADi's (same operands, same order), so results equal CasADi's own C
+bit for bit;
+``fmax``/``fmin`` are inlined with x86 glibc's semantics (the non-NaN operand, else
+``x > y ? x : y``), as in the batch kernels.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+
+
+@dataclass
+class Node:
+    """One instruction: ``op`` on operand nodes ``args`` (ids), or a leaf.
+
+    Attributes:
+        op: CasADi operation code.
+        args: operand node ids (compute nodes) or leaves.
+        leaf: for OP_INPUT (input, nz); for OP_CONST the value; else None.
+    """
+
+    op: int
+    args: tuple
+    leaf: object = None
+
+
+def build_dag(function: ca.Function) -> tuple[list[Node], list[tuple[int, int, int]]]:
+    """Nodes of ``function`` in CasADi's order, and its outputs (output, nz, node id)."""
+    nodes: list[Node] = []
+    slot: dict[int, int] = {}  # work slot -> node currently held
+    outputs = []
+    for k in range(function.n_instructions()):
+        op = function.instruction_id(k)
+        args = function.instruction_input(k)
+        res = function.instruction_output(k)
+        if op == ca.OP_OUTPUT:
+            outputs.append((res[0], res[1], slot[args[0]]))
+            continue
+        if op == ca.OP_INPUT:
+            node = Node(op, (), (args[0], args[1]))
+        elif op == ca.OP_CONST:
+            node = Node(op, (), float(function.instruction_constant(k)))
+        else:
+            node = Node(op, tuple(slot[a] for a in args))
+        slot[res[0]] = len(nodes)
+        nodes.append(node)
+    return nodes, outputs
+
+
+_SCALAR = {
+    ca.OP_ASSIGN: "{a}", ca.OP_ADD: "{a}+{b}", ca.OP_SUB: "{a}-{b}", ca.OP_MUL: "{a}*{b}", ca.OP_DIV: "{a}/{b}",
+    ca.OP_NEG: "-{a}", ca.OP_SQ: "{a}*{a}", ca.OP_TWICE: "2.*{a}", ca.OP_INV: "1./{a}",
+    ca.OP_EXP: "exp({a})", ca.OP_LOG: "log({a})", ca.OP_SQRT: "sqrt({a})", ca.OP_SIN: "sin({a})",
+    ca.OP_COS: "cos({a})", ca.OP_TAN: "tan({a})", ca.OP_ASIN: "asin({a})", ca.OP_ACOS: "acos({a})",
+    ca.OP_ATAN: "atan({a})", ca.OP_LT: "{a}<{b}", ca.OP_LE: "{a}<={b}", ca.OP_EQ: "{a}=={b}",
+    ca.OP_NE: "{a}!={b}", ca.OP_NOT: "!{a}", ca.OP_AND: "{a}&&{b}", ca.OP_OR: "{a}||{b}",
+    ca.OP_FLOOR: "floor({a})", ca.OP_CEIL: "ceil({a})", ca.OP_FMOD: "fmod({a},{b})", ca.OP_FABS: "fabs({a})",
+    ca.OP_SIGN: "({a}<0 ? -1 : {a}>0 ? 1 : {a})", ca.OP_COPYSIGN: "copysign({a},{b})",
+    ca.OP_IF_ELSE_ZERO: "({a} ? {b} : 0)", ca.OP_ERF: "erf({a})",
+    ca.OP_FMIN: "({a}<{b} || {b}!={b} ? {a} : {b})", ca.OP_FMAX: "({a}>{b} || {b}!={b} ? {a} : {b})",
+    ca.OP_SINH: "sinh({a})", ca.OP_COSH: "cosh({a})", ca.OP_TANH: "tanh({a})", ca.OP_ASINH: "asinh({a})",
+    ca.OP_ACOSH: "acosh({a})", ca.OP_ATANH: "atanh({a})", ca.OP_ATAN2: "atan2({a},{b})",
+    ca.OP_HYPOT: "hypot({a},{b})", ca.OP_LOG1P: "log1p({a})", ca.OP_EXPM1: "expm1({a})",
+    ca.OP_POW: "pow({a},{b})", ca.OP_CONSTPOW: "pow({a},{b})",
+}
+
+
+def supported(function: ca.Function) -> bool:
+    """True when every instruction of ``function`` has a scalar form here."""
+    known = set(_SCALAR) | {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST}
+    return all(function.instruction_id(k) in known for k in range(function.n_instructions()))
+
+
+def _literal(value: float) -> str:
+    if math.isnan(value):
+        return "(0./0.)"
+    if math.isinf(value):
+        return "(1./0.)" if value > 0 else "(-1./0.)"
+    text = repr(float(value))
+    return f"({text})" if text.startswith("-") else text
+
+
+def replace_bodies(body: str, functions: list) -> str:
+    """CasADi's generated C with each ``casadi_fK`` body re-emitted by :func:`scalar_body`.
+
+    ``functions``: (C name, ca.Function) pairs; CasADi's wrapper ``<name>(...)`` says
+    which ``casadi_fK`` implements each. Functions with an operation outside
+    :data:`_SCALAR` keep CasADi's body.
+    """
+    import re
+
+    for name, function in functions:
+        match = re.search(r"int " + re.escape(name) + r"\(const casadi_real\*\* arg[^{]*\{\s*return (casadi_f\d+)\(", body)
+        if match is None or not supported(function):
+            continue
+        head = f"static int {match.group(1)}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {{"
+        start = body.index(head) + len(head)
+        end = body.index("\n}\n", start)
+        body = body[:start] + "\n" + "\n".join(scalar_body(function)) + body[end:]
+    return body
+
+
+def scalar_body(function: ca.Function) -> list[str]:
+    """Lines of the body (between braces) of CasADi's ``casadi_fK`` for ``function``."""
+    nodes, outputs = build_dag(function)
+    order = [i for i, n in enumerate(nodes) if n.op not in (ca.OP_INPUT, ca.OP_CONST)]
+    lines = []
+    largest = max([function.nnz_in(i) for i in range(function.n_in())] + [1])
+    lines.append(f"  static const casadi_real zero[{largest}] = {{0}};")
+    for i in range(function.n_in()):
+        lines.append(f"  const casadi_real* x{i} = arg[{i}] ? arg[{i}] : zero;")
+    for j in range(function.n_out()):
+        lines.append(f"  casadi_real* r{j} = res[{j}];")
+    lines.append("  (void)iw; (void)w; (void)mem;")
+
+    def ref(index: int) -> str:
+        node = nodes[index]
+        if node.op == ca.OP_INPUT:
+            return f"x{node.leaf[0]}[{node.leaf[1]}]"
+        if node.op == ca.OP_CONST:
+            return _literal(node.leaf)
+        return f"t{index}"
+
+    stores: dict[int, list] = {}
+    for out, nz, index in outputs:
+        stores.setdefault(index, []).append((out, nz))
+    for index in order:
+        node = nodes[index]
+        operands = [ref(a) for a in node.args]
+        expression = _SCALAR[node.op].format(a=operands[0], b=operands[-1])
+        lines.append(f"  const casadi_real t{index} = {expression};")
+        for out, nz in stores.pop(index, []):
+            lines.append(f"  if (r{out}) r{out}[{nz}] = t{index};")
+    for index, targets in sorted(stores.items()):  # outputs that are inputs or constants
+        for out, nz in targets:
+            lines.append(f"  if (r{out}) r{out}[{nz}] = {ref(index)};")
+    lines.append("  return 0;")
+    return lines
