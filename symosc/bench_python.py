@@ -143,7 +143,7 @@ def symosc_python(loaded, s: dict):
     def call(i: int) -> np.ndarray:
         for n in names:
             arrays[n][...] = flat[n][i]
-        bound()
+        bound.call()
         return bound.outputs["tau"]
 
     return call, bound
@@ -169,9 +169,14 @@ def time_python(robot: RobotModel, loaded, s: dict, reference: np.ndarray, check
             continue
         checks[key] = _relative(np.array([call(i) for i in range(count)]), reference[:, :, 0])
         rows.append({"name": name, "ns": _median_ns(call, count, repeats)})
+    function = loaded.tau
+    per_state = [{n: s[n][i] for n in (p["name"] for p in function.inputs)} for i in range(count)]
+    rows.append({"name": "symosc tau via Python (dict call)", "ns": _median_ns(lambda i: function(**per_state[i]),
+                                                                                 count, repeats)})
     call, bound = symosc_python(loaded, s)
     checks["symosc_python_tau_max_rel_err"] = _relative(np.array([call(i).copy() for i in range(count)]),
                                                         reference[:, :, 0])
     rows.append({"name": "symosc tau via Python (bind, copy inputs)", "ns": _median_ns(call, count, repeats)})
-    rows.append({"name": "symosc tau via Python (bound call only)", "ns": _median_ns(lambda i: bound(), count, repeats)})
+    call_only = bound.call
+    rows.append({"name": "symosc tau via Python (bound call only)", "ns": _median_ns(lambda i: call_only(), count, repeats)})
     return rows

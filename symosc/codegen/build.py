@@ -19,6 +19,17 @@ from symosc.errors import InputError
 
 #: Compiler flags, recorded in meta.json. No -ffast-math: results stay IEEE-exact.
 BUILD_FLAGS = ("-O3", "-fPIC", "-shared", "-std=c99")
+#: C files larger than this compile with -O2 instead of -O3 (compile time; the measured
+#: difference in speed is within noise for straight-line code).
+LARGE_SOURCE_BYTES = 4_000_000
+
+
+def default_flags(source_bytes: int) -> tuple[str, ...]:
+    """Flags for a C file of ``source_bytes``: :data:`BUILD_FLAGS`, with the optimisation
+    level from ``$SYMOSC_OPT`` (e.g. ``-O2``, ``-Os``) or -O2 above
+    :data:`LARGE_SOURCE_BYTES`. The compiler is ``$CC`` (gcc, clang, ...)."""
+    level = os.environ.get("SYMOSC_OPT") or ("-O2" if source_bytes > LARGE_SOURCE_BYTES else BUILD_FLAGS[0])
+    return (level, *BUILD_FLAGS[1:])
 
 
 def library_name(prefix: str) -> str:
@@ -45,14 +56,14 @@ def cache_dir() -> Path:
     return Path(os.environ.get("SYMOSC_CACHE", Path.home() / ".cache" / "symosc"))
 
 
-def compile_library(c_file: Path, library: Path, spec_sha256: str, flags: tuple[str, ...] = BUILD_FLAGS) -> Path:
+def compile_library(c_file: Path, library: Path, spec_sha256: str, flags: tuple[str, ...] | None = None) -> Path:
     """Compile ``c_file`` into ``library`` (copied from the cache when already built).
 
     Args:
         c_file: generated C file.
         library: destination path of the shared library.
         spec_sha256: the spec hash (part of the cache key).
-        flags: compiler flags (default :data:`BUILD_FLAGS`).
+        flags: compiler flags (default :func:`default_flags` of the file's size).
 
     Returns:
         ``library``.
@@ -62,6 +73,7 @@ def compile_library(c_file: Path, library: Path, spec_sha256: str, flags: tuple[
     """
     compiler = find_compiler()
     source = Path(c_file).read_bytes()
+    flags = tuple(flags) if flags is not None else default_flags(len(source))
     for included in _local_includes(c_file, source):
         source += included
     key = hashlib.sha256(source + compiler.encode() + " ".join(flags).encode()).hexdigest()

@@ -8,6 +8,7 @@ outputs are numpy arrays, named as in meta.json, matrices in their natural 2-D s
 from __future__ import annotations
 
 import ctypes
+import functools
 import json
 from pathlib import Path
 
@@ -113,14 +114,19 @@ class BoundCall:
         self._res = (_double_p * max(len(outs), 1))(*[a.ctypes.data_as(_double_p) for a in outs])
         self._iw = np.zeros_like(function._iw)
         self._w = np.zeros_like(function._w)
-        self._eval = function._eval
+        # A prototype without argtypes: ctypes' per-call conversion of POINTER(POINTER(
+        # c_double)) arguments costs ~0.7 µs; the arguments here are ctypes objects already.
+        address = ctypes.cast(function._eval, ctypes.c_void_p).value
+        self._eval = ctypes.CFUNCTYPE(ctypes.c_int)(address)
         self._args = (self._arg, self._res, self._iw.ctypes.data_as(ctypes.POINTER(_int)),
                       self._w.ctypes.data_as(_double_p), 0)
+        #: The fastest form: ``bound.call()`` (no Python frame of its own).
+        self.call = functools.partial(self._eval, *self._args)
         self.name = function.name
 
     def __call__(self) -> int:
         """Evaluate; returns the C function's code (0 on success)."""
-        return self._eval(*self._args)
+        return self.call()
 
 
 class Controller:

@@ -1,7 +1,7 @@
 """Timing of generated functions: a C loop over given states, and batched evaluation.
 
 The C loop (``templates/bench_loop.c.j2``) is compiled with the library's own flags
-(:data:`symosc.codegen.build.BUILD_FLAGS`, minus ``-shared -fPIC``) together with the
+(:func:`symosc.codegen.build.default_flags`, minus ``-shared -fPIC``) together with the
 generated C file, reads the states from a binary file, writes every output of the first
 pass (so results can be checked) and prints the median and best ns per call.
 """
@@ -18,7 +18,7 @@ import numpy as np
 
 from symosc import __version__
 from symosc._paths import templates_dir
-from symosc.codegen.build import BUILD_FLAGS, find_compiler
+from symosc.codegen.build import default_flags, find_compiler
 from symosc.errors import InputError
 
 
@@ -57,7 +57,8 @@ def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndar
         in_offsets=", ".join(map(str, in_offsets)), out_offsets=", ".join(map(str, out_offsets)))
     states = flat_column_major(inputs, ins)
     count = len(states)
-    flags = tuple(f for f in (flags or BUILD_FLAGS) if f not in ("-shared", "-fPIC"))
+    c_file = Path(folder) / f"{prefix}.c"
+    flags = tuple(f for f in (flags or default_flags(c_file.stat().st_size)) if f not in ("-shared", "-fPIC"))
     iterations = iterations or iterations_for(entry.get("instructions", 5000))
     with tempfile.TemporaryDirectory(prefix="symosc-loop-") as work:
         harness, binary = Path(work, "harness.c"), Path(work, "harness")
