@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
 from symosc.controllers.spec import ControllerSpec, identifier, make_function, opspace_function
 from symosc.errors import InputError
@@ -55,7 +56,10 @@ def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
         kd = ca.SX.sym(f"kd{i}", m)
         if task.kind == "joints":
             x_d = ca.SX.sym(f"x{i}_d", m)
-            error = x_d - configuration_error(sym.robot, sym.q, ca.SX.zeros(sym.robot.nq))[list(task.rows)]
+            # Joint coordinates relative to the neutral configuration (angle 0 of a
+            # continuous joint is (cos, sin) = (1, 0)).
+            neutral = ca.SX(ca.DM(pin.neutral(sym.robot.model)))
+            error = x_d - configuration_error(sym.robot, sym.q, neutral)[list(task.rows)]
             inputs.append((f"x{i}_d", x_d, f"task {i}: desired joint positions (rad or m)"))
         else:
             R, p = sym.frame_placement(task.frame)

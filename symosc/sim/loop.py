@@ -32,7 +32,6 @@ import pinocchio as pin
 
 from symosc.robot import RobotModel
 from symosc.sim.plant import joint_mapping, mujoco_state_from_pinocchio, pinocchio_state_from_mujoco, task_sites
-from symosc.sim.reference import configuration_error
 from symosc.sim.scenario import DivergenceSpec, WrenchSpec
 from symosc.sim.trajectory import References
 
@@ -151,7 +150,7 @@ def task_errors(robot: RobotModel, d: mujoco.MjData, sites: list[int], targets: 
     errors = []
     for task, site, target in zip(robot.tasks, sites, targets):
         if task.kind == "joints":
-            actual = configuration_error(robot.model, q, np.zeros(robot.nq))[list(task.rows)]
+            actual = pin.difference(robot.model, pin.neutral(robot.model), q)[list(task.rows)]
             errors.append(target["q"] - actual)
             continue
         full = np.zeros(6)
@@ -239,7 +238,7 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
         errs = task_errors(robot, d, sites, targets, q)
         for i in range(ntask):
             errors[i][k] = errs[i]
-        posture[k] = configuration_error(robot.model, q, inputs["q_rest"])
+        posture[k] = pin.difference(robot.model, inputs["q_rest"], q)
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             diverged, reason = True, "non-finite state"
         elif d.warning[bad_qacc].number > 0:

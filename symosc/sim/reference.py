@@ -21,7 +21,6 @@ no clamping near singularities (``status`` is always 0).
 
 from __future__ import annotations
 
-import math
 
 import mujoco
 import numpy as np
@@ -29,21 +28,6 @@ import pinocchio as pin
 
 from symosc.robot import RobotModel
 from symosc.sim.plant import mujoco_state_from_pinocchio, task_sites, velocity_map
-
-
-def configuration_error(model: pin.Model, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
-    """q ⊖ q_ref (nv), the numpy twin of :func:`symosc.controllers.osc.configuration_error`."""
-    parts = []
-    for j in range(1, model.njoints):
-        iq, nq_j, nv_j = model.idx_qs[j], model.nqs[j], model.nvs[j]
-        if nq_j == nv_j == 1:
-            parts.append(q[iq] - q_ref[iq])
-        elif nq_j == 2 and nv_j == 1:  # (cos θ, sin θ): wrapped angle difference
-            c, s, c_r, s_r = q[iq], q[iq + 1], q_ref[iq], q_ref[iq + 1]
-            parts.append(math.atan2(s * c_r - c * s_r, c * c_r + s * s_r))
-        else:
-            raise NotImplementedError(f"joint '{model.names[j]}': {model.joints[j].shortname()} not supported")
-    return np.array(parts)
 
 
 class ReferenceOSC:
@@ -117,7 +101,7 @@ class ReferenceOSC:
         Minv = np.linalg.inv(M)
         Minv = 0.5 * (Minv + Minv.T)
         b = h - g  # C q̇
-        tau_null = -v["kd_null"] * dq - v["kp_null"] * configuration_error(model, q, v["q_rest"])
+        tau_null = -v["kd_null"] * dq - v["kp_null"] * pin.difference(model, v["q_rest"], q)
         tau = np.zeros(nv)
         N = np.eye(nv)  # N_i (torque space), N_1 = I
         forces = []
@@ -126,7 +110,7 @@ class ReferenceOSC:
             if task.kind == "joints":
                 J, dJdq = np.zeros((task.dim, nv)), np.zeros(task.dim)
                 J[np.arange(task.dim), rows] = 1.0
-                error = v[f"x{i}_d"] - configuration_error(model, q, np.zeros(model.nq))[rows]
+                error = v[f"x{i}_d"] - pin.difference(model, pin.neutral(model), q)[rows]
             else:
                 p, R, J6, dJdq6 = self.frame(site)
                 J, dJdq = J6[rows], dJdq6[rows]

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from symosc.errors import InputError
 from symosc.robot import RobotModel, load_robot
@@ -207,14 +208,13 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
     import mujoco
 
     from symosc.sim.loop import StateMap
-    from symosc.sim.reference import configuration_error
 
     data = mujoco.MjData(mj_model)
     StateMap(nominal.model, mj_model).write(data, np.asarray(nominal.q_start, float), np.zeros(nominal.nv))
     mujoco.mj_kinematics(mj_model, data)
     poses = [None if s < 0 else (data.site_xpos[s].copy(), data.site_xmat[s].reshape(3, 3).copy())
              for s in task_sites(nominal, mj_model)]
-    q0 = configuration_error(nominal.model, np.asarray(nominal.q_start, float), np.zeros(nominal.nq))
+    q0 = pin.difference(nominal.model, pin.neutral(nominal.model), np.asarray(nominal.q_start, float))
     references = build_references(nominal, spec, poses, q0)
     if implementation == "generated":
         provided = {"q", "dq", *references.at(0.0)[0], *(gains or {})}

@@ -172,7 +172,7 @@ def build_references(robot: RobotModel, scenario: Scenario, start_poses: list[tu
         scenario: the scenario.
         start_poses: per task, (p0 (3,), R0 (3, 3)) of its frame at ``q_start`` (world);
             ignored for joint tasks.
-        q_start_tangent: configuration_error(q_start, 0) (nv): joint values of q_start.
+        q_start_tangent: pin.difference(neutral, q_start) (nv): joint values of q_start.
     """
     from symosc.errors import InputError
 

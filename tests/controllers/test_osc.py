@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -23,7 +25,7 @@ def reference_torque(robot, q, v, inputs):
     frame_index = 0
     for i, task in enumerate(robot.tasks, start=1):
         if task.kind == "joints":
-            error = inputs[f"x{i}_d"] - q[list(task.rows)]
+            error = inputs[f"x{i}_d"] - pin.difference(robot.model, pin.neutral(robot.model), q)[list(task.rows)]
         else:
             placement = ref["placement"][frame_index]
             frame_index += 1
@@ -40,13 +42,13 @@ def reference_torque(robot, q, v, inputs):
         N = ops["N"][i - 1]
         tau += N @ J.T @ (force + ops["mu"][i - 1] + ops["p"][i - 1])
         pushed += N @ J.T @ force
-    tau_null = -inputs["kd_null"] * v - inputs["kp_null"] * (q - inputs["q_rest"])
+    tau_null = -inputs["kd_null"] * v - inputs["kp_null"] * pin.difference(robot.model, inputs["q_rest"], q)
     return tau + ops["N"][-1] @ (ref["g"] + tau_null), np.linalg.cond(Js[0])
 
 
 def random_inputs(robot, q, rng):
     """References near the current pose, random gains (the law is checked, not the robot)."""
-    inputs = {"q_rest": robot.q_rest + 0.1 * rng.standard_normal(robot.nq),
+    inputs = {"q_rest": pin.integrate(robot.model, robot.q_rest, 0.1 * rng.standard_normal(robot.nv)),
               "kp_null": rng.uniform(1, 20, robot.nv), "kd_null": rng.uniform(0.5, 5, robot.nv)}
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
@@ -55,7 +57,8 @@ def random_inputs(robot, q, rng):
         inputs.update({f"v{i}_d": rng.standard_normal(m), f"a{i}_d": rng.standard_normal(m),
                        f"kp{i}": rng.uniform(50, 500, m), f"kd{i}": rng.uniform(5, 50, m)})
         if task.kind == "joints":
-            inputs[f"x{i}_d"] = q[list(task.rows)] + 0.1 * rng.standard_normal(m)
+            joints = pin.difference(robot.model, pin.neutral(robot.model), q)[list(task.rows)]
+            inputs[f"x{i}_d"] = joints + 0.1 * rng.standard_normal(m)
             continue
         placement = data.oMf[robot.model.getFrameId(task.frame)]
         if task.has_position:
@@ -66,10 +69,11 @@ def random_inputs(robot, q, rng):
 
 
 CONFIGS = [(name, None) for name in BUILTIN] + [
-    ("panda", DATA / "panda_split_tasks.toml"), ("g1_upper", DATA / "g1_three_tasks.toml")]
+    ("panda", DATA / "panda_split_tasks.toml"), ("g1_upper", DATA / "g1_three_tasks.toml"),
+    (str(DATA / "branchy.urdf"), DATA / "branchy_tasks.toml")]  # continuous-joint task
 
 
-@pytest.mark.parametrize("name,config", CONFIGS, ids=[f"{n}-{c.stem}" if c else n for n, c in CONFIGS])
+@pytest.mark.parametrize("name,config", CONFIGS, ids=[f"{Path(n).stem}-{c.stem}" if c else n for n, c in CONFIGS])
 def test_compiled_osc_torque_matches_numpy_law(name, config, tmp_path):
     """Single task (fused form) and task-priority laws (Basso eqs. 20-22) alike."""
     robot = load_robot(name, config=config)

@@ -81,12 +81,10 @@ def test_null_space_probe_detects_an_inconsistent_projector(folder):
     """Negative control: adding the posture torque unprojected must show up in the probe."""
     robot = symosc.load_robot("panda")
     generated = symosc.load(folder("panda")).tau
-    from symosc.sim.reference import configuration_error
-
     def leaky(**inputs):
         out = generated(**inputs)
         if np.any(inputs.get("kp_null", 1.0)):  # the probe's τ_0 call zeroes kp_null
-            error = configuration_error(robot.model, inputs["q"], inputs["q_rest"])
+            error = pin.difference(robot.model, inputs["q_rest"], inputs["q"])
             out["tau"] = out["tau"] - 0.1 * robot.posture_kp * error
         return out
 
