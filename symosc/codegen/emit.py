@@ -104,45 +104,85 @@ def replace_bodies(body: str, functions: list) -> str:
         if match is None or not supported(function):
             continue
         head = f"static int {match.group(1)}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {{"
-        start = body.index(head) + len(head)
+        begin = body.index(head)
+        start = begin + len(head)
         end = body.index("\n}\n", start)
-        body = body[:start] + "\n" + "\n".join(scalar_body(function)) + body[end:]
+        helpers, lines = scalar_body(function)
+        prefix = "\n".join(helpers) + "\n\n" if helpers else ""
+        body = body[:begin] + prefix + head + "\n" + "\n".join(lines) + body[end:]
     return body
 
 
-def scalar_body(function: ca.Function) -> list[str]:
-    """Lines of the body (between braces) of CasADi's ``casadi_fK`` for ``function``."""
+#: Functions with more instructions than this are emitted as a chain of parts of
+#: PART_SIZE instructions (values crossing parts go through a stack array): GCC allocates
+#: registers better in the smaller functions (17-DOF OSC: -12 %; Panda, 3.4 k: +5 %).
+SPLIT_ABOVE = 6000
+PART_SIZE = 300
+
+
+def scalar_body(function: ca.Function) -> tuple[list[str], list[str]]:
+    """(helper functions, body lines) of CasADi's ``casadi_fK`` for ``function``.
+
+    The body (between the braces) reads the inputs in place, computes one ``const
+    casadi_real`` per instruction in CasADi's order and writes each output when known;
+    above :data:`SPLIT_ABOVE` instructions it calls ``static`` part functions instead.
+    """
     nodes, outputs = build_dag(function)
     order = [i for i, n in enumerate(nodes) if n.op not in (ca.OP_INPUT, ca.OP_CONST)]
-    lines = []
-    largest = max([function.nnz_in(i) for i in range(function.n_in())] + [1])
-    lines.append(f"  static const casadi_real zero[{largest}] = {{0}};")
-    for i in range(function.n_in()):
-        lines.append(f"  const casadi_real* x{i} = arg[{i}] ? arg[{i}] : zero;")
-    for j in range(function.n_out()):
-        lines.append(f"  casadi_real* r{j} = res[{j}];")
-    lines.append("  (void)iw; (void)w; (void)mem;")
+    split = len(order) > SPLIT_ABOVE
+    size = PART_SIZE if split else max(len(order), 1)
+    part = {index: k // size for k, index in enumerate(order)}
+    crossing: dict[int, int] = {}
+    for index in order:
+        for a in nodes[index].args:
+            if a in part and part[a] != part[index]:
+                crossing.setdefault(a, len(crossing))
+    stores: dict[int, list] = {}
+    for out, nz, index in outputs:
+        stores.setdefault(index, []).append((out, nz))
 
-    def ref(index: int) -> str:
+    def ref(index: int, here: int) -> str:
         node = nodes[index]
         if node.op == ca.OP_INPUT:
             return f"x{node.leaf[0]}[{node.leaf[1]}]"
         if node.op == ca.OP_CONST:
             return _literal(node.leaf)
-        return f"t{index}"
+        return f"t{index}" if part[index] == here else f"m[{crossing[index]}]"
 
-    stores: dict[int, list] = {}
-    for out, nz, index in outputs:
-        stores.setdefault(index, []).append((out, nz))
-    for index in order:
-        node = nodes[index]
-        operands = [ref(a) for a in node.args]
-        expression = _SCALAR[node.op].format(a=operands[0], b=operands[-1])
-        lines.append(f"  const casadi_real t{index} = {expression};")
-        for out, nz in stores.pop(index, []):
-            lines.append(f"  if (r{out}) r{out}[{nz}] = t{index};")
+    def statements(indices: list[int], here: int) -> list[str]:
+        lines = []
+        for index in indices:
+            node = nodes[index]
+            operands = [ref(a, here) for a in node.args]
+            lines.append(f"  const casadi_real t{index} = " + _SCALAR[node.op].format(a=operands[0], b=operands[-1]) + ";")
+            if index in crossing:
+                lines.append(f"  m[{crossing[index]}] = t{index};")
+            for out, nz in stores.pop(index, []):
+                lines.append(f"  if (r{out}) r{out}[{nz}] = t{index};")
+        return lines
+
+    n_in, n_out = function.n_in(), function.n_out()
+    largest = max([function.nnz_in(i) for i in range(n_in)] + [1])
+    body = [f"  static const casadi_real zero[{largest}] = {{0}};"]
+    body += [f"  const casadi_real* x{i} = arg[{i}] ? arg[{i}] : zero;" for i in range(n_in)]
+    body += [f"  casadi_real* r{j} = res[{j}];" for j in range(n_out)]
+    body.append("  (void)iw; (void)w; (void)mem;")
+    helpers = []
+    if not split:
+        body += statements(order, 0)
+    else:
+        ins = ", ".join(f"const casadi_real* x{i}" for i in range(n_in))
+        outs = ", ".join(f"casadi_real* r{j}" for j in range(n_out))
+        name = f"symosc_{function.name()}_part"
+        body.append(f"  casadi_real m[{len(crossing) + 1}];")
+        for k in range((len(order) + size - 1) // size):
+            helpers.append(f"static void {name}{k}({ins}, {outs}, casadi_real* m) {{")
+            helpers += statements(order[k * size:(k + 1) * size], k)
+            helpers.append("}")
+            args = ", ".join([f"x{i}" for i in range(n_in)] + [f"r{j}" for j in range(n_out)] + ["m"])
+            body.append(f"  {name}{k}({args});")
     for index, targets in sorted(stores.items()):  # outputs that are inputs or constants
         for out, nz in targets:
-            lines.append(f"  if (r{out}) r{out}[{nz}] = {ref(index)};")
-    lines.append("  return 0;")
-    return lines
+            body.append(f"  if (r{out}) r{out}[{nz}] = {ref(index, -1)};")
+    body.append("  return 0;")
+    return helpers, body
