@@ -37,7 +37,7 @@ _UNARY = {ca.OP_ASSIGN: "{a}", ca.OP_NEG: "(-{a})", ca.OP_SQ: "({a}*{a})", ca.OP
 #: Lane-by-lane helpers: op → (helper name, arity, scalar C expression of a [, b]).
 _LANE = {
     ca.OP_EXP: ("v_exp", 1, "exp(a)"), ca.OP_LOG: ("v_log", 1, "log(a)"), ca.OP_SQRT: ("v_sqrt", 1, "sqrt(a)"),
-    ca.OP_SIN: ("v_sin", 1, "sin(a)"), ca.OP_COS: ("v_cos", 1, "cos(a)"), ca.OP_TAN: ("v_tan", 1, "tan(a)"),
+    ca.OP_SIN: ("v_sin", 1, "symosc_sin1(a)"), ca.OP_COS: ("v_cos", 1, "symosc_cos1(a)"), ca.OP_TAN: ("v_tan", 1, "tan(a)"),
     ca.OP_ASIN: ("v_asin", 1, "asin(a)"), ca.OP_ACOS: ("v_acos", 1, "acos(a)"), ca.OP_ATAN: ("v_atan", 1, "atan(a)"),
     ca.OP_FLOOR: ("v_floor", 1, "floor(a)"), ca.OP_CEIL: ("v_ceil", 1, "ceil(a)"),
     ca.OP_FABS: ("v_fabs", 1, "fabs(a)"), ca.OP_SIGN: ("v_sign", 1, "(a<0 ? -1 : a>0 ? 1 : a)"),
@@ -94,12 +94,26 @@ typedef long VI __attribute__((vector_size(8 * SYMOSC_LANES)));
 #define VZERO VSET(0.0)
 #define VSEL(m, x, y) ((V)((((VI)(x)) & (VI)(m)) | (((VI)(y)) & ~(VI)(m))))
 #define VBOOL(m) VSEL(m, VSET(1.0), VZERO)
-#if defined(__GLIBC__)
-void sincos(double, double*, double*);
-#define SYMOSC_SINCOS(x, s, c) sincos(x, s, c)
-#else
-#define SYMOSC_SINCOS(x, s, c) (*(s) = sin(x), *(c) = cos(x))
-#endif
+@SINCOS@
+static inline double symosc_sin1(double x) { double s, c; symosc_sincos(x, &s, &c); return s; }
+static inline double symosc_cos1(double x) { double s, c; symosc_sincos(x, &s, &c); return c; }
+/* SIMD form of symosc_sincos: the same operations on every lane. */
+static inline void symosc_vsincos(V x, V* s, V* c) {
+  int large = 0;
+  for (int l = 0; l < SYMOSC_LANES; ++l) large |= !(fabs(x[l]) <= SYMOSC_TRIG_LIMIT);
+  if (large) {
+    for (int l = 0; l < SYMOSC_LANES; ++l) { double a, b; symosc_sincos(x[l], &a, &b); (*s)[l] = a; (*c)[l] = b; }
+    return;
+  }
+  {
+    SYMOSC_TRIG_BODY(V, x)
+    const VI q = __builtin_convertvector(k, VI);
+    const VI swap = (q & 1) != 0;
+    const VI sign = ((VI){0}) + (long)(-0x7fffffffffffffffL - 1);
+    *s = (V)((VI)VSEL(swap, ck, sk) ^ (((q & 2) != 0) & sign));
+    *c = (V)((VI)VSEL(swap, sk, ck) ^ ((((q + 1) & 2) != 0) & sign));
+  }
+}
 #ifndef CASADI_SYMBOL_EXPORT
 #define CASADI_SYMBOL_EXPORT __attribute__((visibility("default")))
 #endif
@@ -161,77 +175,111 @@ def _constant(value: float) -> str:
     return repr(float(value))
 
 
-def function_block(function: ca.Function, name: str, helpers: set) -> list[str]:
-    """C lines of ``static void <name>(...)``: one block of SYMOSC_LANES states."""
-    n_w = function.sz_w()
-    lines = [f"static void {name}(const double* const* in, const long* st, double* const* out, const long* ot,"
-             " const long* idx) {"]
-    for i in range(function.n_in()):
-        lines.append(f"  const double* p{i}[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p{i}[l] = in[{i}] + idx[l] * st[{3 * i}];")
-        lines.append(f"  const long r{i} = st[{3 * i + 1}], c{i} = st[{3 * i + 2}];")
-    for j in range(function.n_out()):
-        lines.append(f"  double* o{j}[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o{j}[l] = out[{j}] + idx[l] * ot[{3 * j}];")
-        lines.append(f"  const long s{j} = ot[{3 * j + 1}], t{j} = ot[{3 * j + 2}];")
-    for start in range(0, n_w, 16):
-        lines.append("  V " + ", ".join(f"w{k}" for k in range(start, min(start + 16, n_w))) + ";")
-    in_rows = [function.size1_in(i) for i in range(function.n_in())]
+#: Batch kernels are emitted as parts of this many instructions: the vector values that
+#: cross parts live in a stack array, which keeps GCC's register allocation local.
+BATCH_PART_SIZE = 400
+
+
+def _vector_expression(op: int, operands: list[str], helpers: set, name: str) -> str:
+    a, b = operands[0], operands[-1]
+    if op in _BINARY:
+        return _BINARY[op].format(a=a, b=b)
+    if op in _UNARY:
+        return _UNARY[op].format(a=a)
+    if op in _MASKED:
+        return _MASKED[op].format(a=a, b=b)
+    if op in _LANE:
+        helper, arity, _ = _LANE[op]
+        helpers.add(op)
+        return f"{helper}(" + ", ".join(operands[:arity]) + ")"
+    raise NotImplementedError(f"{name}: CasADi operation {op} has no batch form")
+
+
+def function_block(function: ca.Function, name: str, helpers: set, part_size: int | None = None) -> list[str]:
+    """C lines of ``static void <name>(...)`` (one block of SYMOSC_LANES states) and of
+    the part functions it calls.
+
+    The block gathers every input entry into ``x[]`` (and sin/cos of joint angles into
+    ``trig[]``, one sincos per lane), runs the parts, which leave the outputs in ``y[]``,
+    and scatters ``y[]``.
+    """
+    from symosc.codegen.emit import build_dag
+
+    part_size = part_size or BATCH_PART_SIZE
+    nodes, outputs = build_dag(function)
+    n_in = function.n_in()
+    in_offset = [0]
+    for i in range(n_in):
+        in_offset.append(in_offset[-1] + function.nnz_in(i))
+    in_rows = [function.size1_in(i) for i in range(n_in)]
     out_rows = [function.size1_out(j) for j in range(function.n_out())]
-    hoisted = _hoisted_trig(function)
-    for (i, nz), ops in sorted(hoisted.items()):
-        row, col = nz % in_rows[i], nz // in_rows[i]
-        lines.append(f"  V sn{i}_{nz}, cs{i}_{nz};")
-        lines.append(f"  for (int l = 0; l < SYMOSC_LANES; ++l) {{ double s_, c_; SYMOSC_SINCOS(p{i}[l][{row}*r{i} + {col}*c{i}], &s_, &c_);"
-                     f" sn{i}_{nz}[l] = s_; cs{i}_{nz}[l] = c_; }}")
-    source = {}  # work slot -> (input, nz) while it holds an input value
-    for k in range(function.n_instructions()):
-        op = function.instruction_id(k)
-        args = function.instruction_input(k)
-        res = function.instruction_output(k)
-        origin = source.get(args[0]) if op in (ca.OP_SIN, ca.OP_COS) else None
-        if op != ca.OP_OUTPUT:
-            source.pop(res[0], None)
-        if op == ca.OP_INPUT:
-            i, nz = args
-            row, col = nz % in_rows[i], nz // in_rows[i]
-            lines.append(f"  w{res[0]} = VLD(p{i}, {row}*r{i} + {col}*c{i});")
-            source[res[0]] = (i, nz)
-        elif origin is not None:
-            lines.append(f"  w{res[0]} = {'sn' if op == ca.OP_SIN else 'cs'}{origin[0]}_{origin[1]};")
-        elif op == ca.OP_OUTPUT:
-            j, nz = res
-            row, col = nz % out_rows[j], nz // out_rows[j]
-            lines.append(f"  VST(o{j}, {row}*s{j} + {col}*t{j}, w{args[0]});")
-        elif op == ca.OP_CONST:
-            lines.append(f"  w{res[0]} = VSET({_constant(function.instruction_constant(k))});")
-        elif op in _BINARY:
-            lines.append(f"  w{res[0]} = " + _BINARY[op].format(a=f"w{args[0]}", b=f"w{args[1]}") + ";")
-        elif op in _UNARY:
-            lines.append(f"  w{res[0]} = " + _UNARY[op].format(a=f"w{args[0]}") + ";")
-        elif op in _MASKED:
-            lines.append(f"  w{res[0]} = " + _MASKED[op].format(a=f"w{args[0]}", b=f"w{args[-1]}") + ";")
-        elif op in _LANE:
-            helper, arity, _ = _LANE[op]
-            helpers.add(op)
-            lines.append(f"  w{res[0]} = {helper}(" + ", ".join(f"w{a}" for a in args[:arity]) + ");")
-        else:
-            raise NotImplementedError(f"{function.name()}: CasADi operation {op} has no batch form")
+    trig: dict = {}  # (input, nz) -> index into trig[] (sin at 2k, cos at 2k + 1)
+    order = []
+    for index, node in enumerate(nodes):
+        if node.op in (ca.OP_INPUT, ca.OP_CONST):
+            continue
+        if node.op in (ca.OP_SIN, ca.OP_COS) and nodes[node.args[0]].op == ca.OP_INPUT:
+            trig.setdefault(nodes[node.args[0]].leaf, len(trig))
+            continue
+        order.append(index)
+    part = {index: k // part_size for k, index in enumerate(order)}
+    crossing: dict[int, int] = {}
+    for index in order:
+        for a in nodes[index].args:
+            if a in part and part[a] != part[index]:
+                crossing.setdefault(a, len(crossing))
+    out_slot = {}
+    for k, (out, nz, index) in enumerate(outputs):
+        out_slot.setdefault(index, []).append(k)
+
+    def ref(index: int, here: int) -> str:
+        node = nodes[index]
+        if node.op == ca.OP_INPUT:
+            return f"x[{in_offset[node.leaf[0]] + node.leaf[1]}]"
+        if node.op == ca.OP_CONST:
+            return f"VSET({_constant(node.leaf)})"
+        if node.op in (ca.OP_SIN, ca.OP_COS) and index not in part:
+            return f"trig[{2 * trig[nodes[node.args[0]].leaf] + (node.op == ca.OP_COS)}]"
+        return f"t{index}" if part[index] == here else f"m[{crossing[index]}]"
+
+    lines = []
+    count = (len(order) + part_size - 1) // part_size
+    for k in range(count):
+        lines.append(f"static void {name}_part{k}(const V* x, const V* trig, V* m, V* y) {{")
+        lines.append("  (void)x; (void)trig; (void)m; (void)y;")
+        for index in order[k * part_size:(k + 1) * part_size]:
+            node = nodes[index]
+            expression = _vector_expression(node.op, [ref(a, k) for a in node.args], helpers, function.name())
+            lines.append(f"  const V t{index} = {expression};")
+            if index in crossing:
+                lines.append(f"  m[{crossing[index]}] = t{index};")
+            for slot in out_slot.pop(index, []):
+                lines.append(f"  y[{slot}] = t{index};")
+        lines.append("}")
+    lines.append(f"static void {name}(const double* const* in, const long* st, double* const* out, const long* ot,"
+                 " const long* idx) {")
+    lines.append(f"  V x[{in_offset[-1] + 1}], trig[{2 * len(trig) + 1}], m[{len(crossing) + 1}], y[{len(outputs) + 1}];")
+    for i in range(n_in):
+        lines.append(f"  {{ const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[{i}] + idx[l] * st[{3 * i}];")
+        lines.append(f"    const long r = st[{3 * i + 1}], c = st[{3 * i + 2}];")
+        for nz in range(function.nnz_in(i)):
+            lines.append(f"    x[{in_offset[i] + nz}] = VLD(p, {nz % in_rows[i]}*r + {nz // in_rows[i]}*c);")
+        lines.append("  }")
+    for (i, nz), k in trig.items():
+        lines.append(f"  symosc_vsincos(x[{in_offset[i] + nz}], &trig[{2 * k}], &trig[{2 * k + 1}]);")
+    lines += [f"  {name}_part{k}(x, trig, m, y);" for k in range(count)]
+    for index, slots in sorted(out_slot.items()):  # outputs that are inputs, constants or trig
+        for slot in slots:
+            lines.append(f"  y[{slot}] = {ref(index, -1)};")
+    for j in range(function.n_out()):
+        lines.append(f"  {{ double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[{j}] + idx[l] * ot[{3 * j}];")
+        lines.append(f"    const long r = ot[{3 * j + 1}], c = ot[{3 * j + 2}];")
+        for slot, (out, nz, _) in enumerate(outputs):
+            if out == j:
+                lines.append(f"    VST(p, {nz % out_rows[j]}*r + {nz // out_rows[j]}*c, y[{slot}]);")
+        lines.append("  }")
     lines.append("}")
     return lines
-
-
-def _hoisted_trig(function: ca.Function) -> dict:
-    """{(input, nz): ops}: sin/cos taken directly of an input entry (joint angles), which
-    the block computes first, lane by lane with one sincos call, while no vector is live."""
-    source, found = {}, {}
-    for k in range(function.n_instructions()):
-        op, args, res = function.instruction_id(k), function.instruction_input(k), function.instruction_output(k)
-        if op in (ca.OP_SIN, ca.OP_COS) and args[0] in source:
-            found.setdefault(source[args[0]], set()).add(op)
-        if op != ca.OP_OUTPUT:
-            source.pop(res[0], None)
-        if op == ca.OP_INPUT:
-            source[res[0]] = tuple(args)
-    return found
 
 
 def render_batch(spec: ControllerSpec, spec_sha256: str, header: str) -> tuple[str, bool]:
@@ -252,7 +300,9 @@ def render_batch(spec: ControllerSpec, spec_sha256: str, header: str) -> tuple[s
             fallback = True
             bodies += _fallback_block(function, spec_function.name, name) + [""]
         table.append(name)
-    parts = [header, _PRELUDE]
+    from symosc.codegen.emit import SINCOS_C
+
+    parts = [header, _PRELUDE.replace("@SINCOS@", SINCOS_C)]
     if not fallback:
         parts.append(f'CASADI_SYMBOL_EXPORT const char* {spec.prefix}_spec_sha256(void) {{ return "{spec_sha256}"; }}')
     used = sorted({_LANE[op][0]: op for op in helpers}.items())

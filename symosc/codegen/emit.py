@@ -8,7 +8,8 @@ and was 2-10 % slower than CasADi's depth-first order: GCC does better on it.)
 Operations are CasADi's (same operands, same order), so results equal CasADi's own C
 bit for bit;
 ``fmax``/``fmin`` are inlined with x86 glibc's semantics (the non-NaN operand, else
-``x > y ? x : y``), as in the batch kernels.
+``x > y ? x : y``), and sin/cos come from :data:`SINCOS_C` (one reduction for both), as
+in the batch kernels, so single calls and batches agree bit for bit.
 """
 
 from __future__ import annotations
@@ -75,6 +76,42 @@ _SCALAR = {
 }
 
 
+#: sin and cos with one range reduction in plain IEEE arithmetic (no libm call, no FMA),
+#: shared by the single-call code and the batch kernels (whose SIMD form,
+#: ``symosc_vsincos``, runs the same operations lane-wise), so both give the same bits:
+#: fdlibm's kernels (__kernel_sin, __kernel_cos with a zero tail) after a 3-term
+#: Cody-Waite reduction by π/2; within 1 ulp of glibc on |x| ≤ 20 (4·10⁶ points).
+#: |x| > 1e5 rad, inf and NaN go to libm.
+SINCOS_C = r"""#ifndef SYMOSC_SINCOS_DEFINED
+#define SYMOSC_SINCOS_DEFINED
+#define SYMOSC_TRIG_LIMIT 1e5
+#define SYMOSC_TRIG_BODY(T, x) \
+  const T k = (x * 6.36619772367581382433e-01 + 6755399441055744.0) - 6755399441055744.0; \
+  const T r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) - k * 2.02226624871116645580e-21; \
+  const T z = r * r; \
+  const T sk = r + (z * r) * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 \
+    + z * (2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10))))); \
+  const T pc = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05 \
+    + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11))))); \
+  const T hz = 0.5 * z; \
+  const T w = 1.0 - hz; \
+  const T ck = w + (((1.0 - w) - hz) + z * pc);
+static inline void symosc_sincos(double x, double* s, double* c) {
+  if (!(fabs(x) <= SYMOSC_TRIG_LIMIT)) { *s = sin(x); *c = cos(x); return; }
+  {
+    SYMOSC_TRIG_BODY(double, x)
+    const long q = (long)k;
+    double sv = (q & 1) ? ck : sk, cv = (q & 1) ? sk : ck;
+    if (q & 2) sv = -sv;
+    if ((q + 1) & 2) cv = -cv;
+    *s = sv;
+    *c = cv;
+  }
+}
+#endif
+"""
+
+
 def supported(function: ca.Function) -> bool:
     """True when every instruction of ``function`` has a scalar form here."""
     known = set(_SCALAR) | {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST}
@@ -99,6 +136,7 @@ def replace_bodies(body: str, functions: list) -> str:
     """
     import re
 
+    first = True
     for name, function in functions:
         match = re.search(r"int " + re.escape(name) + r"\(const casadi_real\*\* arg[^{]*\{\s*return (casadi_f\d+)\(", body)
         if match is None or not supported(function):
@@ -109,6 +147,9 @@ def replace_bodies(body: str, functions: list) -> str:
         end = body.index("\n}\n", start)
         helpers, lines = scalar_body(function)
         prefix = "\n".join(helpers) + "\n\n" if helpers else ""
+        if first:
+            prefix = SINCOS_C + "\n" + prefix
+            first = False
         body = body[:begin] + prefix + head + "\n" + "\n".join(lines) + body[end:]
     return body
 
@@ -151,10 +192,19 @@ def scalar_body(function: ca.Function) -> tuple[list[str], list[str]]:
 
     def statements(indices: list[int], here: int) -> list[str]:
         lines = []
+        trig: dict[int, str] = {}  # argument node -> name of its sincos pair in this part
         for index in indices:
             node = nodes[index]
             operands = [ref(a, here) for a in node.args]
-            lines.append(f"  const casadi_real t{index} = " + _SCALAR[node.op].format(a=operands[0], b=operands[-1]) + ";")
+            if node.op in (ca.OP_SIN, ca.OP_COS):
+                pair = trig.get(node.args[0])
+                if pair is None:
+                    pair = trig[node.args[0]] = f"sc{index}"
+                    lines.append(f"  casadi_real {pair}[2]; symosc_sincos({operands[0]}, {pair}, {pair} + 1);")
+                expression = f"{pair}[{int(node.op == ca.OP_COS)}]"
+            else:
+                expression = _SCALAR[node.op].format(a=operands[0], b=operands[-1])
+            lines.append(f"  const casadi_real t{index} = {expression};")
             if index in crossing:
                 lines.append(f"  m[{crossing[index]}] = t{index};")
             for out, nz in stores.pop(index, []):

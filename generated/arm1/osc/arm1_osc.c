@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 1e38d7c45328132b12fb6e593e65a60e4499f5fd3aec5ab1d29ea7a99543f1e7
+ * spec sha256: 0c864eba15c62762c8df40871ae266adc8dd216afdcb6164727ed0ad2b72bf05
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -87,6 +87,34 @@ static const casadi_int casadi_s0[3] = {1, 1, 1};
 static const casadi_int casadi_s1[3] = {3, 1, 1};
 
 /* arm1_osc_tau:(q,dq,x1_d[3],v1_d,a1_d,kp1,kd1,q_rest,kp_null,kd_null)->(tau,status) */
+#ifndef SYMOSC_SINCOS_DEFINED
+#define SYMOSC_SINCOS_DEFINED
+#define SYMOSC_TRIG_LIMIT 1e5
+#define SYMOSC_TRIG_BODY(T, x) \
+  const T k = (x * 6.36619772367581382433e-01 + 6755399441055744.0) - 6755399441055744.0; \
+  const T r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) - k * 2.02226624871116645580e-21; \
+  const T z = r * r; \
+  const T sk = r + (z * r) * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 \
+    + z * (2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10))))); \
+  const T pc = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05 \
+    + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11))))); \
+  const T hz = 0.5 * z; \
+  const T w = 1.0 - hz; \
+  const T ck = w + (((1.0 - w) - hz) + z * pc);
+static inline void symosc_sincos(double x, double* s, double* c) {
+  if (!(fabs(x) <= SYMOSC_TRIG_LIMIT)) { *s = sin(x); *c = cos(x); return; }
+  {
+    SYMOSC_TRIG_BODY(double, x)
+    const long q = (long)k;
+    double sv = (q & 1) ? ck : sk, cv = (q & 1) ? sk : ck;
+    if (q & 2) sv = -sv;
+    if ((q + 1) & 2) cv = -cv;
+    *s = sv;
+    *c = cv;
+  }
+}
+#endif
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   static const casadi_real zero[3] = {0};
   const casadi_real* x0 = arg[0] ? arg[0] : zero;
@@ -102,7 +130,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real* r0 = res[0];
   casadi_real* r1 = res[1];
   (void)iw; (void)w; (void)mem;
-  const casadi_real t3 = cos(x0[0]);
+  casadi_real sc3[2]; symosc_sincos(x0[0], sc3, sc3 + 1);
+  const casadi_real t3 = sc3[1];
   const casadi_real t4 = 1.0-t3;
   const casadi_real t5 = 1.0-t4;
   const casadi_real t6 = 0.5*t5;
@@ -110,7 +139,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   const casadi_real t12 = x3[0]-t11;
   const casadi_real t13 = x6[0]*t12;
   const casadi_real t14 = x4[0]+t13;
-  const casadi_real t17 = sin(x0[0]);
+  const casadi_real t17 = sc3[0];
   const casadi_real t18 = 0.5*t17;
   const casadi_real t19 = x2[1]-t18;
   const casadi_real t20 = x5[0]*t19;
@@ -252,13 +281,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real* r12 = res[12];
   casadi_real* r13 = res[13];
   (void)iw; (void)w; (void)mem;
-  const casadi_real t5 = cos(x0[0]);
+  casadi_real sc5[2]; symosc_sincos(x0[0], sc5, sc5 + 1);
+  const casadi_real t5 = sc5[1];
   const casadi_real t6 = 1.0-t5;
   const casadi_real t7 = 1.0-t6;
   const casadi_real t8 = 0.5*t7;
   if (r3) r3[0] = t8;
   if (r11) r11[0] = t8;
-  const casadi_real t9 = sin(x0[0]);
+  const casadi_real t9 = sc5[0];
   const casadi_real t11 = 0.5*x1[0];
   const casadi_real t12 = x1[0]*t11;
   const casadi_real t13 = t9*t12;
@@ -396,7 +426,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) {
-  return "1e38d7c45328132b12fb6e593e65a60e4499f5fd3aec5ab1d29ea7a99543f1e7";
+  return "0c864eba15c62762c8df40871ae266adc8dd216afdcb6164727ed0ad2b72bf05";
 }
 
 CASADI_SYMBOL_EXPORT const char* arm1_osc_symosc_version(void) {
@@ -437,12 +467,53 @@ typedef long VI __attribute__((vector_size(8 * SYMOSC_LANES)));
 #define VZERO VSET(0.0)
 #define VSEL(m, x, y) ((V)((((VI)(x)) & (VI)(m)) | (((VI)(y)) & ~(VI)(m))))
 #define VBOOL(m) VSEL(m, VSET(1.0), VZERO)
-#if defined(__GLIBC__)
-void sincos(double, double*, double*);
-#define SYMOSC_SINCOS(x, s, c) sincos(x, s, c)
-#else
-#define SYMOSC_SINCOS(x, s, c) (*(s) = sin(x), *(c) = cos(x))
+#ifndef SYMOSC_SINCOS_DEFINED
+#define SYMOSC_SINCOS_DEFINED
+#define SYMOSC_TRIG_LIMIT 1e5
+#define SYMOSC_TRIG_BODY(T, x) \
+  const T k = (x * 6.36619772367581382433e-01 + 6755399441055744.0) - 6755399441055744.0; \
+  const T r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) - k * 2.02226624871116645580e-21; \
+  const T z = r * r; \
+  const T sk = r + (z * r) * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 \
+    + z * (2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10))))); \
+  const T pc = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05 \
+    + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11))))); \
+  const T hz = 0.5 * z; \
+  const T w = 1.0 - hz; \
+  const T ck = w + (((1.0 - w) - hz) + z * pc);
+static inline void symosc_sincos(double x, double* s, double* c) {
+  if (!(fabs(x) <= SYMOSC_TRIG_LIMIT)) { *s = sin(x); *c = cos(x); return; }
+  {
+    SYMOSC_TRIG_BODY(double, x)
+    const long q = (long)k;
+    double sv = (q & 1) ? ck : sk, cv = (q & 1) ? sk : ck;
+    if (q & 2) sv = -sv;
+    if ((q + 1) & 2) cv = -cv;
+    *s = sv;
+    *c = cv;
+  }
+}
 #endif
+
+static inline double symosc_sin1(double x) { double s, c; symosc_sincos(x, &s, &c); return s; }
+static inline double symosc_cos1(double x) { double s, c; symosc_sincos(x, &s, &c); return c; }
+/* SIMD form of symosc_sincos: the same operations on every lane. */
+static inline void symosc_vsincos(V x, V* s, V* c) {
+  int large = 0;
+  for (int l = 0; l < SYMOSC_LANES; ++l) large |= !(fabs(x[l]) <= SYMOSC_TRIG_LIMIT);
+  if (large) {
+    for (int l = 0; l < SYMOSC_LANES; ++l) { double a, b; symosc_sincos(x[l], &a, &b); (*s)[l] = a; (*c)[l] = b; }
+    return;
+  }
+  {
+    SYMOSC_TRIG_BODY(V, x)
+    const VI q = __builtin_convertvector(k, VI);
+    const VI swap = (q & 1) != 0;
+    const VI sign = ((VI){0}) + (long)(-0x7fffffffffffffffL - 1);
+    *s = (V)((VI)VSEL(swap, ck, sk) ^ (((q & 2) != 0) & sign));
+    *c = (V)((VI)VSEL(swap, sk, ck) ^ ((((q + 1) & 2) != 0) & sign));
+  }
+}
 #ifndef CASADI_SYMBOL_EXPORT
 #define CASADI_SYMBOL_EXPORT __attribute__((visibility("default")))
 #endif
@@ -450,166 +521,204 @@ void sincos(double, double*, double*);
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "1e38d7c45328132b12fb6e593e65a60e4499f5fd3aec5ab1d29ea7a99543f1e7"; }
+CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "0c864eba15c62762c8df40871ae266adc8dd216afdcb6164727ed0ad2b72bf05"; }
+static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
+  (void)x; (void)trig; (void)m; (void)y;
+  const V t4 = (VSET(1.0)-trig[1]);
+  const V t5 = (VSET(1.0)-t4);
+  const V t6 = (VSET(0.5)*t5);
+  const V t11 = (t6*x[1]);
+  const V t12 = (x[5]-t11);
+  const V t13 = (x[8]*t12);
+  const V t14 = (x[6]+t13);
+  const V t18 = (VSET(0.5)*trig[0]);
+  const V t19 = (x[3]-t18);
+  const V t20 = (x[7]*t19);
+  const V t21 = (t14+t20);
+  const V t22 = (VSET(0.5)*x[1]);
+  const V t23 = (x[1]*t22);
+  const V t24 = (trig[0]*t23);
+  const V t25 = (t21+t24);
+  const V t27 = (x[11]*x[1]);
+  const V t30 = (x[0]-x[9]);
+  const V t31 = (x[10]*t30);
+  const V t32 = (t27+t31);
+  const V t34 = (t32/VSET(0.258494));
+  const V t35 = (t6*t34);
+  const V t36 = (t25+t35);
+  const V t37 = (t6/VSET(0.258494));
+  const V t38 = (t6*t37);
+  const V t40 = (VSET(1e-12)*t38);
+  const V t41 = VSEL(((t38) > (t40)) | ((t40) != (t40)), t38, t40);
+  const V t42 = (t36/t41);
+  const V t43 = (t6*t42);
+  const V t44 = (t43-t32);
+  y[0] = t44;
+  const V t46 = VBOOL((t38) < (t40));
+  const V t47 = VSEL(((VSET(0.0)) > (t46)) | ((t46) != (t46)), VSET(0.0), t46);
+  const V t48 = VSEL(((VSET(0.0)) > (t47)) | ((t47) != (t47)), VSET(0.0), t47);
+  y[1] = t48;
+}
 static void symosc_block0(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
-  const double* p0[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p0[l] = in[0] + idx[l] * st[0];
-  const long r0 = st[1], c0 = st[2];
-  const double* p1[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p1[l] = in[1] + idx[l] * st[3];
-  const long r1 = st[4], c1 = st[5];
-  const double* p2[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p2[l] = in[2] + idx[l] * st[6];
-  const long r2 = st[7], c2 = st[8];
-  const double* p3[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p3[l] = in[3] + idx[l] * st[9];
-  const long r3 = st[10], c3 = st[11];
-  const double* p4[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p4[l] = in[4] + idx[l] * st[12];
-  const long r4 = st[13], c4 = st[14];
-  const double* p5[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p5[l] = in[5] + idx[l] * st[15];
-  const long r5 = st[16], c5 = st[17];
-  const double* p6[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p6[l] = in[6] + idx[l] * st[18];
-  const long r6 = st[19], c6 = st[20];
-  const double* p7[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p7[l] = in[7] + idx[l] * st[21];
-  const long r7 = st[22], c7 = st[23];
-  const double* p8[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p8[l] = in[8] + idx[l] * st[24];
-  const long r8 = st[25], c8 = st[26];
-  const double* p9[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p9[l] = in[9] + idx[l] * st[27];
-  const long r9 = st[28], c9 = st[29];
-  double* o0[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o0[l] = out[0] + idx[l] * ot[0];
-  const long s0 = ot[1], t0 = ot[2];
-  double* o1[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o1[l] = out[1] + idx[l] * ot[3];
-  const long s1 = ot[4], t1 = ot[5];
-  V w0, w1, w2, w3, w4, w5, w6, w7, w8;
-  V sn0_0, cs0_0;
-  for (int l = 0; l < SYMOSC_LANES; ++l) { double s_, c_; SYMOSC_SINCOS(p0[l][0*r0 + 0*c0], &s_, &c_); sn0_0[l] = s_; cs0_0[l] = c_; }
-  w0 = VSET(0.5);
-  w1 = VSET(1.0);
-  w2 = VLD(p0, 0*r0 + 0*c0);
-  w3 = cs0_0;
-  w3 = (w1-w3);
-  w1 = (w1-w3);
-  w1 = (w0*w1);
-  w3 = VLD(p4, 0*r4 + 0*c4);
-  w4 = VLD(p6, 0*r6 + 0*c6);
-  w5 = VLD(p3, 0*r3 + 0*c3);
-  w6 = VLD(p1, 0*r1 + 0*c1);
-  w7 = (w1*w6);
-  w5 = (w5-w7);
-  w4 = (w4*w5);
-  w3 = (w3+w4);
-  w4 = VLD(p5, 0*r5 + 0*c5);
-  w5 = VLD(p2, 1*r2 + 0*c2);
-  w7 = sn0_0;
-  w8 = (w0*w7);
-  w5 = (w5-w8);
-  w4 = (w4*w5);
-  w3 = (w3+w4);
-  w0 = (w0*w6);
-  w0 = (w6*w0);
-  w7 = (w7*w0);
-  w3 = (w3+w7);
-  w7 = VLD(p9, 0*r9 + 0*c9);
-  w7 = (w7*w6);
-  w6 = VLD(p8, 0*r8 + 0*c8);
-  w0 = VLD(p7, 0*r7 + 0*c7);
-  w2 = (w2-w0);
-  w6 = (w6*w2);
-  w7 = (w7+w6);
-  w6 = VSET(0.258494);
-  w2 = (w7/w6);
-  w2 = (w1*w2);
-  w3 = (w3+w2);
-  w6 = (w1/w6);
-  w6 = (w1*w6);
-  w2 = VSET(1e-12);
-  w2 = (w2*w6);
-  w0 = VSEL(((w6) > (w2)) | ((w2) != (w2)), w6, w2);
-  w3 = (w3/w0);
-  w1 = (w1*w3);
-  w1 = (w1-w7);
-  VST(o0, 0*s0 + 0*t0, w1);
-  w1 = VSET(0.0);
-  w6 = VBOOL((w6) < (w2));
-  w6 = VSEL(((w1) > (w6)) | ((w6) != (w6)), w1, w6);
-  w1 = VSEL(((w1) > (w6)) | ((w6) != (w6)), w1, w6);
-  VST(o1, 0*s1 + 0*t1, w1);
+  V x[13], trig[3], m[1], y[3];
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[0] + idx[l] * st[0];
+    const long r = st[1], c = st[2];
+    x[0] = VLD(p, 0*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[1] + idx[l] * st[3];
+    const long r = st[4], c = st[5];
+    x[1] = VLD(p, 0*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[2] + idx[l] * st[6];
+    const long r = st[7], c = st[8];
+    x[2] = VLD(p, 0*r + 0*c);
+    x[3] = VLD(p, 1*r + 0*c);
+    x[4] = VLD(p, 2*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[3] + idx[l] * st[9];
+    const long r = st[10], c = st[11];
+    x[5] = VLD(p, 0*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[4] + idx[l] * st[12];
+    const long r = st[13], c = st[14];
+    x[6] = VLD(p, 0*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[5] + idx[l] * st[15];
+    const long r = st[16], c = st[17];
+    x[7] = VLD(p, 0*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[6] + idx[l] * st[18];
+    const long r = st[19], c = st[20];
+    x[8] = VLD(p, 0*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[7] + idx[l] * st[21];
+    const long r = st[22], c = st[23];
+    x[9] = VLD(p, 0*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[8] + idx[l] * st[24];
+    const long r = st[25], c = st[26];
+    x[10] = VLD(p, 0*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[9] + idx[l] * st[27];
+    const long r = st[28], c = st[29];
+    x[11] = VLD(p, 0*r + 0*c);
+  }
+  symosc_vsincos(x[0], &trig[0], &trig[1]);
+  symosc_block0_part0(x, trig, m, y);
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
+    const long r = ot[1], c = ot[2];
+    VST(p, 0*r + 0*c, y[0]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[1] + idx[l] * ot[3];
+    const long r = ot[4], c = ot[5];
+    VST(p, 0*r + 0*c, y[1]);
+  }
 }
 
+static void symosc_block1_part0(const V* x, const V* trig, V* m, V* y) {
+  (void)x; (void)trig; (void)m; (void)y;
+  const V t6 = (VSET(1.0)-trig[1]);
+  const V t7 = (VSET(1.0)-t6);
+  const V t8 = (VSET(0.5)*t7);
+  y[3] = t8;
+  y[11] = t8;
+  const V t11 = (VSET(0.5)*x[1]);
+  const V t12 = (x[1]*t11);
+  const V t13 = (trig[0]*t12);
+  const V t14 = (-t13);
+  y[4] = t14;
+  const V t15 = (t8/VSET(0.258494));
+  const V t16 = (t8*t15);
+  const V t18 = (VSET(1e-12)*t16);
+  const V t19 = VSEL(((t16) > (t18)) | ((t18) != (t18)), t16, t18);
+  const V t20 = (1./t19);
+  y[5] = t20;
+  const V t21 = (t13/t19);
+  y[6] = t21;
+  const V t22 = (t15/t19);
+  y[8] = t22;
+  y[12] = t22;
+  const V t23 = (t8*t22);
+  const V t24 = (VSET(1.0)-t23);
+  y[10] = t24;
+  const V t25 = VBOOL((t16) < (t18));
+  const V t26 = VSEL(((VSET(0.0)) > (t25)) | ((t25) != (t25)), VSET(0.0), t25);
+  const V t27 = VSEL(((VSET(0.0)) > (t26)) | ((t26) != (t26)), VSET(0.0), t26);
+  y[13] = t27;
+}
 static void symosc_block1(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
-  const double* p0[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p0[l] = in[0] + idx[l] * st[0];
-  const long r0 = st[1], c0 = st[2];
-  const double* p1[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p1[l] = in[1] + idx[l] * st[3];
-  const long r1 = st[4], c1 = st[5];
-  double* o0[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o0[l] = out[0] + idx[l] * ot[0];
-  const long s0 = ot[1], t0 = ot[2];
-  double* o1[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o1[l] = out[1] + idx[l] * ot[3];
-  const long s1 = ot[4], t1 = ot[5];
-  double* o2[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o2[l] = out[2] + idx[l] * ot[6];
-  const long s2 = ot[7], t2 = ot[8];
-  double* o3[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o3[l] = out[3] + idx[l] * ot[9];
-  const long s3 = ot[10], t3 = ot[11];
-  double* o4[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o4[l] = out[4] + idx[l] * ot[12];
-  const long s4 = ot[13], t4 = ot[14];
-  double* o5[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o5[l] = out[5] + idx[l] * ot[15];
-  const long s5 = ot[16], t5 = ot[17];
-  double* o6[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o6[l] = out[6] + idx[l] * ot[18];
-  const long s6 = ot[19], t6 = ot[20];
-  double* o7[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o7[l] = out[7] + idx[l] * ot[21];
-  const long s7 = ot[22], t7 = ot[23];
-  double* o8[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o8[l] = out[8] + idx[l] * ot[24];
-  const long s8 = ot[25], t8 = ot[26];
-  double* o9[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o9[l] = out[9] + idx[l] * ot[27];
-  const long s9 = ot[28], t9 = ot[29];
-  double* o10[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o10[l] = out[10] + idx[l] * ot[30];
-  const long s10 = ot[31], t10 = ot[32];
-  double* o11[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o11[l] = out[11] + idx[l] * ot[33];
-  const long s11 = ot[34], t11 = ot[35];
-  double* o12[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o12[l] = out[12] + idx[l] * ot[36];
-  const long s12 = ot[37], t12 = ot[38];
-  double* o13[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o13[l] = out[13] + idx[l] * ot[39];
-  const long s13 = ot[40], t13 = ot[41];
-  V w0, w1, w2, w3, w4, w5, w6, w7, w8;
-  V sn0_0, cs0_0;
-  for (int l = 0; l < SYMOSC_LANES; ++l) { double s_, c_; SYMOSC_SINCOS(p0[l][0*r0 + 0*c0], &s_, &c_); sn0_0[l] = s_; cs0_0[l] = c_; }
-  w0 = VSET(0.258494);
-  VST(o0, 0*s0 + 0*t0, w0);
-  w1 = VSET(0.0);
-  VST(o1, 0*s1 + 0*t1, w1);
-  VST(o2, 0*s2 + 0*t2, w1);
-  w2 = VSET(0.5);
-  w3 = VSET(1.0);
-  w4 = VLD(p0, 0*r0 + 0*c0);
-  w5 = cs0_0;
-  w5 = (w3-w5);
-  w5 = (w3-w5);
-  w5 = (w2*w5);
-  VST(o3, 0*s3 + 0*t3, w5);
-  w4 = sn0_0;
-  w6 = VLD(p1, 0*r1 + 0*c1);
-  w2 = (w2*w6);
-  w6 = (w6*w2);
-  w4 = (w4*w6);
-  w6 = (-w4);
-  VST(o4, 0*s4 + 0*t4, w6);
-  w0 = (w5/w0);
-  w6 = (w5*w0);
-  w2 = VSET(1e-12);
-  w2 = (w2*w6);
-  w7 = VSEL(((w6) > (w2)) | ((w2) != (w2)), w6, w2);
-  w8 = (1./w7);
-  VST(o5, 0*s5 + 0*t5, w8);
-  w4 = (w4/w7);
-  VST(o6, 0*s6 + 0*t6, w4);
-  VST(o7, 0*s7 + 0*t7, w1);
-  w0 = (w0/w7);
-  VST(o8, 0*s8 + 0*t8, w0);
-  VST(o9, 0*s9 + 0*t9, w3);
-  w7 = (w5*w0);
-  w3 = (w3-w7);
-  VST(o10, 0*s10 + 0*t10, w3);
-  VST(o11, 0*s11 + 0*t11, w5);
-  VST(o12, 0*s12 + 0*t12, w0);
-  w6 = VBOOL((w6) < (w2));
-  w6 = VSEL(((w1) > (w6)) | ((w6) != (w6)), w1, w6);
-  w1 = VSEL(((w1) > (w6)) | ((w6) != (w6)), w1, w6);
-  VST(o13, 0*s13 + 0*t13, w1);
+  V x[3], trig[3], m[1], y[15];
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[0] + idx[l] * st[0];
+    const long r = st[1], c = st[2];
+    x[0] = VLD(p, 0*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[1] + idx[l] * st[3];
+    const long r = st[4], c = st[5];
+    x[1] = VLD(p, 0*r + 0*c);
+  }
+  symosc_vsincos(x[0], &trig[0], &trig[1]);
+  symosc_block1_part0(x, trig, m, y);
+  y[0] = VSET(0.258494);
+  y[1] = VSET(0.0);
+  y[2] = VSET(0.0);
+  y[7] = VSET(0.0);
+  y[9] = VSET(1.0);
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
+    const long r = ot[1], c = ot[2];
+    VST(p, 0*r + 0*c, y[0]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[1] + idx[l] * ot[3];
+    const long r = ot[4], c = ot[5];
+    VST(p, 0*r + 0*c, y[1]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[2] + idx[l] * ot[6];
+    const long r = ot[7], c = ot[8];
+    VST(p, 0*r + 0*c, y[2]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[3] + idx[l] * ot[9];
+    const long r = ot[10], c = ot[11];
+    VST(p, 0*r + 0*c, y[3]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[4] + idx[l] * ot[12];
+    const long r = ot[13], c = ot[14];
+    VST(p, 0*r + 0*c, y[4]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[5] + idx[l] * ot[15];
+    const long r = ot[16], c = ot[17];
+    VST(p, 0*r + 0*c, y[5]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[6] + idx[l] * ot[18];
+    const long r = ot[19], c = ot[20];
+    VST(p, 0*r + 0*c, y[6]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[7] + idx[l] * ot[21];
+    const long r = ot[22], c = ot[23];
+    VST(p, 0*r + 0*c, y[7]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[8] + idx[l] * ot[24];
+    const long r = ot[25], c = ot[26];
+    VST(p, 0*r + 0*c, y[8]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[9] + idx[l] * ot[27];
+    const long r = ot[28], c = ot[29];
+    VST(p, 0*r + 0*c, y[9]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[10] + idx[l] * ot[30];
+    const long r = ot[31], c = ot[32];
+    VST(p, 0*r + 0*c, y[10]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[11] + idx[l] * ot[33];
+    const long r = ot[34], c = ot[35];
+    VST(p, 0*r + 0*c, y[11]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[12] + idx[l] * ot[36];
+    const long r = ot[37], c = ot[38];
+    VST(p, 0*r + 0*c, y[12]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[13] + idx[l] * ot[39];
+    const long r = ot[40], c = ot[41];
+    VST(p, 0*r + 0*c, y[13]);
+  }
 }
 
 

@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 1e38d7c45328132b12fb6e593e65a60e4499f5fd3aec5ab1d29ea7a99543f1e7
+ * spec sha256: 0c864eba15c62762c8df40871ae266adc8dd216afdcb6164727ed0ad2b72bf05
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

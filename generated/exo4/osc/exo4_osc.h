@@ -3,7 +3,7 @@
  *
  * robot:       exo4 (description sha256 64283cf61475b3b0eaeeef5fd59707ef6c5ad2fc2a0faf0e47674bcb9db1dcb9)
  * controller:  osc
- * spec sha256: 905e770519d207dd3d44e09eec82e7c60ec02bd1dcf2dbe6ebebbd786e21fc95
+ * spec sha256: f53b9eb93828db9f51be546a3a7973f0cd8537cb3a2f7d68cfdeb9f49e53bba4
  * regenerate:  symosc generate exo4 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       pantilt (description sha256 6667d0d36773870314949b37ee5d5712604d05485699757dc6f3fb8a846c0360)
  * controller:  osc
- * spec sha256: 90fab0cb8c489ad7157046fdcf8116e7396411b5a6277eb91eb832a548126fac
+ * spec sha256: f311b50c834b5d60ceb0359b79df9f708359cf02012b4a65721e6dd0afccb3c2
  * regenerate:  symosc generate pantilt --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -94,6 +94,34 @@ static const casadi_int casadi_s2[3] = {1, 1, 1};
 static const casadi_int casadi_s3[3] = {2, 2, 1};
 
 /* pantilt_osc_tau:(q[2],dq[2],R1_d[3x3],v1_d[2],a1_d[2],kp1[2],kd1[2],q_rest[2],kp_null[2],kd_null[2])->(tau[2],status) */
+#ifndef SYMOSC_SINCOS_DEFINED
+#define SYMOSC_SINCOS_DEFINED
+#define SYMOSC_TRIG_LIMIT 1e5
+#define SYMOSC_TRIG_BODY(T, x) \
+  const T k = (x * 6.36619772367581382433e-01 + 6755399441055744.0) - 6755399441055744.0; \
+  const T r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) - k * 2.02226624871116645580e-21; \
+  const T z = r * r; \
+  const T sk = r + (z * r) * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 \
+    + z * (2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10))))); \
+  const T pc = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05 \
+    + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11))))); \
+  const T hz = 0.5 * z; \
+  const T w = 1.0 - hz; \
+  const T ck = w + (((1.0 - w) - hz) + z * pc);
+static inline void symosc_sincos(double x, double* s, double* c) {
+  if (!(fabs(x) <= SYMOSC_TRIG_LIMIT)) { *s = sin(x); *c = cos(x); return; }
+  {
+    SYMOSC_TRIG_BODY(double, x)
+    const long q = (long)k;
+    double sv = (q & 1) ? ck : sk, cv = (q & 1) ? sk : ck;
+    if (q & 2) sv = -sv;
+    if ((q + 1) & 2) cv = -cv;
+    *s = sv;
+    *c = cv;
+  }
+}
+#endif
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   static const casadi_real zero[9] = {0};
   const casadi_real* x0 = arg[0] ? arg[0] : zero;
@@ -112,18 +140,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   const casadi_real t4 = x3[1]-x1[0];
   const casadi_real t5 = x6[1]*t4;
   const casadi_real t6 = x4[1]+t5;
-  const casadi_real t12 = cos(x0[0]);
+  casadi_real sc12[2]; symosc_sincos(x0[0], sc12, sc12 + 1);
+  const casadi_real t12 = sc12[1];
   const casadi_real t13 = 1.0-t12;
   const casadi_real t14 = 1.0-t13;
-  const casadi_real t16 = cos(x0[1]);
+  casadi_real sc16[2]; symosc_sincos(x0[1], sc16, sc16 + 1);
+  const casadi_real t16 = sc16[1];
   const casadi_real t17 = 1.0-t16;
   const casadi_real t18 = 1.0-t17;
   const casadi_real t19 = t14*t18;
   const casadi_real t20 = x2[0]*t19;
-  const casadi_real t22 = sin(x0[0]);
+  const casadi_real t22 = sc12[0];
   const casadi_real t23 = x2[3]*t22;
   const casadi_real t24 = t20-t23;
-  const casadi_real t26 = sin(x0[1]);
+  const casadi_real t26 = sc16[0];
   const casadi_real t27 = t14*t26;
   const casadi_real t28 = x2[6]*t27;
   const casadi_real t29 = t24-t28;
@@ -501,10 +531,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real* r12 = res[12];
   casadi_real* r13 = res[13];
   (void)iw; (void)w; (void)mem;
-  const casadi_real t3 = sin(x0[1]);
+  casadi_real sc3[2]; symosc_sincos(x0[1], sc3, sc3 + 1);
+  const casadi_real t3 = sc3[0];
   const casadi_real t4 = 0.00074*t3;
   const casadi_real t5 = t4*t3;
-  const casadi_real t8 = cos(x0[1]);
+  const casadi_real t8 = sc3[1];
   const casadi_real t9 = 1.0-t8;
   const casadi_real t10 = 1.0-t9;
   const casadi_real t11 = 0.00494*t10;
@@ -547,13 +578,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (r1) r1[1] = t52;
   const casadi_real t53 = -t47;
   if (r2) r2[1] = t53;
-  const casadi_real t55 = cos(x0[0]);
+  casadi_real sc55[2]; symosc_sincos(x0[0], sc55, sc55 + 1);
+  const casadi_real t55 = sc55[1];
   const casadi_real t56 = 1.0-t55;
   const casadi_real t57 = 1.0-t56;
   const casadi_real t58 = -t57;
   if (r3) r3[2] = t58;
   if (r11) r11[2] = t58;
-  const casadi_real t59 = sin(x0[0]);
+  const casadi_real t59 = sc55[0];
   const casadi_real t60 = t59*t10;
   const casadi_real t61 = t60*t27;
   const casadi_real t62 = t59*t3;
@@ -736,7 +768,7 @@ CASADI_SYMBOL_EXPORT int pantilt_osc_opspace_work_bytes(casadi_int *sz_arg, casa
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* pantilt_osc_spec_sha256(void) {
-  return "90fab0cb8c489ad7157046fdcf8116e7396411b5a6277eb91eb832a548126fac";
+  return "f311b50c834b5d60ceb0359b79df9f708359cf02012b4a65721e6dd0afccb3c2";
 }
 
 CASADI_SYMBOL_EXPORT const char* pantilt_osc_symosc_version(void) {
@@ -777,12 +809,53 @@ typedef long VI __attribute__((vector_size(8 * SYMOSC_LANES)));
 #define VZERO VSET(0.0)
 #define VSEL(m, x, y) ((V)((((VI)(x)) & (VI)(m)) | (((VI)(y)) & ~(VI)(m))))
 #define VBOOL(m) VSEL(m, VSET(1.0), VZERO)
-#if defined(__GLIBC__)
-void sincos(double, double*, double*);
-#define SYMOSC_SINCOS(x, s, c) sincos(x, s, c)
-#else
-#define SYMOSC_SINCOS(x, s, c) (*(s) = sin(x), *(c) = cos(x))
+#ifndef SYMOSC_SINCOS_DEFINED
+#define SYMOSC_SINCOS_DEFINED
+#define SYMOSC_TRIG_LIMIT 1e5
+#define SYMOSC_TRIG_BODY(T, x) \
+  const T k = (x * 6.36619772367581382433e-01 + 6755399441055744.0) - 6755399441055744.0; \
+  const T r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) - k * 2.02226624871116645580e-21; \
+  const T z = r * r; \
+  const T sk = r + (z * r) * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 \
+    + z * (2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10))))); \
+  const T pc = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05 \
+    + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11))))); \
+  const T hz = 0.5 * z; \
+  const T w = 1.0 - hz; \
+  const T ck = w + (((1.0 - w) - hz) + z * pc);
+static inline void symosc_sincos(double x, double* s, double* c) {
+  if (!(fabs(x) <= SYMOSC_TRIG_LIMIT)) { *s = sin(x); *c = cos(x); return; }
+  {
+    SYMOSC_TRIG_BODY(double, x)
+    const long q = (long)k;
+    double sv = (q & 1) ? ck : sk, cv = (q & 1) ? sk : ck;
+    if (q & 2) sv = -sv;
+    if ((q + 1) & 2) cv = -cv;
+    *s = sv;
+    *c = cv;
+  }
+}
 #endif
+
+static inline double symosc_sin1(double x) { double s, c; symosc_sincos(x, &s, &c); return s; }
+static inline double symosc_cos1(double x) { double s, c; symosc_sincos(x, &s, &c); return c; }
+/* SIMD form of symosc_sincos: the same operations on every lane. */
+static inline void symosc_vsincos(V x, V* s, V* c) {
+  int large = 0;
+  for (int l = 0; l < SYMOSC_LANES; ++l) large |= !(fabs(x[l]) <= SYMOSC_TRIG_LIMIT);
+  if (large) {
+    for (int l = 0; l < SYMOSC_LANES; ++l) { double a, b; symosc_sincos(x[l], &a, &b); (*s)[l] = a; (*c)[l] = b; }
+    return;
+  }
+  {
+    SYMOSC_TRIG_BODY(V, x)
+    const VI q = __builtin_convertvector(k, VI);
+    const VI swap = (q & 1) != 0;
+    const VI sign = ((VI){0}) + (long)(-0x7fffffffffffffffL - 1);
+    *s = (V)((VI)VSEL(swap, ck, sk) ^ (((q & 2) != 0) & sign));
+    *c = (V)((VI)VSEL(swap, sk, ck) ^ ((((q + 1) & 2) != 0) & sign));
+  }
+}
 #ifndef CASADI_SYMBOL_EXPORT
 #define CASADI_SYMBOL_EXPORT __attribute__((visibility("default")))
 #endif
@@ -790,542 +863,584 @@ void sincos(double, double*, double*);
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* pantilt_osc_spec_sha256(void) { return "90fab0cb8c489ad7157046fdcf8116e7396411b5a6277eb91eb832a548126fac"; }
+CASADI_SYMBOL_EXPORT const char* pantilt_osc_spec_sha256(void) { return "f311b50c834b5d60ceb0359b79df9f708359cf02012b4a65721e6dd0afccb3c2"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_sqrt, sqrt(a))
+static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
+  (void)x; (void)trig; (void)m; (void)y;
+  const V t4 = (x[14]-x[2]);
+  const V t5 = (x[20]*t4);
+  const V t6 = (x[16]+t5);
+  const V t13 = (VSET(1.0)-trig[1]);
+  const V t14 = (VSET(1.0)-t13);
+  const V t17 = (VSET(1.0)-trig[3]);
+  const V t18 = (VSET(1.0)-t17);
+  const V t19 = (t14*t18);
+  const V t20 = (x[4]*t19);
+  const V t23 = (x[7]*trig[0]);
+  const V t24 = (t20-t23);
+  const V t27 = (t14*trig[2]);
+  const V t28 = (x[10]*t27);
+  const V t29 = (t24-t28);
+  const V t31 = (trig[0]*t18);
+  const V t32 = (x[5]*t31);
+  const V t34 = (x[8]*t14);
+  const V t35 = (t32+t34);
+  const V t37 = (trig[0]*trig[2]);
+  const V t38 = (x[11]*t37);
+  const V t39 = (t35-t38);
+  const V t40 = (t29+t39);
+  const V t42 = (x[6]*trig[2]);
+  const V t44 = (x[12]*t18);
+  const V t45 = (t42+t44);
+  const V t46 = (t40+t45);
+  const V t47 = VBOOL((t29) <= (t46));
+  const V t48 = VBOOL(((VSET(1.0)) != 0) & ((t47) != 0));
+  const V t49 = VBOOL((t39) <= (t46));
+  const V t50 = VBOOL(((t48) != 0) & ((t49) != 0));
+  const V t51 = VBOOL((t45) <= (t46));
+  const V t52 = VBOOL(((t50) != 0) & ((t51) != 0));
+  const V t54 = (VSET(1.0)+t46);
+  const V t55 = VSEL(((t54) > (VSET(1.0))) | ((VSET(1.0)) != (VSET(1.0))), t54, VSET(1.0));
+  const V t56 = v_sqrt(t55);
+  const V t57 = (VSET(0.5)*t56);
+  const V t58 = VSEL((t52) != 0, t57, VZERO);
+  const V t59 = VBOOL((t52) == 0);
+  const V t60 = VBOOL((t46) <= (t29));
+  const V t61 = VBOOL(((VSET(1.0)) != 0) & ((t60) != 0));
+  const V t62 = VBOOL((t39) <= (t29));
+  const V t63 = VBOOL(((t61) != 0) & ((t62) != 0));
+  const V t64 = VBOOL((t45) <= (t29));
+  const V t65 = VBOOL(((t63) != 0) & ((t64) != 0));
+  const V t66 = (x[6]*t31);
+  const V t68 = (x[9]*t14);
+  const V t69 = (t66+t68);
+  const V t70 = (x[12]*t37);
+  const V t71 = (t69-t70);
+  const V t72 = (x[5]*trig[2]);
+  const V t73 = (x[11]*t18);
+  const V t74 = (t72+t73);
+  const V t75 = (t71-t74);
+  const V t76 = (VSET(1.0)+t29);
+  const V t77 = (t76-t39);
+  const V t78 = (t77-t45);
+  const V t79 = VSEL(((t78) > (VSET(1.0))) | ((VSET(1.0)) != (VSET(1.0))), t78, VSET(1.0));
+  const V t80 = v_sqrt(t79);
+  const V t81 = (2.*t80);
+  const V t82 = (t75/t81);
+  const V t83 = VSEL((t65) != 0, t82, VZERO);
+  const V t84 = VBOOL((t65) == 0);
+  const V t85 = VBOOL((t46) <= (t39));
+  const V t86 = VBOOL(((VSET(1.0)) != 0) & ((t85) != 0));
+  const V t87 = VBOOL((t29) <= (t39));
+  const V t88 = VBOOL(((t86) != 0) & ((t87) != 0));
+  const V t89 = VBOOL((t45) <= (t39));
+  const V t90 = VBOOL(((t88) != 0) & ((t89) != 0));
+  const V t91 = (x[4]*trig[2]);
+  const V t92 = (x[10]*t18);
+  const V t93 = (t91+t92);
+  const V t94 = (x[6]*t19);
+  const V t95 = (x[9]*trig[0]);
+  const V t96 = (t94-t95);
+  const V t97 = (x[12]*t27);
+  const V t98 = (t96-t97);
+  const V t99 = (t93-t98);
+  const V t100 = (VSET(1.0)-t29);
+  const V t101 = (t100+t39);
+  const V t102 = (t101-t45);
+  const V t103 = VSEL(((t102) > (VSET(1.0))) | ((VSET(1.0)) != (VSET(1.0))), t102, VSET(1.0));
+  const V t104 = v_sqrt(t103);
+  const V t105 = (2.*t104);
+  const V t106 = (t99/t105);
+  const V t107 = VSEL((t90) != 0, t106, VZERO);
+  const V t108 = VBOOL((t90) == 0);
+  const V t109 = (x[5]*t19);
+  const V t110 = (x[8]*trig[0]);
+  const V t111 = (t109-t110);
+  const V t112 = (x[11]*t27);
+  const V t113 = (t111-t112);
+  const V t114 = (x[4]*t31);
+  const V t115 = (x[7]*t14);
+  const V t116 = (t114+t115);
+  const V t117 = (x[10]*t37);
+  const V t118 = (t116-t117);
+  const V t119 = (t113-t118);
+  const V t120 = (t100-t39);
+  const V t121 = (t120+t45);
+  const V t122 = VSEL(((t121) > (VSET(1.0))) | ((VSET(1.0)) != (VSET(1.0))), t121, VSET(1.0));
+  const V t123 = v_sqrt(t122);
+  const V t124 = (2.*t123);
+  const V t125 = (t119/t124);
+  const V t126 = VSEL((t108) != 0, t125, VZERO);
+  const V t127 = (t107+t126);
+  const V t128 = VSEL((t84) != 0, t127, VZERO);
+  const V t129 = (t83+t128);
+  const V t130 = VSEL((t59) != 0, t129, VZERO);
+  const V t131 = (t58+t130);
+  const V t133 = VBOOL((t131) < (VSET(0.0)));
+  const V t135 = VSEL((t133) != 0, VSET(-1.0), VZERO);
+  const V t136 = VBOOL((t133) == 0);
+  const V t137 = VSEL((t136) != 0, VSET(1.0), VZERO);
+  const V t138 = (t135+t137);
+  const V t139 = (2.*t56);
+  const V t140 = (t75/t139);
+  const V t141 = VSEL((t52) != 0, t140, VZERO);
+  const V t142 = (VSET(0.5)*t80);
+  const V t143 = VSEL((t65) != 0, t142, VZERO);
+  const V t144 = (t118+t113);
+  const V t145 = (t144/t105);
+  const V t146 = VSEL((t90) != 0, t145, VZERO);
+  const V t147 = (t93+t98);
+  const V t148 = (t147/t124);
+  const V t149 = VSEL((t108) != 0, t148, VZERO);
+  const V t150 = (t146+t149);
+  const V t151 = VSEL((t84) != 0, t150, VZERO);
+  const V t152 = (t143+t151);
+  const V t153 = VSEL((t59) != 0, t152, VZERO);
+  const V t154 = (t141+t153);
+  const V t155 = (t138*t154);
+  const V t156 = (t155*t155);
+  const V t157 = (t99/t139);
+  const V t158 = VSEL((t52) != 0, t157, VZERO);
+  const V t159 = (t144/t81);
+  const V t160 = VSEL((t65) != 0, t159, VZERO);
+  const V t161 = (VSET(0.5)*t104);
+  const V t162 = VSEL((t90) != 0, t161, VZERO);
+  const V t163 = (t74+t71);
+  const V t164 = (t163/t124);
+  const V t165 = VSEL((t108) != 0, t164, VZERO);
+  const V t166 = (t162+t165);
+  const V t167 = VSEL((t84) != 0, t166, VZERO);
+  const V t168 = (t160+t167);
+  const V t169 = VSEL((t59) != 0, t168, VZERO);
+  const V t170 = (t158+t169);
+  const V t171 = (t138*t170);
+  const V t172 = (t171*t171);
+  const V t173 = (t156+t172);
+  const V t174 = (t119/t139);
+  const V t175 = VSEL((t52) != 0, t174, VZERO);
+  const V t176 = (t147/t81);
+  const V t177 = VSEL((t65) != 0, t176, VZERO);
+  const V t178 = (t163/t105);
+  const V t179 = VSEL((t90) != 0, t178, VZERO);
+  const V t180 = (VSET(0.5)*t123);
+  const V t181 = VSEL((t108) != 0, t180, VZERO);
+  const V t182 = (t179+t181);
+  const V t183 = VSEL((t84) != 0, t182, VZERO);
+  const V t184 = (t177+t183);
+  const V t185 = VSEL((t59) != 0, t184, VZERO);
+  const V t186 = (t175+t185);
+  const V t187 = (t138*t186);
+  const V t188 = (t187*t187);
+  const V t189 = (t173+t188);
+  const V t190 = VBOOL((VSET(1e-16)) < (t189));
+  const V t191 = VSEL(((t189) > (VSET(1e-16))) | ((VSET(1e-16)) != (VSET(1e-16))), t189, VSET(1e-16));
+  const V t192 = v_sqrt(t191);
+  const V t193 = (t138*t131);
+  const V t194 = v_atan2(t192, t193);
+  const V t195 = (2.*t194);
+  const V t196 = (t195/t192);
+  const V t197 = VSEL((t190) != 0, t196, VZERO);
+  const V t198 = VBOOL((t190) == 0);
+  const V t200 = VSEL(((t193) > (VSET(0.5))) | ((VSET(0.5)) != (VSET(0.5))), t193, VSET(0.5));
+  const V t201 = (VSET(2.0)/t200);
+  const V t203 = (VSET(3.0)*t200);
+  const V t204 = (t203*t200);
+  const V t205 = (t189/t204);
+  const V t206 = (VSET(1.0)-t205);
+  const V t207 = (t201*t206);
+  const V t208 = VSEL((t198) != 0, t207, VZERO);
+  const V t209 = (t197+t208);
+  const V t210 = (t209*t187);
+  const V t211 = (x[18]*t210);
+  const V t212 = (t6+t211);
+  const V t213 = (t18*x[2]);
+  const V t215 = (t213*x[3]);
+  const V t216 = (trig[2]*t215);
+  const V t217 = (trig[2]*x[2]);
+  const V t218 = (t217*x[3]);
+  const V t219 = (t18*t218);
+  const V t220 = (t216-t219);
+  const V t221 = (t212-t220);
+  const V t223 = (VSET(0.00074)*t215);
+  const V t225 = (VSET(0.0048)*x[3]);
+  const V t226 = (t213*t225);
+  const V t228 = (VSET(0.00494)*t213);
+  const V t229 = (x[3]*t228);
+  const V t230 = (t226-t229);
+  const V t231 = (t223+t230);
+  const V t232 = (trig[2]*t231);
+  const V t233 = (VSET(0.00074)*t217);
+  const V t234 = (x[3]*t233);
+  const V t235 = (t217*t225);
+  const V t236 = (t234-t235);
+  const V t237 = (VSET(0.00494)*t218);
+  const V t238 = (t236-t237);
+  const V t239 = (t18*t238);
+  const V t240 = (t232+t239);
+  const V t242 = (x[25]*x[2]);
+  const V t245 = (x[0]-x[21]);
+  const V t246 = (x[23]*t245);
+  const V t247 = (t242+t246);
+  const V t248 = (t240+t247);
+  const V t250 = (VSET(0.00074)*trig[2]);
+  const V t251 = (t250*trig[2]);
+  const V t252 = (VSET(0.00494)*t18);
+  const V t253 = (t252*t18);
+  const V t254 = (t251+t253);
+  const V t256 = (VSET(0.008639999999999998)*trig[2]);
+  const V t257 = (t254-t256);
+  const V t259 = (t257-VSET(0.0057599999999999995));
+  const V t260 = (t259+t256);
+  const V t261 = (t260+VSET(0.0057599999999999995));
+  const V t262 = (VSET(0.0013333)+t261);
+  const V t263 = (t248/t262);
+  const V t264 = (t221+t263);
+  const V t265 = (1./t262);
+  const V t267 = (t14/VSET(0.0048));
+  const V t268 = (t14*t267);
+  const V t269 = VSEL(((t268) > (t265)) | ((t265) != (t265)), t268, t265);
+  const V t270 = (VSET(1e-12)*t269);
+  const V t271 = VSEL(((t265) > (t270)) | ((t270) != (t270)), t265, t270);
+  const V t272 = (t264/t271);
+  const V t273 = (t272-t247);
+  y[0] = t273;
+  const V t275 = (VSET(-0.52974)*t18);
+  const V t277 = (x[26]*x[3]);
+  const V t280 = (x[1]-x[22]);
+  const V t281 = (x[24]*t280);
+  const V t282 = (t277+t281);
+  const V t283 = (t275+t282);
+  const V t287 = (t14*x[3]);
+  const V t288 = (x[13]+t287);
+  const V t289 = (x[19]*t288);
+  const V t290 = (x[15]+t289);
+  const V t292 = (t209*t171);
+  const V t293 = (x[17]*t292);
+  const V t294 = (t290+t293);
+  const V t295 = (t31*t215);
+  const V t296 = (t37*t218);
+  const V t297 = (t295+t296);
+  const V t298 = (t294-t297);
+  const V t299 = (t213*t233);
+  const V t300 = (t217*t228);
+  const V t301 = (t299-t300);
+  const V t302 = (t275+t301);
+  const V t303 = (t283-t302);
+  const V t304 = (t303/VSET(0.0048));
+  const V t305 = (t14*t304);
+  const V t306 = (t298-t305);
+  const V t307 = VSEL(((t268) > (t270)) | ((t270) != (t270)), t268, t270);
+  const V t308 = (t306/t307);
+  const V t309 = (t14*t308);
+  const V t310 = (t283+t309);
+  const V t311 = (-t310);
+  y[1] = t311;
+  const V t312 = VBOOL((t268) < (t270));
+  const V t313 = VSEL(((VSET(0.0)) > (t312)) | ((t312) != (t312)), VSET(0.0), t312);
+  const V t314 = VBOOL((t265) < (t270));
+  const V t315 = VSEL(((t313) > (t314)) | ((t314) != (t314)), t313, t314);
+  const V t316 = VSEL(((VSET(0.0)) > (t315)) | ((t315) != (t315)), VSET(0.0), t315);
+  y[2] = t316;
+}
 static void symosc_block0(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
-  const double* p0[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p0[l] = in[0] + idx[l] * st[0];
-  const long r0 = st[1], c0 = st[2];
-  const double* p1[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p1[l] = in[1] + idx[l] * st[3];
-  const long r1 = st[4], c1 = st[5];
-  const double* p2[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p2[l] = in[2] + idx[l] * st[6];
-  const long r2 = st[7], c2 = st[8];
-  const double* p3[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p3[l] = in[3] + idx[l] * st[9];
-  const long r3 = st[10], c3 = st[11];
-  const double* p4[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p4[l] = in[4] + idx[l] * st[12];
-  const long r4 = st[13], c4 = st[14];
-  const double* p5[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p5[l] = in[5] + idx[l] * st[15];
-  const long r5 = st[16], c5 = st[17];
-  const double* p6[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p6[l] = in[6] + idx[l] * st[18];
-  const long r6 = st[19], c6 = st[20];
-  const double* p7[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p7[l] = in[7] + idx[l] * st[21];
-  const long r7 = st[22], c7 = st[23];
-  const double* p8[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p8[l] = in[8] + idx[l] * st[24];
-  const long r8 = st[25], c8 = st[26];
-  const double* p9[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p9[l] = in[9] + idx[l] * st[27];
-  const long r9 = st[28], c9 = st[29];
-  double* o0[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o0[l] = out[0] + idx[l] * ot[0];
-  const long s0 = ot[1], t0 = ot[2];
-  double* o1[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o1[l] = out[1] + idx[l] * ot[3];
-  const long s1 = ot[4], t1 = ot[5];
-  V w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15;
-  V w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31;
-  V w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44;
-  V sn0_0, cs0_0;
-  for (int l = 0; l < SYMOSC_LANES; ++l) { double s_, c_; SYMOSC_SINCOS(p0[l][0*r0 + 0*c0], &s_, &c_); sn0_0[l] = s_; cs0_0[l] = c_; }
-  V sn0_1, cs0_1;
-  for (int l = 0; l < SYMOSC_LANES; ++l) { double s_, c_; SYMOSC_SINCOS(p0[l][1*r0 + 0*c0], &s_, &c_); sn0_1[l] = s_; cs0_1[l] = c_; }
-  w0 = VLD(p4, 1*r4 + 0*c4);
-  w1 = VLD(p6, 1*r6 + 0*c6);
-  w2 = VLD(p3, 1*r3 + 0*c3);
-  w3 = VLD(p1, 0*r1 + 0*c1);
-  w2 = (w2-w3);
-  w1 = (w1*w2);
-  w0 = (w0+w1);
-  w1 = VLD(p5, 1*r5 + 0*c5);
-  w2 = VSET(1e-16);
-  w4 = VSET(1.0);
-  w5 = VLD(p2, 0*r2 + 0*c2);
-  w6 = VLD(p0, 0*r0 + 0*c0);
-  w7 = cs0_0;
-  w7 = (w4-w7);
-  w7 = (w4-w7);
-  w8 = VLD(p0, 1*r0 + 0*c0);
-  w9 = cs0_1;
-  w9 = (w4-w9);
-  w9 = (w4-w9);
-  w10 = (w7*w9);
-  w11 = (w5*w10);
-  w12 = VLD(p2, 0*r2 + 1*c2);
-  w13 = sn0_0;
-  w14 = (w12*w13);
-  w11 = (w11-w14);
-  w14 = VLD(p2, 0*r2 + 2*c2);
-  w15 = sn0_1;
-  w16 = (w7*w15);
-  w17 = (w14*w16);
-  w11 = (w11-w17);
-  w17 = VLD(p2, 1*r2 + 0*c2);
-  w18 = (w13*w9);
-  w19 = (w17*w18);
-  w20 = VLD(p2, 1*r2 + 1*c2);
-  w21 = (w20*w7);
-  w19 = (w19+w21);
-  w21 = VLD(p2, 1*r2 + 2*c2);
-  w22 = (w13*w15);
-  w23 = (w21*w22);
-  w19 = (w19-w23);
-  w23 = (w11+w19);
-  w24 = VLD(p2, 2*r2 + 0*c2);
-  w25 = (w24*w15);
-  w26 = VLD(p2, 2*r2 + 2*c2);
-  w27 = (w26*w9);
-  w25 = (w25+w27);
-  w23 = (w23+w25);
-  w27 = VBOOL((w11) <= (w23));
-  w27 = VBOOL(((w4) != 0) & ((w27) != 0));
-  w28 = VBOOL((w19) <= (w23));
-  w27 = VBOOL(((w27) != 0) & ((w28) != 0));
-  w28 = VBOOL((w25) <= (w23));
-  w27 = VBOOL(((w27) != 0) & ((w28) != 0));
-  w28 = VSET(0.5);
-  w29 = (w4+w23);
-  w29 = VSEL(((w29) > (w4)) | ((w4) != (w4)), w29, w4);
-  w29 = v_sqrt(w29);
-  w30 = (w28*w29);
-  w30 = VSEL((w27) != 0, w30, VZERO);
-  w31 = VBOOL((w27) == 0);
-  w32 = VBOOL((w23) <= (w11));
-  w32 = VBOOL(((w4) != 0) & ((w32) != 0));
-  w33 = VBOOL((w19) <= (w11));
-  w32 = VBOOL(((w32) != 0) & ((w33) != 0));
-  w33 = VBOOL((w25) <= (w11));
-  w32 = VBOOL(((w32) != 0) & ((w33) != 0));
-  w33 = (w24*w18);
-  w34 = VLD(p2, 2*r2 + 1*c2);
-  w35 = (w34*w7);
-  w33 = (w33+w35);
-  w35 = (w26*w22);
-  w33 = (w33-w35);
-  w35 = (w17*w15);
-  w36 = (w21*w9);
-  w35 = (w35+w36);
-  w36 = (w33-w35);
-  w37 = (w4+w11);
-  w37 = (w37-w19);
-  w37 = (w37-w25);
-  w37 = VSEL(((w37) > (w4)) | ((w4) != (w4)), w37, w4);
-  w37 = v_sqrt(w37);
-  w38 = (2.*w37);
-  w39 = (w36/w38);
-  w39 = VSEL((w32) != 0, w39, VZERO);
-  w40 = VBOOL((w32) == 0);
-  w23 = VBOOL((w23) <= (w19));
-  w23 = VBOOL(((w4) != 0) & ((w23) != 0));
-  w41 = VBOOL((w11) <= (w19));
-  w23 = VBOOL(((w23) != 0) & ((w41) != 0));
-  w41 = VBOOL((w25) <= (w19));
-  w23 = VBOOL(((w23) != 0) & ((w41) != 0));
-  w41 = (w5*w15);
-  w42 = (w14*w9);
-  w41 = (w41+w42);
-  w24 = (w24*w10);
-  w34 = (w34*w13);
-  w24 = (w24-w34);
-  w26 = (w26*w16);
-  w24 = (w24-w26);
-  w26 = (w41-w24);
-  w11 = (w4-w11);
-  w34 = (w11+w19);
-  w34 = (w34-w25);
-  w34 = VSEL(((w34) > (w4)) | ((w4) != (w4)), w34, w4);
-  w34 = v_sqrt(w34);
-  w42 = (2.*w34);
-  w43 = (w26/w42);
-  w43 = VSEL((w23) != 0, w43, VZERO);
-  w44 = VBOOL((w23) == 0);
-  w17 = (w17*w10);
-  w20 = (w20*w13);
-  w17 = (w17-w20);
-  w21 = (w21*w16);
-  w17 = (w17-w21);
-  w5 = (w5*w18);
-  w12 = (w12*w7);
-  w5 = (w5+w12);
-  w14 = (w14*w22);
-  w5 = (w5-w14);
-  w14 = (w17-w5);
-  w11 = (w11-w19);
-  w11 = (w11+w25);
-  w11 = VSEL(((w11) > (w4)) | ((w4) != (w4)), w11, w4);
-  w11 = v_sqrt(w11);
-  w25 = (2.*w11);
-  w19 = (w14/w25);
-  w19 = VSEL((w44) != 0, w19, VZERO);
-  w43 = (w43+w19);
-  w43 = VSEL((w40) != 0, w43, VZERO);
-  w39 = (w39+w43);
-  w39 = VSEL((w31) != 0, w39, VZERO);
-  w30 = (w30+w39);
-  w39 = VSET(0.0);
-  w43 = VBOOL((w30) < (w39));
-  w19 = VSET(-1.0);
-  w19 = VSEL((w43) != 0, w19, VZERO);
-  w43 = VBOOL((w43) == 0);
-  w43 = VSEL((w43) != 0, w4, VZERO);
-  w19 = (w19+w43);
-  w29 = (2.*w29);
-  w36 = (w36/w29);
-  w36 = VSEL((w27) != 0, w36, VZERO);
-  w37 = (w28*w37);
-  w37 = VSEL((w32) != 0, w37, VZERO);
-  w5 = (w5+w17);
-  w17 = (w5/w42);
-  w17 = VSEL((w23) != 0, w17, VZERO);
-  w41 = (w41+w24);
-  w24 = (w41/w25);
-  w24 = VSEL((w44) != 0, w24, VZERO);
-  w17 = (w17+w24);
-  w17 = VSEL((w40) != 0, w17, VZERO);
-  w37 = (w37+w17);
-  w37 = VSEL((w31) != 0, w37, VZERO);
-  w36 = (w36+w37);
-  w36 = (w19*w36);
-  w36 = (w36*w36);
-  w26 = (w26/w29);
-  w26 = VSEL((w27) != 0, w26, VZERO);
-  w5 = (w5/w38);
-  w5 = VSEL((w32) != 0, w5, VZERO);
-  w34 = (w28*w34);
-  w34 = VSEL((w23) != 0, w34, VZERO);
-  w35 = (w35+w33);
-  w25 = (w35/w25);
-  w25 = VSEL((w44) != 0, w25, VZERO);
-  w34 = (w34+w25);
-  w34 = VSEL((w40) != 0, w34, VZERO);
-  w5 = (w5+w34);
-  w5 = VSEL((w31) != 0, w5, VZERO);
-  w26 = (w26+w5);
-  w26 = (w19*w26);
-  w5 = (w26*w26);
-  w36 = (w36+w5);
-  w14 = (w14/w29);
-  w27 = VSEL((w27) != 0, w14, VZERO);
-  w41 = (w41/w38);
-  w32 = VSEL((w32) != 0, w41, VZERO);
-  w35 = (w35/w42);
-  w23 = VSEL((w23) != 0, w35, VZERO);
-  w11 = (w28*w11);
-  w44 = VSEL((w44) != 0, w11, VZERO);
-  w23 = (w23+w44);
-  w40 = VSEL((w40) != 0, w23, VZERO);
-  w32 = (w32+w40);
-  w31 = VSEL((w31) != 0, w32, VZERO);
-  w27 = (w27+w31);
-  w27 = (w19*w27);
-  w31 = (w27*w27);
-  w36 = (w36+w31);
-  w31 = VBOOL((w2) < (w36));
-  w2 = VSEL(((w36) > (w2)) | ((w2) != (w2)), w36, w2);
-  w2 = v_sqrt(w2);
-  w19 = (w19*w30);
-  w30 = v_atan2(w2, w19);
-  w30 = (2.*w30);
-  w30 = (w30/w2);
-  w30 = VSEL((w31) != 0, w30, VZERO);
-  w31 = VBOOL((w31) == 0);
-  w2 = VSET(2.0);
-  w19 = VSEL(((w19) > (w28)) | ((w28) != (w28)), w19, w28);
-  w2 = (w2/w19);
-  w28 = VSET(3.0);
-  w28 = (w28*w19);
-  w28 = (w28*w19);
-  w36 = (w36/w28);
-  w4 = (w4-w36);
-  w2 = (w2*w4);
-  w31 = VSEL((w31) != 0, w2, VZERO);
-  w30 = (w30+w31);
-  w27 = (w30*w27);
-  w1 = (w1*w27);
-  w0 = (w0+w1);
-  w1 = (w9*w3);
-  w27 = VLD(p1, 1*r1 + 0*c1);
-  w31 = (w1*w27);
-  w2 = (w15*w31);
-  w4 = (w15*w3);
-  w36 = (w4*w27);
-  w28 = (w9*w36);
-  w2 = (w2-w28);
-  w0 = (w0-w2);
-  w2 = VSET(0.00074);
-  w28 = (w2*w31);
-  w19 = VSET(0.0048);
-  w32 = (w19*w27);
-  w40 = (w1*w32);
-  w23 = VSET(0.00494);
-  w44 = (w23*w1);
-  w11 = (w27*w44);
-  w40 = (w40-w11);
-  w28 = (w28+w40);
-  w28 = (w15*w28);
-  w40 = (w2*w4);
-  w11 = (w27*w40);
-  w32 = (w4*w32);
-  w11 = (w11-w32);
-  w32 = (w23*w36);
-  w11 = (w11-w32);
-  w11 = (w9*w11);
-  w28 = (w28+w11);
-  w11 = VLD(p9, 0*r9 + 0*c9);
-  w11 = (w11*w3);
-  w3 = VLD(p8, 0*r8 + 0*c8);
-  w32 = VLD(p7, 0*r7 + 0*c7);
-  w6 = (w6-w32);
-  w3 = (w3*w6);
-  w11 = (w11+w3);
-  w28 = (w28+w11);
-  w3 = VSET(0.0013333);
-  w2 = (w2*w15);
-  w2 = (w2*w15);
-  w23 = (w23*w9);
-  w23 = (w23*w9);
-  w2 = (w2+w23);
-  w23 = VSET(0.008639999999999998);
-  w23 = (w23*w15);
-  w2 = (w2-w23);
-  w15 = VSET(0.0057599999999999995);
-  w2 = (w2-w15);
-  w2 = (w2+w23);
-  w2 = (w2+w15);
-  w3 = (w3+w2);
-  w28 = (w28/w3);
-  w0 = (w0+w28);
-  w3 = (1./w3);
-  w28 = VSET(1e-12);
-  w2 = (w7/w19);
-  w2 = (w7*w2);
-  w15 = VSEL(((w2) > (w3)) | ((w3) != (w3)), w2, w3);
-  w28 = (w28*w15);
-  w15 = VSEL(((w3) > (w28)) | ((w28) != (w28)), w3, w28);
-  w0 = (w0/w15);
-  w0 = (w0-w11);
-  VST(o0, 0*s0 + 0*t0, w0);
-  w0 = VSET(-0.52974);
-  w0 = (w0*w9);
-  w9 = VLD(p9, 1*r9 + 0*c9);
-  w9 = (w9*w27);
-  w11 = VLD(p8, 1*r8 + 0*c8);
-  w15 = VLD(p7, 1*r7 + 0*c7);
-  w8 = (w8-w15);
-  w11 = (w11*w8);
-  w9 = (w9+w11);
-  w9 = (w0+w9);
-  w11 = VLD(p4, 0*r4 + 0*c4);
-  w8 = VLD(p6, 0*r6 + 0*c6);
-  w15 = VLD(p3, 0*r3 + 0*c3);
-  w27 = (w7*w27);
-  w15 = (w15+w27);
-  w8 = (w8*w15);
-  w11 = (w11+w8);
-  w8 = VLD(p5, 0*r5 + 0*c5);
-  w30 = (w30*w26);
-  w8 = (w8*w30);
-  w11 = (w11+w8);
-  w18 = (w18*w31);
-  w22 = (w22*w36);
-  w18 = (w18+w22);
-  w11 = (w11-w18);
-  w1 = (w1*w40);
-  w4 = (w4*w44);
-  w1 = (w1-w4);
-  w0 = (w0+w1);
-  w0 = (w9-w0);
-  w0 = (w0/w19);
-  w0 = (w7*w0);
-  w11 = (w11-w0);
-  w0 = VSEL(((w2) > (w28)) | ((w28) != (w28)), w2, w28);
-  w11 = (w11/w0);
-  w7 = (w7*w11);
-  w9 = (w9+w7);
-  w9 = (-w9);
-  VST(o0, 1*s0 + 0*t0, w9);
-  w2 = VBOOL((w2) < (w28));
-  w2 = VSEL(((w39) > (w2)) | ((w2) != (w2)), w39, w2);
-  w3 = VBOOL((w3) < (w28));
-  w2 = VSEL(((w2) > (w3)) | ((w3) != (w3)), w2, w3);
-  w39 = VSEL(((w39) > (w2)) | ((w2) != (w2)), w39, w2);
-  VST(o1, 0*s1 + 0*t1, w39);
+  V x[28], trig[5], m[1], y[4];
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[0] + idx[l] * st[0];
+    const long r = st[1], c = st[2];
+    x[0] = VLD(p, 0*r + 0*c);
+    x[1] = VLD(p, 1*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[1] + idx[l] * st[3];
+    const long r = st[4], c = st[5];
+    x[2] = VLD(p, 0*r + 0*c);
+    x[3] = VLD(p, 1*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[2] + idx[l] * st[6];
+    const long r = st[7], c = st[8];
+    x[4] = VLD(p, 0*r + 0*c);
+    x[5] = VLD(p, 1*r + 0*c);
+    x[6] = VLD(p, 2*r + 0*c);
+    x[7] = VLD(p, 0*r + 1*c);
+    x[8] = VLD(p, 1*r + 1*c);
+    x[9] = VLD(p, 2*r + 1*c);
+    x[10] = VLD(p, 0*r + 2*c);
+    x[11] = VLD(p, 1*r + 2*c);
+    x[12] = VLD(p, 2*r + 2*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[3] + idx[l] * st[9];
+    const long r = st[10], c = st[11];
+    x[13] = VLD(p, 0*r + 0*c);
+    x[14] = VLD(p, 1*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[4] + idx[l] * st[12];
+    const long r = st[13], c = st[14];
+    x[15] = VLD(p, 0*r + 0*c);
+    x[16] = VLD(p, 1*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[5] + idx[l] * st[15];
+    const long r = st[16], c = st[17];
+    x[17] = VLD(p, 0*r + 0*c);
+    x[18] = VLD(p, 1*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[6] + idx[l] * st[18];
+    const long r = st[19], c = st[20];
+    x[19] = VLD(p, 0*r + 0*c);
+    x[20] = VLD(p, 1*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[7] + idx[l] * st[21];
+    const long r = st[22], c = st[23];
+    x[21] = VLD(p, 0*r + 0*c);
+    x[22] = VLD(p, 1*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[8] + idx[l] * st[24];
+    const long r = st[25], c = st[26];
+    x[23] = VLD(p, 0*r + 0*c);
+    x[24] = VLD(p, 1*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[9] + idx[l] * st[27];
+    const long r = st[28], c = st[29];
+    x[25] = VLD(p, 0*r + 0*c);
+    x[26] = VLD(p, 1*r + 0*c);
+  }
+  symosc_vsincos(x[0], &trig[0], &trig[1]);
+  symosc_vsincos(x[1], &trig[2], &trig[3]);
+  symosc_block0_part0(x, trig, m, y);
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
+    const long r = ot[1], c = ot[2];
+    VST(p, 0*r + 0*c, y[0]);
+    VST(p, 1*r + 0*c, y[1]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[1] + idx[l] * ot[3];
+    const long r = ot[4], c = ot[5];
+    VST(p, 0*r + 0*c, y[2]);
+  }
 }
 
+static void symosc_block1_part0(const V* x, const V* trig, V* m, V* y) {
+  (void)x; (void)trig; (void)m; (void)y;
+  const V t4 = (VSET(0.00074)*trig[0]);
+  const V t5 = (t4*trig[0]);
+  const V t9 = (VSET(1.0)-trig[1]);
+  const V t10 = (VSET(1.0)-t9);
+  const V t11 = (VSET(0.00494)*t10);
+  const V t12 = (t11*t10);
+  const V t13 = (t5+t12);
+  const V t15 = (VSET(0.008639999999999998)*trig[0]);
+  const V t16 = (t13-t15);
+  const V t18 = (t16-VSET(0.0057599999999999995));
+  const V t19 = (t18+t15);
+  const V t20 = (t19+VSET(0.0057599999999999995));
+  const V t21 = (VSET(0.0013333)+t20);
+  y[0] = t21;
+  const V t25 = (t10*x[2]);
+  const V t27 = (t25*x[3]);
+  const V t28 = (VSET(0.00074)*t27);
+  const V t29 = (VSET(0.0048)*x[3]);
+  const V t30 = (t25*t29);
+  const V t31 = (VSET(0.00494)*t25);
+  const V t32 = (x[3]*t31);
+  const V t33 = (t30-t32);
+  const V t34 = (t28+t33);
+  const V t35 = (trig[0]*t34);
+  const V t36 = (trig[0]*x[2]);
+  const V t37 = (VSET(0.00074)*t36);
+  const V t38 = (x[3]*t37);
+  const V t39 = (t36*t29);
+  const V t40 = (t38-t39);
+  const V t41 = (t36*x[3]);
+  const V t42 = (VSET(0.00494)*t41);
+  const V t43 = (t40-t42);
+  const V t44 = (t10*t43);
+  const V t45 = (t35+t44);
+  y[4] = t45;
+  const V t47 = (VSET(-0.52974)*t10);
+  const V t48 = (t25*t37);
+  const V t49 = (t36*t31);
+  const V t50 = (t48-t49);
+  const V t51 = (t47+t50);
+  const V t52 = (-t51);
+  y[5] = t52;
+  const V t53 = (-t47);
+  y[7] = t53;
+  const V t56 = (VSET(1.0)-trig[3]);
+  const V t57 = (VSET(1.0)-t56);
+  const V t58 = (-t57);
+  y[10] = t58;
+  y[36] = t58;
+  const V t60 = (trig[2]*t10);
+  const V t61 = (t60*t27);
+  const V t62 = (trig[2]*trig[0]);
+  const V t63 = (t62*t41);
+  const V t64 = (t61+t63);
+  y[12] = t64;
+  const V t65 = (trig[0]*t27);
+  const V t66 = (t10*t41);
+  const V t67 = (t65-t66);
+  y[13] = t67;
+  const V t68 = (t57/VSET(0.0048));
+  const V t69 = (t57*t68);
+  const V t71 = (1./t21);
+  const V t72 = VSEL(((t69) > (t71)) | ((t71) != (t71)), t69, t71);
+  const V t73 = (VSET(1e-12)*t72);
+  const V t74 = VSEL(((t69) > (t73)) | ((t73) != (t73)), t69, t73);
+  const V t75 = (1./t74);
+  y[14] = t75;
+  const V t76 = VSEL(((t71) > (t73)) | ((t73) != (t73)), t71, t73);
+  const V t77 = (1./t76);
+  y[17] = t77;
+  const V t78 = (t68*t50);
+  const V t79 = (t78-t64);
+  const V t80 = (t79/t74);
+  y[18] = t80;
+  const V t81 = (t45/t21);
+  const V t82 = (t81-t67);
+  const V t83 = (t82/t76);
+  y[19] = t83;
+  const V t84 = (t68*t47);
+  const V t85 = (t84/t74);
+  y[20] = t85;
+  const V t86 = (t68/t74);
+  const V t87 = (-t86);
+  y[23] = t87;
+  y[39] = t87;
+  const V t88 = (t71/t76);
+  y[24] = t88;
+  y[40] = t88;
+  const V t89 = (VSET(1.0)-t88);
+  y[30] = t89;
+  const V t90 = (t57*t86);
+  const V t91 = (VSET(1.0)-t90);
+  y[33] = t91;
+  const V t92 = VBOOL((t69) < (t73));
+  const V t93 = VSEL(((VSET(0.0)) > (t92)) | ((t92) != (t92)), VSET(0.0), t92);
+  const V t94 = VBOOL((t71) < (t73));
+  const V t95 = VSEL(((t93) > (t94)) | ((t94) != (t94)), t93, t94);
+  const V t96 = VSEL(((VSET(0.0)) > (t95)) | ((t95) != (t95)), VSET(0.0), t95);
+  y[42] = t96;
+}
 static void symosc_block1(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
-  const double* p0[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p0[l] = in[0] + idx[l] * st[0];
-  const long r0 = st[1], c0 = st[2];
-  const double* p1[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p1[l] = in[1] + idx[l] * st[3];
-  const long r1 = st[4], c1 = st[5];
-  double* o0[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o0[l] = out[0] + idx[l] * ot[0];
-  const long s0 = ot[1], t0 = ot[2];
-  double* o1[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o1[l] = out[1] + idx[l] * ot[3];
-  const long s1 = ot[4], t1 = ot[5];
-  double* o2[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o2[l] = out[2] + idx[l] * ot[6];
-  const long s2 = ot[7], t2 = ot[8];
-  double* o3[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o3[l] = out[3] + idx[l] * ot[9];
-  const long s3 = ot[10], t3 = ot[11];
-  double* o4[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o4[l] = out[4] + idx[l] * ot[12];
-  const long s4 = ot[13], t4 = ot[14];
-  double* o5[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o5[l] = out[5] + idx[l] * ot[15];
-  const long s5 = ot[16], t5 = ot[17];
-  double* o6[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o6[l] = out[6] + idx[l] * ot[18];
-  const long s6 = ot[19], t6 = ot[20];
-  double* o7[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o7[l] = out[7] + idx[l] * ot[21];
-  const long s7 = ot[22], t7 = ot[23];
-  double* o8[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o8[l] = out[8] + idx[l] * ot[24];
-  const long s8 = ot[25], t8 = ot[26];
-  double* o9[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o9[l] = out[9] + idx[l] * ot[27];
-  const long s9 = ot[28], t9 = ot[29];
-  double* o10[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o10[l] = out[10] + idx[l] * ot[30];
-  const long s10 = ot[31], t10 = ot[32];
-  double* o11[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o11[l] = out[11] + idx[l] * ot[33];
-  const long s11 = ot[34], t11 = ot[35];
-  double* o12[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o12[l] = out[12] + idx[l] * ot[36];
-  const long s12 = ot[37], t12 = ot[38];
-  double* o13[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) o13[l] = out[13] + idx[l] * ot[39];
-  const long s13 = ot[40], t13 = ot[41];
-  V w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15;
-  V w16;
-  V sn0_0, cs0_0;
-  for (int l = 0; l < SYMOSC_LANES; ++l) { double s_, c_; SYMOSC_SINCOS(p0[l][0*r0 + 0*c0], &s_, &c_); sn0_0[l] = s_; cs0_0[l] = c_; }
-  V sn0_1, cs0_1;
-  for (int l = 0; l < SYMOSC_LANES; ++l) { double s_, c_; SYMOSC_SINCOS(p0[l][1*r0 + 0*c0], &s_, &c_); sn0_1[l] = s_; cs0_1[l] = c_; }
-  w0 = VSET(0.0013333);
-  w1 = VSET(0.00074);
-  w2 = VLD(p0, 1*r0 + 0*c0);
-  w3 = sn0_1;
-  w4 = (w1*w3);
-  w4 = (w4*w3);
-  w5 = VSET(0.00494);
-  w6 = VSET(1.0);
-  w2 = cs0_1;
-  w2 = (w6-w2);
-  w2 = (w6-w2);
-  w7 = (w5*w2);
-  w7 = (w7*w2);
-  w4 = (w4+w7);
-  w7 = VSET(0.008639999999999998);
-  w7 = (w7*w3);
-  w4 = (w4-w7);
-  w8 = VSET(0.0057599999999999995);
-  w4 = (w4-w8);
-  w4 = (w4+w7);
-  w4 = (w4+w8);
-  w0 = (w0+w4);
-  VST(o0, 0*s0 + 0*t0, w0);
-  w4 = VSET(0.0);
-  VST(o0, 1*s0 + 0*t0, w4);
-  VST(o0, 0*s0 + 1*t0, w4);
-  w8 = VSET(0.0048);
-  VST(o0, 1*s0 + 1*t0, w8);
-  w7 = VLD(p1, 0*r1 + 0*c1);
-  w9 = (w2*w7);
-  w10 = VLD(p1, 1*r1 + 0*c1);
-  w11 = (w9*w10);
-  w12 = (w1*w11);
-  w13 = (w8*w10);
-  w14 = (w9*w13);
-  w15 = (w5*w9);
-  w16 = (w10*w15);
-  w14 = (w14-w16);
-  w12 = (w12+w14);
-  w12 = (w3*w12);
-  w7 = (w3*w7);
-  w1 = (w1*w7);
-  w14 = (w10*w1);
-  w13 = (w7*w13);
-  w14 = (w14-w13);
-  w10 = (w7*w10);
-  w5 = (w5*w10);
-  w14 = (w14-w5);
-  w14 = (w2*w14);
-  w12 = (w12+w14);
-  VST(o1, 0*s1 + 0*t1, w12);
-  w14 = VSET(-0.52974);
-  w14 = (w14*w2);
-  w9 = (w9*w1);
-  w7 = (w7*w15);
-  w9 = (w9-w7);
-  w7 = (w14+w9);
-  w7 = (-w7);
-  VST(o1, 1*s1 + 0*t1, w7);
-  VST(o2, 0*s2 + 0*t2, w4);
-  w7 = (-w14);
-  VST(o2, 1*s2 + 0*t2, w7);
-  VST(o3, 0*s3 + 0*t3, w4);
-  VST(o3, 1*s3 + 0*t3, w6);
-  w7 = VLD(p0, 0*r0 + 0*c0);
-  w15 = cs0_0;
-  w15 = (w6-w15);
-  w15 = (w6-w15);
-  w1 = (-w15);
-  VST(o3, 0*s3 + 1*t3, w1);
-  VST(o3, 1*s3 + 1*t3, w4);
-  w7 = sn0_0;
-  w5 = (w7*w2);
-  w5 = (w5*w11);
-  w7 = (w7*w3);
-  w7 = (w7*w10);
-  w5 = (w5+w7);
-  VST(o4, 0*s4 + 0*t4, w5);
-  w3 = (w3*w11);
-  w2 = (w2*w10);
-  w3 = (w3-w2);
-  VST(o4, 1*s4 + 0*t4, w3);
-  w8 = (w15/w8);
-  w2 = (w15*w8);
-  w10 = VSET(1e-12);
-  w11 = (1./w0);
-  w7 = VSEL(((w2) > (w11)) | ((w11) != (w11)), w2, w11);
-  w10 = (w10*w7);
-  w7 = VSEL(((w2) > (w10)) | ((w10) != (w10)), w2, w10);
-  w13 = (1./w7);
-  VST(o5, 0*s5 + 0*t5, w13);
-  VST(o5, 1*s5 + 0*t5, w4);
-  VST(o5, 0*s5 + 1*t5, w4);
-  w13 = VSEL(((w11) > (w10)) | ((w10) != (w10)), w11, w10);
-  w16 = (1./w13);
-  VST(o5, 1*s5 + 1*t5, w16);
-  w9 = (w8*w9);
-  w9 = (w9-w5);
-  w9 = (w9/w7);
-  VST(o6, 0*s6 + 0*t6, w9);
-  w12 = (w12/w0);
-  w12 = (w12-w3);
-  w12 = (w12/w13);
-  VST(o6, 1*s6 + 0*t6, w12);
-  w14 = (w8*w14);
-  w14 = (w14/w7);
-  VST(o7, 0*s7 + 0*t7, w14);
-  VST(o7, 1*s7 + 0*t7, w4);
-  VST(o8, 0*s8 + 0*t8, w4);
-  w8 = (w8/w7);
-  w7 = (-w8);
-  VST(o8, 1*s8 + 0*t8, w7);
-  w13 = (w11/w13);
-  VST(o8, 0*s8 + 1*t8, w13);
-  VST(o8, 1*s8 + 1*t8, w4);
-  VST(o9, 0*s9 + 0*t9, w6);
-  VST(o9, 1*s9 + 0*t9, w4);
-  VST(o9, 0*s9 + 1*t9, w4);
-  VST(o9, 1*s9 + 1*t9, w6);
-  w14 = (w6-w13);
-  VST(o10, 0*s10 + 0*t10, w14);
-  VST(o10, 1*s10 + 0*t10, w4);
-  VST(o10, 0*s10 + 1*t10, w4);
-  w15 = (w15*w8);
-  w15 = (w6-w15);
-  VST(o10, 1*s10 + 1*t10, w15);
-  VST(o11, 0*s11 + 0*t11, w4);
-  VST(o11, 1*s11 + 0*t11, w6);
-  VST(o11, 0*s11 + 1*t11, w1);
-  VST(o11, 1*s11 + 1*t11, w4);
-  VST(o12, 0*s12 + 0*t12, w4);
-  VST(o12, 1*s12 + 0*t12, w7);
-  VST(o12, 0*s12 + 1*t12, w13);
-  VST(o12, 1*s12 + 1*t12, w4);
-  w2 = VBOOL((w2) < (w10));
-  w2 = VSEL(((w4) > (w2)) | ((w2) != (w2)), w4, w2);
-  w11 = VBOOL((w11) < (w10));
-  w2 = VSEL(((w2) > (w11)) | ((w11) != (w11)), w2, w11);
-  w4 = VSEL(((w4) > (w2)) | ((w2) != (w2)), w4, w2);
-  VST(o13, 0*s13 + 0*t13, w4);
+  V x[5], trig[5], m[1], y[44];
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[0] + idx[l] * st[0];
+    const long r = st[1], c = st[2];
+    x[0] = VLD(p, 0*r + 0*c);
+    x[1] = VLD(p, 1*r + 0*c);
+  }
+  { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[1] + idx[l] * st[3];
+    const long r = st[4], c = st[5];
+    x[2] = VLD(p, 0*r + 0*c);
+    x[3] = VLD(p, 1*r + 0*c);
+  }
+  symosc_vsincos(x[1], &trig[0], &trig[1]);
+  symosc_vsincos(x[0], &trig[2], &trig[3]);
+  symosc_block1_part0(x, trig, m, y);
+  y[9] = VSET(1.0);
+  y[26] = VSET(1.0);
+  y[29] = VSET(1.0);
+  y[35] = VSET(1.0);
+  y[1] = VSET(0.0);
+  y[2] = VSET(0.0);
+  y[6] = VSET(0.0);
+  y[8] = VSET(0.0);
+  y[11] = VSET(0.0);
+  y[15] = VSET(0.0);
+  y[16] = VSET(0.0);
+  y[21] = VSET(0.0);
+  y[22] = VSET(0.0);
+  y[25] = VSET(0.0);
+  y[27] = VSET(0.0);
+  y[28] = VSET(0.0);
+  y[31] = VSET(0.0);
+  y[32] = VSET(0.0);
+  y[34] = VSET(0.0);
+  y[37] = VSET(0.0);
+  y[38] = VSET(0.0);
+  y[41] = VSET(0.0);
+  y[3] = VSET(0.0048);
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
+    const long r = ot[1], c = ot[2];
+    VST(p, 0*r + 0*c, y[0]);
+    VST(p, 1*r + 0*c, y[1]);
+    VST(p, 0*r + 1*c, y[2]);
+    VST(p, 1*r + 1*c, y[3]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[1] + idx[l] * ot[3];
+    const long r = ot[4], c = ot[5];
+    VST(p, 0*r + 0*c, y[4]);
+    VST(p, 1*r + 0*c, y[5]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[2] + idx[l] * ot[6];
+    const long r = ot[7], c = ot[8];
+    VST(p, 0*r + 0*c, y[6]);
+    VST(p, 1*r + 0*c, y[7]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[3] + idx[l] * ot[9];
+    const long r = ot[10], c = ot[11];
+    VST(p, 0*r + 0*c, y[8]);
+    VST(p, 1*r + 0*c, y[9]);
+    VST(p, 0*r + 1*c, y[10]);
+    VST(p, 1*r + 1*c, y[11]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[4] + idx[l] * ot[12];
+    const long r = ot[13], c = ot[14];
+    VST(p, 0*r + 0*c, y[12]);
+    VST(p, 1*r + 0*c, y[13]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[5] + idx[l] * ot[15];
+    const long r = ot[16], c = ot[17];
+    VST(p, 0*r + 0*c, y[14]);
+    VST(p, 1*r + 0*c, y[15]);
+    VST(p, 0*r + 1*c, y[16]);
+    VST(p, 1*r + 1*c, y[17]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[6] + idx[l] * ot[18];
+    const long r = ot[19], c = ot[20];
+    VST(p, 0*r + 0*c, y[18]);
+    VST(p, 1*r + 0*c, y[19]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[7] + idx[l] * ot[21];
+    const long r = ot[22], c = ot[23];
+    VST(p, 0*r + 0*c, y[20]);
+    VST(p, 1*r + 0*c, y[21]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[8] + idx[l] * ot[24];
+    const long r = ot[25], c = ot[26];
+    VST(p, 0*r + 0*c, y[22]);
+    VST(p, 1*r + 0*c, y[23]);
+    VST(p, 0*r + 1*c, y[24]);
+    VST(p, 1*r + 1*c, y[25]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[9] + idx[l] * ot[27];
+    const long r = ot[28], c = ot[29];
+    VST(p, 0*r + 0*c, y[26]);
+    VST(p, 1*r + 0*c, y[27]);
+    VST(p, 0*r + 1*c, y[28]);
+    VST(p, 1*r + 1*c, y[29]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[10] + idx[l] * ot[30];
+    const long r = ot[31], c = ot[32];
+    VST(p, 0*r + 0*c, y[30]);
+    VST(p, 1*r + 0*c, y[31]);
+    VST(p, 0*r + 1*c, y[32]);
+    VST(p, 1*r + 1*c, y[33]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[11] + idx[l] * ot[33];
+    const long r = ot[34], c = ot[35];
+    VST(p, 0*r + 0*c, y[34]);
+    VST(p, 1*r + 0*c, y[35]);
+    VST(p, 0*r + 1*c, y[36]);
+    VST(p, 1*r + 1*c, y[37]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[12] + idx[l] * ot[36];
+    const long r = ot[37], c = ot[38];
+    VST(p, 0*r + 0*c, y[38]);
+    VST(p, 1*r + 0*c, y[39]);
+    VST(p, 0*r + 1*c, y[40]);
+    VST(p, 1*r + 1*c, y[41]);
+  }
+  { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[13] + idx[l] * ot[39];
+    const long r = ot[40], c = ot[41];
+    VST(p, 0*r + 0*c, y[42]);
+  }
 }
 
 

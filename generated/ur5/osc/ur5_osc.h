@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: f09bb6ef353ac64191c00311178be1086075a44f587cc60be83141c6246b1067
+ * spec sha256: 92d562471d153127d76dcdc9359027ac563572447deae7a6b216c561d1a56272
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
