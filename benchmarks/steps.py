@@ -31,6 +31,7 @@ STEPS = [
     ("bodies re-emitted from the SX instructions (inputs in place, fmax inlined)", "8530528"),
     ("composite inertia from its 6 distinct entries", "786e1fa"),
     ("functions > 6000 instructions split into 300-instruction parts", "bae6f02"),
+    ("one sin/cos kernel (fdlibm polynomials) shared with the batch kernels", "f504e34"),
 ]
 
 

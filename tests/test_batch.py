@@ -72,6 +72,18 @@ def test_batch_layouts_broadcasting_threads_and_outputs(generated):
     np.testing.assert_array_equal(out["tau"][COUNT:2 * COUNT], reference["tau"])
 
 
+def test_batch_large_angles_take_the_libm_path_in_both(generated):
+    """Angles beyond the sin/cos kernel's range (1e5 rad) use libm in single and batch code."""
+    from symosc.robot import load_robot
+
+    controller = generated("panda")
+    values = bench_states(load_robot("panda"), _entry(controller, "opspace"), 16, seed=7)
+    values["q"] = values["q"].copy()
+    values["q"][::3, 2, 0] += 2e5 * np.pi  # same angle modulo 2π, in the fallback range
+    outputs = BatchEvaluator(controller, "opspace")(**values)
+    _assert_equal_to_single(controller.opspace, values, outputs)
+
+
 def test_batch_rejects_bad_inputs(generated):
     controller = generated("arm1")
     evaluator = BatchEvaluator(controller, "tau")
