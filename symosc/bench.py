@@ -178,8 +178,14 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
         loaded = load(folder)
         compile_seconds = time.perf_counter() - start
         meta = loaded.meta
-        tau_entry = next(f for f in meta["functions"] if f["role"] == "tau")
-        values = bench_states(model, tau_entry, states)
+        tau_entry = next((f for f in meta["functions"] if f["role"] == "tau"), meta["functions"][0])
+        values = {}
+        for entry in meta["functions"]:  # every function's inputs, the same states
+            values.update({k: v for k, v in bench_states(model, entry, states).items() if k not in values})
+        if controller != "osc" or tau_entry["role"] != "tau":
+            if pinocchio_cpp or python:
+                notes.append(f"baselines skipped: they implement the osc law, not '{controller}'")
+            pinocchio_cpp = python = False
         reference = None
         for entry in meta["functions"]:
             say(f"timing {entry['name']} in a C loop")

@@ -19,16 +19,18 @@ from symosc.errors import InputError
 
 #: Compiler flags, recorded in meta.json. No -ffast-math: results stay IEEE-exact.
 BUILD_FLAGS = ("-O3", "-fPIC", "-shared", "-std=c99")
-#: C files larger than this compile with -O2 instead of -O3 (compile time; the measured
-#: difference in speed is within noise for straight-line code).
-LARGE_SOURCE_BYTES = 4_000_000
+#: C files larger than this compile with -Os instead of -O3: their functions are
+#: instruction-fetch bound (100+ kB of straight-line code), and smaller code runs faster
+#: (17-DOF G1 and 32-DOF Talos torque: -6 to -8 %; the Panda's 0.6 MB file: +7 % with
+#: -Os, so it keeps -O3). -Os also compiles faster.
+LARGE_SOURCE_BYTES = 1_200_000
 
 
-def default_flags(source_bytes: int) -> tuple[str, ...]:
+def default_flags(source_bytes: int, environment: bool = True) -> tuple[str, ...]:
     """Flags for a C file of ``source_bytes``: :data:`BUILD_FLAGS`, with the optimisation
-    level from ``$SYMOSC_OPT`` (e.g. ``-O2``, ``-Os``) or -O2 above
-    :data:`LARGE_SOURCE_BYTES`. The compiler is ``$CC`` (gcc, clang, ...)."""
-    level = os.environ.get("SYMOSC_OPT") or ("-O2" if source_bytes > LARGE_SOURCE_BYTES else BUILD_FLAGS[0])
+    level from ``$SYMOSC_OPT`` (e.g. ``-O2``), else -Os above :data:`LARGE_SOURCE_BYTES`.
+    The compiler is ``$CC`` (gcc, clang, ...)."""
+    level = (os.environ.get("SYMOSC_OPT") if environment else None) or ("-Os" if source_bytes > LARGE_SOURCE_BYTES else BUILD_FLAGS[0])
     return (level, *BUILD_FLAGS[1:])
 
 

@@ -156,9 +156,10 @@ def replace_bodies(body: str, functions: list) -> str:
 
 #: Functions with more instructions than this are emitted as a chain of parts of
 #: PART_SIZE instructions (values crossing parts go through a stack array): GCC allocates
-#: registers better in the smaller functions (17-DOF OSC: -12 %; Panda, 3.4 k: +5 %).
+#: registers better in the smaller functions (17-DOF OSC: -12 % with 300, -5 % more with
+#: 150; Panda's 3.4 k-instruction torque: +5 %, so it stays whole).
 SPLIT_ABOVE = 6000
-PART_SIZE = 300
+PART_SIZE = 150
 
 
 def scalar_body(function: ca.Function) -> tuple[list[str], list[str]]:

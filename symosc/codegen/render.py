@@ -94,7 +94,7 @@ def render(spec: ControllerSpec) -> dict[str, str]:
     Returns:
         ``<prefix>.c``, ``<prefix>.h`` and ``meta.json``.
     """
-    from symosc.codegen.build import BUILD_FLAGS, library_name
+    from symosc.codegen.build import default_flags, library_name
 
     body, header = _casadi_sources(spec)
     digest = spec_digest(spec, body)
@@ -133,7 +133,7 @@ def render(spec: ControllerSpec) -> dict[str, str]:
         "controller": spec.controller,
         "config": spec.config,
         "library": library_name(spec.prefix),
-        "build": {"flags": list(BUILD_FLAGS)},
+        "build": {"flags": list(default_flags(len(c_text.encode()), environment=False))},
         "batch": {"source": spec.prefix + ".c", "library": library_name(spec.prefix + "_batch"),
                   "flags": list(BATCH_FLAGS)},
         "conventions": {

@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: ee0df6cd2ffdccc4fca8e0236311d23d81290b25219d0d7a1716f57624af8566
+ * spec sha256: 28716e327abdd1857ec144ecca18ce0e10da539248dcd717085f7a8ddf6aa6d0
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
