@@ -5,7 +5,8 @@ Run:  python benchmarks/steps.py [ROBOT ...]   (default: panda g1_upper)
 
 For every step the generated C and header are read from that commit's golden files
 (``git show <commit>:generated/<robot>/osc/...``), compiled with the same flags
-(-O3 -std=c99) into the same C-loop harness, and run on the same 64 states: ns/call
+(the default flags each commit's meta.json records, -O3 or -Os, with -std=c99) into the
+same C-loop harness, and run on the same 64 states: ns/call
 (best and median of 6 alternating rounds of 5 repeats) and x86 instructions per call
 (callgrind, difference of two loop lengths). Run from a git checkout.
 """
@@ -32,6 +33,7 @@ STEPS = [
     ("composite inertia from its 6 distinct entries", "786e1fa"),
     ("functions > 6000 instructions split into 300-instruction parts", "bae6f02"),
     ("one sin/cos kernel (fdlibm polynomials) shared with the batch kernels", "f504e34"),
+    ("150-instruction parts; -Os for C files above 1.2 MB", "474c809"),
 ]
 
 
@@ -80,7 +82,8 @@ def main(robots: list[str]) -> None:
                 states = folder / "states.bin"
                 flat_column_major(bench_states(robot, entry, 64), entry["inputs"]).tofile(states)
                 binary = folder / "h"
-                subprocess.run(["cc", "-O3", "-std=c99", "-I", str(folder), "-o", str(binary), str(folder / "h.c"),
+                level = meta.get("build", {}).get("flags", ["-O3"])[0]
+                subprocess.run(["cc", level, "-std=c99", "-I", str(folder), "-o", str(binary), str(folder / "h.c"),
                                 str(folder / f"{prefix}.c"), "-lm"], check=True)
                 binaries.append((binary, states))
                 rows.append([label, entry["instructions"], _instructions(binary, states, folder)])
