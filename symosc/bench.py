@@ -147,7 +147,8 @@ def resolve_robot(name: str | RobotModel) -> RobotModel:
 
 
 def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: int = 64, repeats: int = 15,
-          pinocchio_cpp: bool = True, python: bool = True, batch: bool = True, progress=None) -> dict:
+          pinocchio_cpp: bool = True, python: bool = True, batch: bool = True, progress=None,
+          rounds: int = 3) -> dict:
     """Run every contender on the same states; returns the result (see :func:`format_table`).
 
     Args:
@@ -160,6 +161,9 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
         python: include the Python contenders (Pinocchio, MuJoCo, symosc calls).
         batch: include the batched evaluation.
         progress: callable(str) for progress lines, or None.
+        rounds: the C loops and the C++ baseline are timed in this many interleaved
+            rounds (each a median of ``repeats``); the lowest round median is reported,
+            so a burst of load from other processes does not hit one contender only.
     """
     from symosc.api import generate, load
     from symosc.codegen import timing
@@ -169,6 +173,7 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
     rows: list[dict] = []
     checks: dict = {}
     notes: list[str] = []
+    reruns: list = []  # (row, callable) of the C contenders, for the interleaved rounds
     with tempfile.TemporaryDirectory(prefix="symosc-bench-") as out:
         say(f"generating {controller} for {model.name} ({model.nv} DOF)")
         start = time.perf_counter()
@@ -190,10 +195,11 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
         for entry in meta["functions"]:
             say(f"timing {entry['name']} in a C loop")
             inputs = {p["name"]: values[p["name"]] for p in entry["inputs"]}
-            result = timing.time_c_loop(folder, meta, entry, inputs, repeats)
+            result = timing.time_c_loop(folder, meta, entry, inputs, repeats, keep=Path(out))
             rows.append({"name": f"symosc {entry['role']} (C loop)", "function": entry["name"],
                          "ns": result["median_ns"], "best_ns": result["best_ns"],
                          "instructions": entry["instructions"]})
+            reruns.append((rows[-1], result["rerun"]))
             if entry["role"] == "tau":
                 reference = result["outputs"]["tau"]
         if batch:
@@ -205,11 +211,19 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
             try:
                 say("timing the Pinocchio C++ baseline")
                 iterations = max(2000, int(2e8 / (50 * model.nv ** 2 + 1000)))
-                median, best, tau = run_baseline(model, values, repeats, iterations, progress=say)
+                baseline = Path(out, "pinocchio")
+                baseline.mkdir()
+                median, best, tau, rerun = run_baseline(model, values, repeats, iterations, progress=say, keep=baseline)
                 rows.append({"name": "Pinocchio C++ (crba+nle+g+J+LLT)", "ns": median, "best_ns": best})
+                reruns.append((rows[-1], rerun))
                 checks["pinocchio_cpp_tau_max_rel_err"] = _relative(tau, reference)
             except BaselineUnavailable as error:
                 notes.append(f"Pinocchio C++ baseline skipped: {error}")
+        for _ in range(rounds - 1):
+            say("another round of the C timings")
+            for row, rerun in reruns:
+                median, best = rerun()
+                row["ns"], row["best_ns"] = min(row["ns"], median), min(row["best_ns"], best)
         if python:
             from symosc import bench_python
 
@@ -222,6 +236,7 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
     for row in rows:
         row["ratio_to_pinocchio_cpp"] = row["ns"] / base if base else None
     return {"robot": model.name, "controller": controller, "nv": model.nv, "states": states, "repeats": repeats,
+            "rounds": rounds,
             "generation_s": generation, "compile_s": compile_seconds,
             "rows": rows, "checks": checks, "notes": notes,
             "ratios": {r["name"]: r["ratio_to_pinocchio_cpp"] for r in rows}}
@@ -230,7 +245,8 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
 def format_table(result: dict) -> str:
     """The result as a text table: contender, ns/call, ratio to Pinocchio C++."""
     lines = [f"symosc bench {result['robot']} --controller {result['controller']}: {result['nv']} DOF, "
-             f"{result['states']} states, median of {result['repeats']} repeats",
+             f"{result['states']} states, median of {result['repeats']} repeats (C: lowest of "
+             f"{result.get('rounds', 1)} interleaved rounds)",
              f"{'contender':<44} {'ns/call':>10} {'× Pinocchio C++':>16}"]
     for row in result["rows"]:
         ratio = "" if row["ratio_to_pinocchio_cpp"] is None else f"{row['ratio_to_pinocchio_cpp']:.3f}"

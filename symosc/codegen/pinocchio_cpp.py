@@ -143,19 +143,26 @@ STATE_ORDER = ("q", "dq", "x1_d", "R1_d", "v1_d", "a1_d", "kp1", "kd1", "q_rest"
 
 
 def run_baseline(robot: RobotModel, inputs: dict[str, np.ndarray], repeats: int, iterations: int,
-                 progress=None) -> tuple[float, float, np.ndarray]:
-    """Time the baseline on the states ``inputs`` ({name: (N, ...) column-major flat}).
+                 progress=None, keep: Path | None = None):
+    """Time the baseline on the states ``inputs`` ({name: (N, rows, cols)}).
+
+    Args:
+        keep: a folder to keep the model and states in; a fourth result is then a
+            callable timing the baseline again → (median, best) ns.
 
     Returns:
-        (median ns/call, best ns/call, tau (N, nv) of the first pass).
+        (median ns/call, best ns/call, tau (N, nv) of the first pass[, rerun]).
     """
+    from symosc.codegen.timing import run_timed
+
     binary = build_baseline(progress)
     text = model_text(robot)
     count = len(inputs["q"])
     blocks = [np.asarray(inputs[name], dtype=float).reshape(count, len(inputs[name][0]), -1)
               .transpose(0, 2, 1).reshape(count, -1) for name in STATE_ORDER if name in inputs]
-    with tempfile.TemporaryDirectory(prefix="symosc-pin-run-") as work:
-        model_file, states_file, out_file = (Path(work, n) for n in ("model.txt", "states.bin", "tau.bin"))
+    with tempfile.TemporaryDirectory(prefix="symosc-pin-run-", dir=keep) as temporary:
+        work = Path(keep) if keep is not None else Path(temporary)
+        model_file, states_file, out_file = (work / n for n in ("model.txt", "states.bin", "tau.bin"))
         model_file.write_text(text)
         np.ascontiguousarray(np.hstack(blocks)).tofile(states_file)
         result = subprocess.run([str(binary), str(model_file), str(states_file), str(out_file),
@@ -164,4 +171,7 @@ def run_baseline(robot: RobotModel, inputs: dict[str, np.ndarray], repeats: int,
             raise InputError(f"Pinocchio C++ baseline failed: {result.stderr.strip()[:300]}")
         median, best, _ = result.stdout.split()
         tau = np.fromfile(out_file).reshape(count, robot.nv)
+    command = [str(binary), str(model_file), str(states_file), str(out_file), str(repeats), str(iterations)]
+    if keep is not None:
+        return float(median), float(best), tau, lambda: run_timed(command)
     return float(median), float(best), tau

@@ -39,12 +39,23 @@ def iterations_for(instructions: int, budget_ns: float = 2e7) -> int:
     return max(1000, int(budget_ns / (0.2 * instructions + 20)))
 
 
+def run_timed(command: list[str]) -> tuple[float, float]:
+    """Run a timing binary (prints "median_ns best_ns checksum"): (median, best) ns."""
+    median, best, _ = subprocess.run(command, capture_output=True, text=True, check=True).stdout.split()
+    return float(median), float(best)
+
+
 def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndarray], repeats: int = 15,
-                iterations: int | None = None, flags: tuple[str, ...] | None = None) -> dict:
+                iterations: int | None = None, flags: tuple[str, ...] | None = None,
+                keep: Path | None = None) -> dict:
     """Call ``entry`` from a C loop on the states ``inputs`` ({name: (N, rows, cols)}).
 
+    Args:
+        keep: a folder to keep the harness in; the result then has ``rerun``, a callable
+            timing it again → (median, best) ns (for interleaved rounds).
+
     Returns:
-        {"median_ns", "best_ns", "outputs": {name: (N, rows, cols) arrays}}.
+        {"median_ns", "best_ns", "outputs": {name: (N, rows, cols) arrays}[, "rerun"]}.
     """
     from symosc.bench import flat_column_major
 
@@ -60,7 +71,9 @@ def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndar
     c_file = Path(folder) / f"{prefix}.c"
     flags = tuple(f for f in (flags or default_flags(c_file.stat().st_size)) if f not in ("-shared", "-fPIC"))
     iterations = iterations or iterations_for(entry.get("instructions", 5000))
-    with tempfile.TemporaryDirectory(prefix="symosc-loop-") as work:
+    with tempfile.TemporaryDirectory(prefix="symosc-loop-", dir=keep) as temporary:
+        work = Path(keep) / entry["name"] if keep is not None else Path(temporary)
+        work.mkdir(exist_ok=True)
         harness, binary = Path(work, "harness.c"), Path(work, "harness")
         harness.write_text(source)
         states.tofile(Path(work, "states.bin"))
@@ -69,15 +82,18 @@ def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndar
         result = subprocess.run(command, capture_output=True, text=True)
         if result.returncode != 0:
             raise InputError(f"timing harness of {entry['name']} failed to compile: {result.stderr.strip()[:300]}")
-        run = subprocess.run([str(binary), str(Path(work, "states.bin")), str(Path(work, "out.bin")),
-                              str(repeats), str(iterations)], capture_output=True, text=True, check=True)
-        median, best, _ = run.stdout.split()
+        command = [str(binary), str(Path(work, "states.bin")), str(Path(work, "out.bin")), str(repeats),
+                   str(iterations)]
+        median, best = run_timed(command)
         flat = np.fromfile(Path(work, "out.bin")).reshape(count, out_offsets[-1])
     outputs = {}
     for port, start, stop in zip(outs, out_offsets, out_offsets[1:]):
         rows, cols = port["shape"]
         outputs[port["name"]] = flat[:, start:stop].reshape(count, cols, rows).transpose(0, 2, 1)
-    return {"median_ns": float(median), "best_ns": float(best), "outputs": outputs}
+    result = {"median_ns": median, "best_ns": best, "outputs": outputs}
+    if keep is not None:
+        result["rerun"] = lambda: run_timed(command)
+    return result
 
 
 def time_batch(controller, values: dict[str, np.ndarray], repeats: int = 5, count: int = 200_000) -> list[dict]:
