@@ -161,7 +161,7 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
         python: include the Python contenders (Pinocchio, MuJoCo, symosc calls).
         batch: include the batched evaluation.
         progress: callable(str) for progress lines, or None.
-        rounds: the C loops and the C++ baseline are timed in this many interleaved
+        rounds: the C loops, the C++ baseline and the batches are timed in this many interleaved
             rounds (each a median of ``repeats``); the lowest round median is reported,
             so a burst of load from other processes does not hit one contender only.
     """
@@ -204,7 +204,9 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
                 reference = result["outputs"]["tau"]
         if batch:
             say("timing the batched evaluation")
-            rows += timing.time_batch(loaded, values, repeats=5)
+            for row in timing.time_batch(loaded, values, repeats=7):
+                reruns.append((row, row.pop("rerun")))
+                rows.append(row)
         if pinocchio_cpp:
             from symosc.codegen.pinocchio_cpp import BaselineUnavailable, run_baseline
 
@@ -235,6 +237,8 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
     base = next((r["ns"] for r in rows if r["name"].startswith("Pinocchio C++")), None)
     for row in rows:
         row["ratio_to_pinocchio_cpp"] = row["ns"] / base if base else None
+        if "states" in row:  # batched: throughput
+            row["states_per_s"] = 1e9 / row["ns"]
     return {"robot": model.name, "controller": controller, "nv": model.nv, "states": states, "repeats": repeats,
             "rounds": rounds,
             "generation_s": generation, "compile_s": compile_seconds,
@@ -245,12 +249,13 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
 def format_table(result: dict) -> str:
     """The result as a text table: contender, ns/call, ratio to Pinocchio C++."""
     lines = [f"symosc bench {result['robot']} --controller {result['controller']}: {result['nv']} DOF, "
-             f"{result['states']} states, median of {result['repeats']} repeats (C: lowest of "
+             f"{result['states']} states, median of {result['repeats']} repeats (C, C++ and batch: lowest of "
              f"{result.get('rounds', 1)} interleaved rounds)",
              f"{'contender':<44} {'ns/call':>10} {'× Pinocchio C++':>16}"]
     for row in result["rows"]:
         ratio = "" if row["ratio_to_pinocchio_cpp"] is None else f"{row['ratio_to_pinocchio_cpp']:.3f}"
-        lines.append(f"{row['name']:<44} {row['ns']:>10.1f} {ratio:>16}")
+        extra = f"  ({row['states_per_s'] / 1e6:.1f} M states/s)" if "states_per_s" in row else ""
+        lines.append(f"{row['name']:<44} {row['ns']:>10.1f} {ratio:>16}{extra}")
     for key, value in result["checks"].items():
         lines.append(f"check {key}: {value:.2e}")
     lines += result["notes"]

@@ -100,7 +100,8 @@ def time_batch(controller, values: dict[str, np.ndarray], repeats: int = 5, coun
     """Batched evaluation of every function over ``count`` states (tiled from ``values``).
 
     Returns:
-        rows {"name", "ns" (per state, wall clock), "states_per_s", "threads"}.
+        rows {"name", "ns" (per state, wall clock; median of ``repeats``), "best_ns", "threads",
+        "rerun" (a callable timing it again → (median, best))}.
     """
     from symosc.batch import BatchEvaluator
 
@@ -111,13 +112,17 @@ def time_batch(controller, values: dict[str, np.ndarray], repeats: int = 5, coun
         evaluator = BatchEvaluator(controller, function.name)
         outputs = evaluator.allocate(count)
         evaluator(outputs=outputs, **tiled)  # warm up (threads, pages)
-        times = []
-        for _ in range(repeats):
-            start = time.perf_counter()
-            evaluator(outputs=outputs, **tiled)
-            times.append(time.perf_counter() - start)
-        per_state = 1e9 * float(np.median(times)) / count
+
+        def run(evaluator=evaluator, outputs=outputs, tiled=tiled) -> tuple[float, float]:
+            times = []
+            for _ in range(repeats):
+                start = time.perf_counter()
+                evaluator(outputs=outputs, **tiled)
+                times.append(time.perf_counter() - start)
+            return 1e9 * float(np.median(times)) / count, 1e9 * min(times) / count
+
+        per_state, best = run()
         rows.append({"name": f"symosc {function.role} batch ({evaluator.threads} threads, {evaluator.lanes} lanes)",
-                     "function": function.name, "ns": per_state, "best_ns": 1e9 * min(times) / count,
-                     "states_per_s": 1e9 / per_state, "threads": evaluator.threads})
+                     "function": function.name, "ns": per_state, "best_ns": best, "states": count,
+                     "threads": evaluator.threads, "rerun": run})
     return rows
