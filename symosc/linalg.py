@@ -4,7 +4,7 @@
   inertia, whose L has the sparsity of the kinematic tree (no fill-in), processed
   leaf-first (Featherstone, "Efficient factorization of the joint-space inertia matrix
   for branched kinematic trees", IJRR 2005, Table 1).
-- :func:`spd_inverse`: square-root-free LDLᵀ of a small dense SPD matrix (a task-space
+- :func:`spd_ldl`: square-root-free LDLᵀ of a small dense SPD matrix (a task-space
   inverse inertia Λ⁻¹) with clamped pivots, so a singular task gives a large but finite
   Λ and a status flag instead of NaN.
 """
@@ -183,9 +183,3 @@ def spd_ldl(A: ca.SX) -> DenseFactor:
             s = A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
             L[i][j] = s / D[j]
     return DenseFactor(L=L, D=D, clamped=clamped)
-
-
-def spd_inverse(A: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """Inverse of a small SPD matrix via :func:`spd_ldl`; returns (A⁻¹, clamped flag)."""
-    factor = spd_ldl(A)
-    return factor.inverse(), factor.clamped

@@ -5,7 +5,7 @@ import numpy as np
 import pinocchio as pin
 
 from conftest import random_state
-from symosc.linalg import dof_parents, spd_inverse, tree_ldl
+from symosc.linalg import dof_parents, spd_ldl, tree_ldl
 from symosc.robot import load_robot
 from symosc.symbolic import symbolic_model
 
@@ -41,9 +41,10 @@ def _ancestors(parents, i):
     return out
 
 
-def test_spd_inverse_exact_and_clamped():
+def test_spd_ldl_inverse_exact_and_clamped():
     A = ca.SX.sym("A", 4, 4)
-    inverse, clamped = spd_inverse(A)
+    factor = spd_ldl(A)
+    inverse, clamped = factor.inverse(), factor.clamped
     f = ca.Function("inv", [A], [inverse, clamped])
     rng = np.random.default_rng(8)
     X = rng.standard_normal((4, 4))
