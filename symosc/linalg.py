@@ -11,12 +11,44 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import casadi as ca
 
 #: A pivot of Λ⁻¹ below this fraction of its largest diagonal entry is clamped to it.
 PIVOT_FLOOR = 1e-12
+
+
+@contextmanager
+def simplification_off():
+    """Switch CasADi's on-the-fly SX simplification off inside the block, then restore it.
+
+    CasADi rewrites ``1 / d`` into an OP_INV node and every ``x * inv(d)`` back into
+    ``x / d``, both when an expression is built and when ``Function(..., {"cse": True})``
+    rebuilds it, which would turn a shared :func:`reciprocal` into one division per use
+    again. Building the reciprocal, and the CSE pass, inside this block keeps them as
+    written. Constants still fold. The option is process-global: not thread-safe.
+    """
+    previous = ca.GlobalOptions.getSimplificationOnTheFly()
+    ca.GlobalOptions.setSimplificationOnTheFly(False)
+    try:
+        yield
+    finally:
+        ca.GlobalOptions.setSimplificationOnTheFly(previous)
+
+
+def reciprocal(d: ca.SX) -> ca.SX:
+    """1/d as one division node that products with it keep (x · reciprocal(d) stays a product).
+
+    See :func:`simplification_off`; the CSE of generated functions
+    (``symosc.controllers.spec.make_function``) runs inside it as well.
+
+    Args:
+        d: SX scalar, nonzero.
+    """
+    with simplification_off():
+        return 1 / d
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,11 +59,13 @@ class TreeFactor:
         parent: parent DOF index of each DOF (-1 at a root).
         L: dict {(i, j): L_ij} for j an ancestor DOF of i.
         D: diagonal pivots (SX scalars), positive for SPD M.
+        D_inv: their reciprocals 1/D_i, one division each, shared by every use.
     """
 
     parent: tuple[int, ...]
     L: dict
     D: tuple
+    D_inv: tuple
 
     def ancestors(self, i: int):
         j = self.parent[i]
@@ -56,8 +90,8 @@ class TreeFactor:
         return ca.vertcat(*X)
 
     def scale(self, Y: ca.SX) -> ca.SX:
-        """D⁻¹ Y."""
-        return ca.vertcat(*[Y[i, :] / self.D[i] for i in range(Y.shape[0])])
+        """D⁻¹ Y, as products with the stored reciprocals."""
+        return ca.vertcat(*[Y[i, :] * self.D_inv[i] for i in range(Y.shape[0])])
 
     def solve(self, B: ca.SX) -> ca.SX:
         """M⁻¹ B = L⁻¹ D⁻¹ L⁻ᵀ B."""
@@ -83,6 +117,9 @@ def dof_parents(model) -> tuple[int, ...]:
 def tree_ldl(M: ca.SX, parent: tuple[int, ...]) -> TreeFactor:
     """Featherstone's LTDL of the joint-space inertia: M = Lᵀ D L, leaf-first, no fill-in.
 
+    Each pivot H_kk is final when row k is reached (its descendants have larger indices),
+    so its reciprocal is taken once and the row is scaled by products, not divisions.
+
     Args:
         M: symmetric positive definite n×n SX matrix with branch-induced sparsity.
         parent: parent DOF of each DOF (``dof_parents``), parent[i] < i.
@@ -92,10 +129,12 @@ def tree_ldl(M: ca.SX, parent: tuple[int, ...]) -> TreeFactor:
     """
     n = M.shape[0]
     H = {(i, j): M[i, j] for i in range(n) for j in range(n) if j == i or _is_ancestor(parent, j, i)}
+    D_inv = [None] * n
     for k in range(n - 1, -1, -1):
+        D_inv[k] = reciprocal(H[k, k])
         i = parent[k]
         while i >= 0:
-            a = H[k, i] / H[k, k]
+            a = H[k, i] * D_inv[k]
             j = i
             while j >= 0:
                 H[i, j] = H[i, j] - a * H[k, j]
@@ -103,7 +142,7 @@ def tree_ldl(M: ca.SX, parent: tuple[int, ...]) -> TreeFactor:
             H[k, i] = a
             i = parent[i]
     L = {(i, j): H[i, j] for (i, j) in H if i != j}
-    return TreeFactor(parent=tuple(parent), L=L, D=tuple(H[i, i] for i in range(n)))
+    return TreeFactor(parent=tuple(parent), L=L, D=tuple(H[i, i] for i in range(n)), D_inv=tuple(D_inv))
 
 
 def _is_ancestor(parent, j: int, i: int) -> bool:
@@ -122,11 +161,13 @@ class DenseFactor:
     Attributes:
         L: nested lists, L[i][j] for j < i.
         D: pivots, each ≥ ``PIVOT_FLOOR`` × max diag(A).
+        D_inv: their reciprocals 1/D_i (of the clamped pivots), one division each.
         clamped: SX flag, 1 if a pivot was raised to the floor (singular task), else 0.
     """
 
     L: list
     D: list
+    D_inv: list
     clamped: ca.SX
 
     def solve(self, b: ca.SX) -> ca.SX:
@@ -136,7 +177,7 @@ class DenseFactor:
         for i in range(m):
             for k in range(i):
                 y[i] = y[i] - self.L[i][k] * y[k]
-        x = [y[i] / self.D[i] for i in range(m)]
+        x = [y[i] * self.D_inv[i] for i in range(m)]
         for i in range(m - 1, -1, -1):
             for k in range(i + 1, m):
                 x[i] = x[i] - self.L[k][i] * x[k]
@@ -152,7 +193,7 @@ class DenseFactor:
         inverse = ca.SX.zeros(m, m)
         for i in range(m):
             for j in range(i + 1):
-                value = sum((X[k, i] * X[k, j] / self.D[k] for k in range(i, m)), ca.SX(0))
+                value = sum((X[k, i] * X[k, j] * self.D_inv[k] for k in range(i, m)), ca.SX(0))
                 inverse[i, j] = value
                 inverse[j, i] = value
         return inverse
@@ -162,7 +203,8 @@ def spd_ldl(A: ca.SX) -> DenseFactor:
     """Square-root-free LDLᵀ of a small SPD matrix with clamped pivots.
 
     Pivots below ``PIVOT_FLOOR`` × max diag(A) are raised to that floor: exact on
-    non-singular inputs, finite near singularities, and flagged.
+    non-singular inputs, finite near singularities, and flagged. Each clamped pivot's
+    reciprocal is taken once and the column below it is scaled by the product.
 
     Args:
         A: symmetric m×m SX matrix (only the lower triangle is read).
@@ -174,12 +216,14 @@ def spd_ldl(A: ca.SX) -> DenseFactor:
     floor = PIVOT_FLOOR * scale
     L = [[None] * m for _ in range(m)]
     D = [None] * m
+    D_inv = [None] * m
     clamped = ca.SX(0)
     for j in range(m):
         d = A[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
         clamped = ca.fmax(clamped, d < floor)
         D[j] = ca.fmax(d, floor)
+        D_inv[j] = reciprocal(D[j])  # of the clamped pivot
         for i in range(j + 1, m):
             s = A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
-            L[i][j] = s / D[j]
-    return DenseFactor(L=L, D=D, clamped=clamped)
+            L[i][j] = s * D_inv[j]
+    return DenseFactor(L=L, D=D, D_inv=D_inv, clamped=clamped)

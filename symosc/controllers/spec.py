@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from symosc.linalg import simplification_off
 from symosc.opspace import OpspaceModel
 from symosc.robot import RobotModel
 
@@ -69,17 +70,21 @@ def make_function(name: str, role: str, inputs: list[tuple[str, ca.SX, str]],
                   outputs: list[tuple[str, ca.SX, str]], defaults: dict | None = None) -> FunctionSpec:
     """Build a :class:`FunctionSpec` from (name, SX, doc) triples, with CSE.
 
-    Outputs are densified so every generated output is a plain column-major array.
+    Outputs are densified so every generated output is a plain column-major array. The
+    CSE pass runs with CasADi's on-the-fly simplification off, so that it only merges
+    common subexpressions and does not rewrite the products with shared pivot
+    reciprocals (``symosc.linalg.reciprocal``) back into one division each.
     """
     defaults = defaults or {}
-    function = ca.Function(
-        name,
-        [x for _, x, _ in inputs],
-        [ca.densify(ca.SX(y)) for _, y, _ in outputs],
-        [n for n, _, _ in inputs],
-        [n for n, _, _ in outputs],
-        {"cse": True},
-    )
+    with simplification_off():
+        function = ca.Function(
+            name,
+            [x for _, x, _ in inputs],
+            [ca.densify(ca.SX(y)) for _, y, _ in outputs],
+            [n for n, _, _ in inputs],
+            [n for n, _, _ in outputs],
+            {"cse": True},
+        )
     return FunctionSpec(
         name=name,
         role=role,

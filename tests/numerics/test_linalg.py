@@ -5,6 +5,7 @@ import numpy as np
 import pinocchio as pin
 
 from conftest import random_state
+from symosc.controllers.spec import make_function
 from symosc.linalg import dof_parents, spd_ldl, tree_ldl
 from symosc.robot import load_robot
 from symosc.symbolic import symbolic_model
@@ -55,3 +56,34 @@ def test_spd_ldl_inverse_exact_and_clamped():
     singular = np.outer(X[0], X[0]) + np.outer(X[1], X[1])  # rank 2
     out, flag = (np.array(v) for v in f(singular))
     assert flag == 1 and np.all(np.isfinite(out))
+
+
+def _divisions(function: ca.Function) -> int:
+    ops = [function.instruction_id(k) for k in range(function.n_instructions())]
+    return ops.count(ca.OP_DIV) + ops.count(ca.OP_INV)
+
+
+def test_one_division_per_pivot_through_generated_function_cse():
+    """Pivots are inverted once and multiplied by, also after make_function's CSE pass."""
+    n, m = 5, 4
+    parents = (-1, 0, 1, 1, 3)  # a branch at DOF 1
+    M, B = ca.SX.sym("M", n, n), ca.SX.sym("B", n, 3)
+    A, b = ca.SX.sym("A", m, m), ca.SX.sym("b", m)
+    tree, dense = tree_ldl(M, parents), spd_ldl(A)
+    spec = make_function("f", "test", [("M", M, ""), ("B", B, ""), ("A", A, ""), ("b", b, "")],
+                         [("x", tree.solve(B), ""), ("y", dense.solve(b), ""), ("Ainv", dense.inverse(), "")])
+    assert _divisions(spec.function) == n + m
+    rng = np.random.default_rng(5)
+    X = rng.standard_normal((n, n))
+    Mn = X @ X.T + n * np.eye(n)
+    for i in range(n):  # the tree's sparsity: zero between DOFs on different branches
+        for j in range(i):
+            if j not in _ancestors(parents, i):
+                Mn[i, j] = Mn[j, i] = 0.0
+    Y = rng.standard_normal((m, m))
+    An = Y @ Y.T + 0.1 * np.eye(m)
+    Bn, bn = rng.standard_normal((n, 3)), rng.standard_normal(m)
+    x, y, inverse = (np.array(v) for v in spec.function(Mn, Bn, An, bn))
+    assert np.abs(x - np.linalg.solve(Mn, Bn)).max() < 1e-13 * np.linalg.cond(Mn) * np.abs(x).max()
+    assert np.abs(y.ravel() - np.linalg.solve(An, bn)).max() < 1e-13 * np.linalg.cond(An) * np.abs(y).max()
+    assert np.abs(inverse - np.linalg.inv(An)).max() < 1e-13 * np.linalg.cond(An) * np.abs(inverse).max()
