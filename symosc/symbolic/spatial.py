@@ -164,10 +164,6 @@ def cross_motion(v_lin, v_ang, m_lin, m_ang):
     return ca.cross(v_ang, m_lin) + ca.cross(v_lin, m_ang), ca.cross(v_ang, m_ang)
 
 
-def cross_force(v_lin, v_ang, f_lin, f_ang):
-    """Spatial force cross product v ×* f."""
-    return ca.cross(v_ang, f_lin), ca.cross(v_ang, f_ang) + ca.cross(v_lin, f_lin)
-
 
 def inertia_times(mass, first_moment, rotational, m_lin, m_ang):
     """Spatial inertia (m, h = m c, I_O about the origin) applied to motion vector(s)."""
