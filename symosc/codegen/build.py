@@ -28,10 +28,37 @@ LARGE_SOURCE_BYTES = 1_200_000
 
 def default_flags(source_bytes: int, environment: bool = True) -> tuple[str, ...]:
     """Flags for a C file of ``source_bytes``: :data:`BUILD_FLAGS`, with the optimisation
-    level from ``$SYMOSC_OPT`` (e.g. ``-O2``), else -Os above :data:`LARGE_SOURCE_BYTES`.
+    flags from ``$SYMOSC_OPT`` (split like a shell line, e.g. ``-O2`` or
+    ``-Os -march=native``), else -Os above :data:`LARGE_SOURCE_BYTES`.
     The compiler is ``$CC`` (gcc, clang, ...)."""
-    level = (os.environ.get("SYMOSC_OPT") if environment else None) or ("-Os" if source_bytes > LARGE_SOURCE_BYTES else BUILD_FLAGS[0])
-    return (level, *BUILD_FLAGS[1:])
+    import shlex
+
+    override = shlex.split(os.environ.get("SYMOSC_OPT", "")) if environment else []
+    level = override or ["-Os" if source_bytes > LARGE_SOURCE_BYTES else BUILD_FLAGS[0]]
+    return (*level, *BUILD_FLAGS[1:])
+
+
+def tuning_flags() -> list[str]:
+    """The ``$SYMOSC_OPT`` flags other than the -O level (e.g. ``-march=native``), which
+    the Pinocchio C++ baseline of ``symosc bench`` is built with too, for a fair ratio."""
+    import shlex
+
+    return [flag for flag in shlex.split(os.environ.get("SYMOSC_OPT", "")) if not flag.startswith("-O")]
+
+
+def machine_key(flags: tuple[str, ...]) -> bytes:
+    """The CPU's identity when ``flags`` tune for it (``-march=native``, ``-mcpu=native``),
+    so a cache shared between machines never hands one machine's library to another."""
+    if not any("native" in flag for flag in flags):
+        return b""
+    import platform
+
+    try:
+        lines = Path("/proc/cpuinfo").read_bytes().splitlines()
+    except OSError:
+        lines = []
+    cpu = next((line for line in lines if line.startswith((b"flags", b"Features"))), b"")
+    return platform.machine().encode() + cpu
 
 
 def library_name(prefix: str) -> str:
@@ -78,7 +105,7 @@ def compile_library(c_file: Path, library: Path, spec_sha256: str, flags: tuple[
     flags = tuple(flags) if flags is not None else default_flags(len(source))
     for included in _local_includes(c_file, source):
         source += included
-    key = hashlib.sha256(source + compiler.encode() + " ".join(flags).encode()).hexdigest()
+    key = hashlib.sha256(source + compiler.encode() + " ".join(flags).encode() + machine_key(flags)).hexdigest()
     cached = cache_dir() / f"{spec_sha256[:16]}-{key[:16]}{library.suffix}"
     if not cached.is_file():
         cached.parent.mkdir(parents=True, exist_ok=True)

@@ -24,11 +24,12 @@ import numpy as np
 
 from symosc import __version__
 from symosc._paths import templates_dir
-from symosc.codegen.build import cache_dir
+from symosc.codegen.build import cache_dir, machine_key, tuning_flags
 from symosc.errors import InputError
 from symosc.robot import RobotModel
 
-#: Flags of the baseline build: the generated code's optimisation level, no -ffast-math.
+#: Flags of the baseline build: the generated code's optimisation level, no -ffast-math
+#: (plus the non-level flags of ``$SYMOSC_OPT``, as the generated code gets them).
 CXX_FLAGS = ("-O3", "-DNDEBUG", "-std=c++17")
 #: Pinocchio's exported compile definitions (its CMake config), needed header-only.
 PINOCCHIO_DEFINES = ("-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
@@ -85,8 +86,8 @@ def build_baseline(progress=None) -> Path:
                              keep_trailing_newline=True).render(symosc_version=__version__)
     cxx = find_cxx()
     includes = include_dirs()
-    command_tail = [*CXX_FLAGS, *PINOCCHIO_DEFINES, *[f"-I{p}" for p in includes]]
-    key = hashlib.sha256((source + cxx + " ".join(command_tail)).encode()).hexdigest()[:16]
+    command_tail = [*CXX_FLAGS, *tuning_flags(), *PINOCCHIO_DEFINES, *[f"-I{p}" for p in includes]]
+    key = hashlib.sha256((source + cxx + " ".join(command_tail)).encode() + machine_key(tuple(command_tail))).hexdigest()[:16]
     binary = cache_dir() / f"pinocchio_osc-{key}"
     if binary.is_file():
         return binary
