@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 0c864eba15c62762c8df40871ae266adc8dd216afdcb6164727ed0ad2b72bf05
+ * spec sha256: 967dc0a0101bcbcf3668e4a31ae95d47fab6cbaa78c4d1d7f8858299aa6d86ab
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -130,40 +130,39 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real* r0 = res[0];
   casadi_real* r1 = res[1];
   (void)iw; (void)w; (void)mem;
-  casadi_real sc3[2]; symosc_sincos(x0[0], sc3, sc3 + 1);
-  const casadi_real t3 = sc3[1];
-  const casadi_real t4 = 1.0-t3;
-  const casadi_real t5 = 1.0-t4;
-  const casadi_real t6 = 0.5*t5;
-  const casadi_real t11 = t6*x1[0];
-  const casadi_real t12 = x3[0]-t11;
-  const casadi_real t13 = x6[0]*t12;
-  const casadi_real t14 = x4[0]+t13;
-  const casadi_real t17 = sc3[0];
-  const casadi_real t18 = 0.5*t17;
-  const casadi_real t19 = x2[1]-t18;
-  const casadi_real t20 = x5[0]*t19;
-  const casadi_real t21 = t14+t20;
-  const casadi_real t22 = 0.5*x1[0];
-  const casadi_real t23 = x1[0]*t22;
-  const casadi_real t24 = t17*t23;
-  const casadi_real t25 = t21+t24;
-  const casadi_real t27 = x9[0]*x1[0];
-  const casadi_real t30 = x0[0]-x7[0];
-  const casadi_real t31 = x8[0]*t30;
-  const casadi_real t32 = t27+t31;
-  const casadi_real t34 = t32/0.258494;
-  const casadi_real t35 = t6*t34;
-  const casadi_real t36 = t25+t35;
-  const casadi_real t37 = t6/0.258494;
-  const casadi_real t38 = t6*t37;
-  const casadi_real t40 = 1e-12*t38;
-  const casadi_real t41 = (t38>t40 || t40!=t40 ? t38 : t40);
-  const casadi_real t42 = t36/t41;
-  const casadi_real t43 = t6*t42;
-  const casadi_real t44 = t43-t32;
+  casadi_real sc2[2]; symosc_sincos(x0[0], sc2, sc2 + 1);
+  const casadi_real t2 = sc2[1];
+  const casadi_real t3 = 0.5*t2;
+  const casadi_real t8 = t3*x1[0];
+  const casadi_real t9 = x3[0]-t8;
+  const casadi_real t10 = x6[0]*t9;
+  const casadi_real t11 = x4[0]+t10;
+  const casadi_real t14 = sc2[0];
+  const casadi_real t15 = 0.5*t14;
+  const casadi_real t16 = x2[1]-t15;
+  const casadi_real t17 = x5[0]*t16;
+  const casadi_real t18 = t11+t17;
+  const casadi_real t19 = 0.5*x1[0];
+  const casadi_real t20 = x1[0]*t19;
+  const casadi_real t21 = t14*t20;
+  const casadi_real t22 = t18+t21;
+  const casadi_real t25 = x9[0]*x1[0];
+  const casadi_real t28 = x0[0]-x7[0];
+  const casadi_real t29 = x8[0]*t28;
+  const casadi_real t30 = t25+t29;
+  const casadi_real t31 = 3.86856174611403*t30;
+  const casadi_real t32 = t3*t31;
+  const casadi_real t33 = t22+t32;
+  const casadi_real t36 = 1.934280873057015*t2;
+  const casadi_real t37 = t3*t36;
+  const casadi_real t39 = 1e-12*t37;
+  const casadi_real t40 = (t37>t39 || t39!=t39 ? t37 : t39);
+  const casadi_real t41 = 1.0/t40;
+  const casadi_real t42 = t33*t41;
+  const casadi_real t43 = t3*t42;
+  const casadi_real t44 = t43-t30;
   if (r0) r0[0] = t44;
-  const casadi_real t46 = t38<t40;
+  const casadi_real t46 = t37<t39;
   const casadi_real t47 = (0.0>t46 || t46!=t46 ? 0.0 : t46);
   const casadi_real t48 = (0.0>t47 || t47!=t47 ? 0.0 : t47);
   if (r1) r1[0] = t48;
@@ -281,37 +280,35 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real* r12 = res[12];
   casadi_real* r13 = res[13];
   (void)iw; (void)w; (void)mem;
-  casadi_real sc5[2]; symosc_sincos(x0[0], sc5, sc5 + 1);
-  const casadi_real t5 = sc5[1];
-  const casadi_real t6 = 1.0-t5;
-  const casadi_real t7 = 1.0-t6;
-  const casadi_real t8 = 0.5*t7;
-  if (r3) r3[0] = t8;
-  if (r11) r11[0] = t8;
-  const casadi_real t9 = sc5[0];
-  const casadi_real t11 = 0.5*x1[0];
-  const casadi_real t12 = x1[0]*t11;
-  const casadi_real t13 = t9*t12;
-  const casadi_real t14 = -t13;
-  if (r4) r4[0] = t14;
-  const casadi_real t15 = t8/0.258494;
-  const casadi_real t16 = t8*t15;
-  const casadi_real t18 = 1e-12*t16;
-  const casadi_real t19 = (t16>t18 || t18!=t18 ? t16 : t18);
-  const casadi_real t20 = 1./t19;
-  if (r5) r5[0] = t20;
-  const casadi_real t21 = t13/t19;
-  if (r6) r6[0] = t21;
-  const casadi_real t22 = t15/t19;
-  if (r8) r8[0] = t22;
-  if (r12) r12[0] = t22;
-  const casadi_real t23 = t8*t22;
-  const casadi_real t24 = 1.0-t23;
-  if (r10) r10[0] = t24;
-  const casadi_real t25 = t16<t18;
+  casadi_real sc4[2]; symosc_sincos(x0[0], sc4, sc4 + 1);
+  const casadi_real t4 = sc4[1];
+  const casadi_real t5 = 0.5*t4;
+  if (r3) r3[0] = t5;
+  if (r11) r11[0] = t5;
+  const casadi_real t6 = sc4[0];
+  const casadi_real t8 = 0.5*x1[0];
+  const casadi_real t9 = x1[0]*t8;
+  const casadi_real t10 = t6*t9;
+  const casadi_real t11 = -t10;
+  if (r4) r4[0] = t11;
+  const casadi_real t14 = 1.934280873057015*t4;
+  const casadi_real t15 = t5*t14;
+  const casadi_real t17 = 1e-12*t15;
+  const casadi_real t18 = (t15>t17 || t17!=t17 ? t15 : t17);
+  const casadi_real t19 = 1.0/t18;
+  if (r5) r5[0] = t19;
+  const casadi_real t20 = t19*t10;
+  if (r6) r6[0] = t20;
+  const casadi_real t21 = t14*t19;
+  if (r8) r8[0] = t21;
+  if (r12) r12[0] = t21;
+  const casadi_real t22 = t5*t21;
+  const casadi_real t23 = 1.0-t22;
+  if (r10) r10[0] = t23;
+  const casadi_real t24 = t15<t17;
+  const casadi_real t25 = (0.0>t24 || t24!=t24 ? 0.0 : t24);
   const casadi_real t26 = (0.0>t25 || t25!=t25 ? 0.0 : t25);
-  const casadi_real t27 = (0.0>t26 || t26!=t26 ? 0.0 : t26);
-  if (r13) r13[0] = t27;
+  if (r13) r13[0] = t26;
   if (r0) r0[0] = 0.258494;
   if (r1) r1[0] = 0.0;
   if (r2) r2[0] = 0.0;
@@ -426,7 +423,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) {
-  return "0c864eba15c62762c8df40871ae266adc8dd216afdcb6164727ed0ad2b72bf05";
+  return "967dc0a0101bcbcf3668e4a31ae95d47fab6cbaa78c4d1d7f8858299aa6d86ab";
 }
 
 CASADI_SYMBOL_EXPORT const char* arm1_osc_symosc_version(void) {
@@ -521,40 +518,39 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "0c864eba15c62762c8df40871ae266adc8dd216afdcb6164727ed0ad2b72bf05"; }
+CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "967dc0a0101bcbcf3668e4a31ae95d47fab6cbaa78c4d1d7f8858299aa6d86ab"; }
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
-  const V t4 = (VSET(1.0)-trig[1]);
-  const V t5 = (VSET(1.0)-t4);
-  const V t6 = (VSET(0.5)*t5);
-  const V t11 = (t6*x[1]);
-  const V t12 = (x[5]-t11);
-  const V t13 = (x[8]*t12);
-  const V t14 = (x[6]+t13);
-  const V t18 = (VSET(0.5)*trig[0]);
-  const V t19 = (x[3]-t18);
-  const V t20 = (x[7]*t19);
-  const V t21 = (t14+t20);
-  const V t22 = (VSET(0.5)*x[1]);
-  const V t23 = (x[1]*t22);
-  const V t24 = (trig[0]*t23);
-  const V t25 = (t21+t24);
-  const V t27 = (x[11]*x[1]);
-  const V t30 = (x[0]-x[9]);
-  const V t31 = (x[10]*t30);
-  const V t32 = (t27+t31);
-  const V t34 = (t32/VSET(0.258494));
-  const V t35 = (t6*t34);
-  const V t36 = (t25+t35);
-  const V t37 = (t6/VSET(0.258494));
-  const V t38 = (t6*t37);
-  const V t40 = (VSET(1e-12)*t38);
-  const V t41 = VSEL(((t38) > (t40)) | ((t40) != (t40)), t38, t40);
-  const V t42 = (t36/t41);
-  const V t43 = (t6*t42);
-  const V t44 = (t43-t32);
+  const V t3 = (VSET(0.5)*trig[1]);
+  const V t8 = (t3*x[1]);
+  const V t9 = (x[5]-t8);
+  const V t10 = (x[8]*t9);
+  const V t11 = (x[6]+t10);
+  const V t15 = (VSET(0.5)*trig[0]);
+  const V t16 = (x[3]-t15);
+  const V t17 = (x[7]*t16);
+  const V t18 = (t11+t17);
+  const V t19 = (VSET(0.5)*x[1]);
+  const V t20 = (x[1]*t19);
+  const V t21 = (trig[0]*t20);
+  const V t22 = (t18+t21);
+  const V t25 = (x[11]*x[1]);
+  const V t28 = (x[0]-x[9]);
+  const V t29 = (x[10]*t28);
+  const V t30 = (t25+t29);
+  const V t31 = (VSET(3.86856174611403)*t30);
+  const V t32 = (t3*t31);
+  const V t33 = (t22+t32);
+  const V t36 = (VSET(1.934280873057015)*trig[1]);
+  const V t37 = (t3*t36);
+  const V t39 = (VSET(1e-12)*t37);
+  const V t40 = VSEL(((t37) > (t39)) | ((t39) != (t39)), t37, t39);
+  const V t41 = (VSET(1.0)/t40);
+  const V t42 = (t33*t41);
+  const V t43 = (t3*t42);
+  const V t44 = (t43-t30);
   y[0] = t44;
-  const V t46 = VBOOL((t38) < (t40));
+  const V t46 = VBOOL((t37) < (t39));
   const V t47 = VSEL(((VSET(0.0)) > (t46)) | ((t46) != (t46)), VSET(0.0), t46);
   const V t48 = VSEL(((VSET(0.0)) > (t47)) | ((t47) != (t47)), VSET(0.0), t47);
   y[1] = t48;
@@ -617,34 +613,32 @@ static void symosc_block0(const double* const* in, const long* st, double* const
 
 static void symosc_block1_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
-  const V t6 = (VSET(1.0)-trig[1]);
-  const V t7 = (VSET(1.0)-t6);
-  const V t8 = (VSET(0.5)*t7);
-  y[3] = t8;
-  y[11] = t8;
-  const V t11 = (VSET(0.5)*x[1]);
-  const V t12 = (x[1]*t11);
-  const V t13 = (trig[0]*t12);
-  const V t14 = (-t13);
-  y[4] = t14;
-  const V t15 = (t8/VSET(0.258494));
-  const V t16 = (t8*t15);
-  const V t18 = (VSET(1e-12)*t16);
-  const V t19 = VSEL(((t16) > (t18)) | ((t18) != (t18)), t16, t18);
-  const V t20 = (1./t19);
-  y[5] = t20;
-  const V t21 = (t13/t19);
-  y[6] = t21;
-  const V t22 = (t15/t19);
-  y[8] = t22;
-  y[12] = t22;
-  const V t23 = (t8*t22);
-  const V t24 = (VSET(1.0)-t23);
-  y[10] = t24;
-  const V t25 = VBOOL((t16) < (t18));
+  const V t5 = (VSET(0.5)*trig[1]);
+  y[3] = t5;
+  y[11] = t5;
+  const V t8 = (VSET(0.5)*x[1]);
+  const V t9 = (x[1]*t8);
+  const V t10 = (trig[0]*t9);
+  const V t11 = (-t10);
+  y[4] = t11;
+  const V t14 = (VSET(1.934280873057015)*trig[1]);
+  const V t15 = (t5*t14);
+  const V t17 = (VSET(1e-12)*t15);
+  const V t18 = VSEL(((t15) > (t17)) | ((t17) != (t17)), t15, t17);
+  const V t19 = (VSET(1.0)/t18);
+  y[5] = t19;
+  const V t20 = (t19*t10);
+  y[6] = t20;
+  const V t21 = (t14*t19);
+  y[8] = t21;
+  y[12] = t21;
+  const V t22 = (t5*t21);
+  const V t23 = (VSET(1.0)-t22);
+  y[10] = t23;
+  const V t24 = VBOOL((t15) < (t17));
+  const V t25 = VSEL(((VSET(0.0)) > (t24)) | ((t24) != (t24)), VSET(0.0), t24);
   const V t26 = VSEL(((VSET(0.0)) > (t25)) | ((t25) != (t25)), VSET(0.0), t25);
-  const V t27 = VSEL(((VSET(0.0)) > (t26)) | ((t26) != (t26)), VSET(0.0), t26);
-  y[13] = t27;
+  y[13] = t26;
 }
 static void symosc_block1(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
   V x[3], trig[3], m[1], y[15];

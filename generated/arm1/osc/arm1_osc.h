@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 0c864eba15c62762c8df40871ae266adc8dd216afdcb6164727ed0ad2b72bf05
+ * spec sha256: 967dc0a0101bcbcf3668e4a31ae95d47fab6cbaa78c4d1d7f8858299aa6d86ab
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

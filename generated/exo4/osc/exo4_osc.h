@@ -3,7 +3,7 @@
  *
  * robot:       exo4 (description sha256 64283cf61475b3b0eaeeef5fd59707ef6c5ad2fc2a0faf0e47674bcb9db1dcb9)
  * controller:  osc
- * spec sha256: f53b9eb93828db9f51be546a3a7973f0cd8537cb3a2f7d68cfdeb9f49e53bba4
+ * spec sha256: 5003e3cfdc58c58a5387fd44e21d3b249fbe827463be6b8d473b30875094eead
  * regenerate:  symosc generate exo4 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

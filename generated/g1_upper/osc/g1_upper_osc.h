@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 28716e327abdd1857ec144ecca18ce0e10da539248dcd717085f7a8ddf6aa6d0
+ * spec sha256: 1f71e4b66a0633c9d84eb1de3f7b81483d249ec34e5a866aae972f57463a64fc
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       pa10 (description sha256 2f14121bad7df7189c6de164ec69942191734a1af916bb2265163feaed7068ff)
  * controller:  osc
- * spec sha256: 4abad0d96407efb9e46e87bcf8cfcee7f4bd8e90219ec2fb63eb6753a2e4f3b4
+ * spec sha256: df43a3f546fee03dca5c741043a1ba24ae3346ed277d1897fcd6579d75253507
  * regenerate:  symosc generate pa10 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: e187e997ff9535abf13df6d09a5272bc075102e8da547b9a716f6536637ba80c
+ * spec sha256: 83f2c4c79a02f23db00e2dc0230aeac7a81bc4ff2ca7f770c45c5fd15cb28845
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       pantilt (description sha256 6667d0d36773870314949b37ee5d5712604d05485699757dc6f3fb8a846c0360)
  * controller:  osc
- * spec sha256: f311b50c834b5d60ceb0359b79df9f708359cf02012b4a65721e6dd0afccb3c2
+ * spec sha256: 05f788f69a42f4928a3eca23f79f39db28da8b90d2893cb5e9ed2ecdc1ecd535
  * regenerate:  symosc generate pantilt --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

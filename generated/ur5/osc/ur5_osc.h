@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: 92d562471d153127d76dcdc9359027ac563572447deae7a6b216c561d1a56272
+ * spec sha256: 5d1befe0f5836953cf4d939568d37d2b96bbf14fb1b441a8065c0727e516312d
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
