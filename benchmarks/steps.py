@@ -34,6 +34,7 @@ STEPS = [
     ("functions > 6000 instructions split into 300-instruction parts", "bae6f02"),
     ("one sin/cos kernel (fdlibm polynomials) shared with the batch kernels", "f504e34"),
     ("150-instruction parts; -Os for C files above 1.2 MB", "474c809"),
+    ("exact axis rotations, one reciprocal per pivot, centre-of-mass Newton-Euler", "dc2c0e6"),
 ]
 
 
