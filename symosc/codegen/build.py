@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -31,9 +32,7 @@ def default_flags(source_bytes: int, environment: bool = True) -> tuple[str, ...
     flags from ``$SYMOSC_OPT`` (split like a shell line, e.g. ``-O2`` or
     ``-Os -march=native``), else -Os above :data:`LARGE_SOURCE_BYTES`.
     The compiler is ``$CC`` (gcc, clang, ...)."""
-    import shlex
-
-    override = shlex.split(os.environ.get("SYMOSC_OPT", "")) if environment else []
+    override = _opt_flags() if environment else []
     level = override or ["-Os" if source_bytes > LARGE_SOURCE_BYTES else BUILD_FLAGS[0]]
     return (*level, *BUILD_FLAGS[1:])
 
@@ -41,9 +40,12 @@ def default_flags(source_bytes: int, environment: bool = True) -> tuple[str, ...
 def tuning_flags() -> list[str]:
     """The ``$SYMOSC_OPT`` flags other than the -O level (e.g. ``-march=native``), which
     the Pinocchio C++ baseline of ``symosc bench`` is built with too, for a fair ratio."""
-    import shlex
+    return [flag for flag in _opt_flags() if not flag.startswith("-O")]
 
-    return [flag for flag in shlex.split(os.environ.get("SYMOSC_OPT", "")) if not flag.startswith("-O")]
+
+def _opt_flags() -> list[str]:
+    """``$SYMOSC_OPT`` split like a shell line."""
+    return shlex.split(os.environ.get("SYMOSC_OPT", ""))
 
 
 def machine_key(flags: tuple[str, ...]) -> bytes:

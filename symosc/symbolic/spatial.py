@@ -43,13 +43,10 @@ def skew(v: ca.SX) -> ca.SX:
 def axis_rotation(axis: np.ndarray, cos_t: ca.SX, sin_t: ca.SX) -> ca.SX:
     """Rodrigues' rotation about a unit ``axis`` given cos and sin of the angle.
 
-    Built element-wise from Rodrigues' formula R = c I + s [k]× + (1 − c) k kᵀ, i.e.
-    R_ij = c δ_ij + s [k]×_ij + (1 − c) k_i k_j, emitting only the terms whose constant
-    coefficient is nonzero, a coefficient ±1 as a sign only, and c + (1 − c) on a diagonal
-    with k_i² = 1 as the constant 1. A coordinate axis ±e_x, ±e_y, ±e_z thus gives exactly
-    1 on the axis diagonal, c on the other diagonal entries, ±s off the diagonal and 0
-    elsewhere, with no arithmetic beyond the sign (CasADi does not fold 1 − (1 − c));
-    an unaligned axis shares one (1 − c) node between all entries.
+    R_ij = c δ_ij + s [k]×_ij + (1 − c) k_i k_j with constant coefficients, which CasADi
+    folds when they are 0 or ±1; the diagonal entry c + (1 − c) of a coordinate axis
+    (k_i² = 1), which it does not fold, is the constant 1. RX/RY/RZ thus give exactly
+    1, c, ±s and 0.
 
     Args:
         axis: unit rotation axis (3,); entries within 1e-12 of -1, 0, 1 are snapped.
@@ -59,53 +56,17 @@ def axis_rotation(axis: np.ndarray, cos_t: ca.SX, sin_t: ca.SX) -> ca.SX:
     Returns:
         The 3×3 SX rotation matrix.
     """
-    k = [snap(value) for value in np.asarray(axis, dtype=float).reshape(3)]
-    K = [[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]]  # [k]×
-    versine = []  # the one (1 − c) node, made on first use
-
-    def one_minus_cos():
-        if not versine:
-            versine.append(1 - cos_t)
-        return versine[0]
-
+    k = np.vectorize(snap)(np.asarray(axis, dtype=float).reshape(3))
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])  # [k]×
+    versine = 1 - cos_t
     R = ca.SX.zeros(3, 3)
     for i in range(3):
         for j in range(3):
-            outer = k[i] * k[j]
-            terms = []  # (constant coefficient, SX factor or None for the constant 1)
-            if i == j and outer == 1.0:
-                terms.append((1.0, None))  # c + (1 − c) k_i² = 1 exactly
+            if i == j and k[i] * k[i] == 1.0:
+                R[i, j] = 1
             else:
-                if i == j:
-                    terms.append((1.0, cos_t))
-                if outer != 0.0:
-                    terms.append((outer, one_minus_cos()))
-            if K[i][j] != 0.0:
-                terms.append((K[i][j], sin_t))
-            R[i, j] = _linear_combination(terms)
+                R[i, j] = (cos_t if i == j else 0) + float(K[i, j]) * sin_t + float(k[i] * k[j]) * versine
     return R
-
-
-def _linear_combination(terms) -> ca.SX:
-    """Σ coefficient · factor over nonzero terms, a coefficient ±1 as a sign only."""
-    total = None
-    for coefficient, factor in terms:
-        if total is None:  # the first term carries its sign: ±factor or coefficient·factor
-            if factor is None:
-                total = ca.SX(coefficient)
-            elif abs(coefficient) == 1.0:
-                total = factor if coefficient > 0 else -factor
-            else:
-                total = coefficient * factor
-            continue
-        if factor is None:
-            magnitude = ca.SX(abs(coefficient))
-        elif abs(coefficient) == 1.0:
-            magnitude = factor
-        else:
-            magnitude = abs(coefficient) * factor
-        total = total + magnitude if coefficient > 0 else total - magnitude
-    return ca.SX(0) if total is None else total
 
 
 def quaternion_rotation(x: ca.SX, y: ca.SX, z: ca.SX, w: ca.SX) -> ca.SX:
