@@ -19,12 +19,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-import jinja2
-
 import symosc
-from symosc._paths import templates_dir
 from symosc.bench import bench_states, flat_column_major
-from symosc.codegen.timing import _offsets
+from symosc.codegen.timing import harness_source
 
 ROOT = Path(__file__).resolve().parents[1]
 STEPS = [
@@ -41,15 +38,6 @@ STEPS = [
 def _git(commit: str, path: str) -> str:
     return subprocess.run(["git", "-C", str(ROOT), "show", f"{commit}:{path}"], capture_output=True, text=True,
                           check=True).stdout
-
-
-def _harness(entry: dict, prefix: str) -> str:
-    ins, outs = entry["inputs"], entry["outputs"]
-    io, oo = _offsets(ins), _offsets(outs)
-    return jinja2.Template((templates_dir() / "bench_loop.c.j2").read_text()).render(
-        symosc_version=symosc.__version__, function=entry["name"], header=f"{prefix}.h", n_in=len(ins),
-        n_out=len(outs), per_state=io[-1], per_output=oo[-1], in_offsets=", ".join(map(str, io)),
-        out_offsets=", ".join(map(str, oo)))
 
 
 def _instructions(binary: Path, states: Path, work: Path) -> float:
@@ -79,7 +67,7 @@ def main(robots: list[str]) -> None:
                 folder.mkdir()
                 for suffix in (".c", ".h"):
                     (folder / f"{prefix}{suffix}").write_text(_git(commit, f"generated/{name}/osc/{prefix}{suffix}"))
-                (folder / "h.c").write_text(_harness(entry, prefix))
+                (folder / "h.c").write_text(harness_source(entry, prefix))
                 states = folder / "states.bin"
                 flat_column_major(bench_states(robot, entry, 64), entry["inputs"]).tofile(states)
                 binary = folder / "h"

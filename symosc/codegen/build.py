@@ -1,8 +1,8 @@
 """Stage 5b: generated C → shared library, with the system C compiler.
 
-Libraries are cached by the SHA-256 of (C source, compiler, flags) under
-``$SYMOSC_CACHE`` (default ``~/.cache/symosc``), so regenerating unchanged code does not
-recompile.
+Libraries (and the object files timing harnesses link against) are cached by the
+SHA-256 of (C source, compiler, flags) under ``$SYMOSC_CACHE`` (default
+``~/.cache/symosc``), so regenerating unchanged code does not recompile.
 """
 
 from __future__ import annotations
@@ -68,18 +68,39 @@ def library_name(prefix: str) -> str:
     return f"lib{prefix}" + (".dylib" if sys.platform == "darwin" else ".so")
 
 
+def find_program(variable: str, defaults: tuple[str, ...], error: type[Exception], message: str) -> str:
+    """A compiler: ``$variable`` if set, else the first of ``defaults`` on PATH.
+
+    Args:
+        variable: environment variable naming the program (``CC``, ``CXX``).
+        defaults: program names tried in order when it is unset.
+        error: exception type raised when none is found.
+        message: its text; ``{tried}`` is replaced by the names tried.
+
+    Raises:
+        error: none found.
+    """
+    candidates = [os.environ[variable]] if os.environ.get(variable) else list(defaults)
+    for candidate in candidates:
+        path = shutil.which(candidate)
+        if path:
+            return path
+    raise error(message.format(tried=", ".join(candidates)))
+
+
 def find_compiler() -> str:
     """The C compiler: ``$CC``, else ``cc``, ``gcc`` or ``clang`` on PATH.
 
     Raises:
         InputError: none found.
     """
-    candidates = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc", "clang"]
-    for candidate in candidates:
-        path = shutil.which(candidate)
-        if path:
-            return path
-    raise InputError(f"no C compiler found (tried {', '.join(candidates)}): install gcc or set CC")
+    return find_program("CC", ("cc", "gcc", "clang"), InputError,
+                        "no C compiler found (tried {tried}): install gcc or set CC")
+
+
+def first_error(stderr: str) -> str:
+    """The first line of a compiler's ``stderr`` mentioning an error, else all of it."""
+    return next((line for line in stderr.splitlines() if "error" in line), stderr.strip())
 
 
 def cache_dir() -> Path:
@@ -102,26 +123,48 @@ def compile_library(c_file: Path, library: Path, spec_sha256: str, flags: tuple[
     Raises:
         InputError: no compiler, or the compiler failed (its first error line is shown).
     """
+    shutil.copyfile(_cached_build(c_file, spec_sha256, flags, library.suffix, ("-lm",)), library)
+    return library
+
+
+def compile_object(c_file: Path, spec_sha256: str, flags: tuple[str, ...]) -> Path:
+    """Compile ``c_file`` with ``flags`` and ``-c`` into an object file in the cache
+    (reused when already built), e.g. to link timing harnesses against.
+
+    Returns:
+        the cached object file (shared: do not modify it).
+
+    Raises:
+        InputError: no compiler, or the compiler failed (its first error line is shown).
+    """
+    return _cached_build(c_file, spec_sha256, (*flags, "-c"), ".o", ())
+
+
+def _cached_build(c_file: Path, spec_sha256: str, flags: tuple[str, ...] | None, suffix: str,
+                  libraries: tuple[str, ...]) -> Path:
+    """The cached output (``suffix``) of compiling ``c_file`` with ``flags``, built if missing.
+
+    The cache key is the SHA-256 of the C source and the local headers it includes, the
+    compiler, the flags and (for ``-march=native`` and the like) the CPU.
+    """
     compiler = find_compiler()
     source = Path(c_file).read_bytes()
     flags = tuple(flags) if flags is not None else default_flags(len(source))
     for included in _local_includes(c_file, source):
         source += included
     key = hashlib.sha256(source + compiler.encode() + " ".join(flags).encode() + machine_key(flags)).hexdigest()
-    cached = cache_dir() / f"{spec_sha256[:16]}-{key[:16]}{library.suffix}"
+    cached = cache_dir() / f"{spec_sha256[:16]}-{key[:16]}{suffix}"
     if not cached.is_file():
         cached.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(dir=cached.parent, suffix=library.suffix)
+        handle, temporary = tempfile.mkstemp(dir=cached.parent, suffix=suffix)
         os.close(handle)
-        command = [compiler, *flags, "-o", temporary, str(c_file), "-lm"]
+        command = [compiler, *flags, "-o", temporary, str(c_file), *libraries]
         result = subprocess.run(command, capture_output=True, text=True)
         if result.returncode != 0:
             os.unlink(temporary)
-            first = next((line for line in result.stderr.splitlines() if "error" in line), result.stderr.strip())
-            raise InputError(f"{c_file}: C compiler {compiler} failed: {first[:300]}")
+            raise InputError(f"{c_file}: C compiler {compiler} failed: {first_error(result.stderr)[:300]}")
         os.replace(temporary, cached)
-    shutil.copyfile(cached, library)
-    return library
+    return cached
 
 
 def _local_includes(c_file: Path, source: bytes) -> list[bytes]:

@@ -1,13 +1,15 @@
 """Timing of generated functions: a C loop over given states, and batched evaluation.
 
-The C loop (``templates/bench_loop.c.j2``) is compiled with the library's own flags
-(:func:`symosc.codegen.build.default_flags`, minus ``-shared -fPIC``) together with the
-generated C file, reads the states from a binary file, writes every output of the first
-pass (so results can be checked) and prints the median and best ns per call.
+The C loop (``templates/bench_loop.c.j2``, :func:`harness_source`) is compiled with the
+library's own flags (:func:`symosc.codegen.build.default_flags`, minus ``-shared -fPIC``)
+and linked with the generated C file's object (compiled once with the same flags and
+cached), reads the states from a binary file, writes every output of the first pass (so
+results can be checked) and prints the median and best ns per call.
 """
 
 from __future__ import annotations
 
+import contextlib
 import subprocess
 import tempfile
 import time
@@ -18,7 +20,7 @@ import numpy as np
 
 from symosc import __version__
 from symosc._paths import templates_dir
-from symosc.codegen.build import default_flags, find_compiler
+from symosc.codegen.build import compile_object, default_flags, find_compiler
 from symosc.errors import InputError
 
 
@@ -45,10 +47,24 @@ def run_timed(command: list[str]) -> tuple[float, float]:
     return float(median), float(best)
 
 
+def harness_source(entry: dict, prefix: str) -> str:
+    """C source of the timing harness (``templates/bench_loop.c.j2``) of the function
+    ``entry`` (its meta.json entry) of the generated ``<prefix>.c``/``<prefix>.h``."""
+    ins, outs = entry["inputs"], entry["outputs"]
+    in_offsets, out_offsets = _offsets(ins), _offsets(outs)
+    return jinja2.Template((templates_dir() / "bench_loop.c.j2").read_text(), keep_trailing_newline=True).render(
+        symosc_version=__version__, function=entry["name"], header=f"{prefix}.h", n_in=len(ins), n_out=len(outs),
+        per_state=in_offsets[-1], per_output=out_offsets[-1],
+        in_offsets=", ".join(map(str, in_offsets)), out_offsets=", ".join(map(str, out_offsets)))
+
+
 def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndarray], repeats: int = 15,
                 iterations: int | None = None, flags: tuple[str, ...] | None = None,
                 keep: Path | None = None) -> dict:
     """Call ``entry`` from a C loop on the states ``inputs`` ({name: (N, rows, cols)}).
+
+    The generated C file is compiled once into a cached object file
+    (:func:`symosc.codegen.build.compile_object`); each call compiles only the harness.
 
     Args:
         keep: a folder to keep the harness in; the result then has ``rerun``, a callable
@@ -60,25 +76,26 @@ def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndar
     from symosc.bench import flat_column_major
 
     prefix = Path(meta["library"]).stem.removeprefix("lib")
-    ins, outs = entry["inputs"], entry["outputs"]
-    in_offsets, out_offsets = _offsets(ins), _offsets(outs)
-    source = jinja2.Template((templates_dir() / "bench_loop.c.j2").read_text(), keep_trailing_newline=True).render(
-        symosc_version=__version__, function=entry["name"], header=f"{prefix}.h", n_in=len(ins), n_out=len(outs),
-        per_state=in_offsets[-1], per_output=out_offsets[-1],
-        in_offsets=", ".join(map(str, in_offsets)), out_offsets=", ".join(map(str, out_offsets)))
-    states = flat_column_major(inputs, ins)
+    outs = entry["outputs"]
+    out_offsets = _offsets(outs)
+    states = flat_column_major(inputs, entry["inputs"])
     count = len(states)
     c_file = Path(folder) / f"{prefix}.c"
     flags = tuple(f for f in (flags or default_flags(c_file.stat().st_size)) if f not in ("-shared", "-fPIC"))
     iterations = iterations or iterations_for(entry.get("instructions", 5000))
-    with tempfile.TemporaryDirectory(prefix="symosc-loop-", dir=keep) as temporary:
-        work = Path(keep) / entry["name"] if keep is not None else Path(temporary)
+    try:
+        compiled = compile_object(c_file, meta["spec_sha256"], flags)
+    except InputError as error:
+        raise InputError(f"timing harness of {entry['name']} failed to compile: {error}") from None
+    context = (tempfile.TemporaryDirectory(prefix="symosc-loop-") if keep is None
+               else contextlib.nullcontext(Path(keep) / entry["name"]))
+    with context as work:
+        work = Path(work)
         work.mkdir(exist_ok=True)
         harness, binary = Path(work, "harness.c"), Path(work, "harness")
-        harness.write_text(source)
+        harness.write_text(harness_source(entry, prefix))
         states.tofile(Path(work, "states.bin"))
-        command = [find_compiler(), *flags, "-I", str(folder), "-o", str(binary), str(harness),
-                   str(Path(folder) / f"{prefix}.c"), "-lm"]
+        command = [find_compiler(), *flags, "-I", str(folder), "-o", str(binary), str(harness), str(compiled), "-lm"]
         result = subprocess.run(command, capture_output=True, text=True)
         if result.returncode != 0:
             raise InputError(f"timing harness of {entry['name']} failed to compile: {result.stderr.strip()[:300]}")
