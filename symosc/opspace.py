@@ -37,13 +37,14 @@ class OpspaceModel:
         factor: Lᵀ D L factorisation of M.
         J: task Jacobians J_i (m_i×nv): kept rows of the frame Jacobian (world axes).
         dJdq: J̇_i q̇ (m_i).
-        Y: L⁻ᵀ J_iᵀ (nv×m_i), so that J_i M⁻¹ v = Y_iᵀ D⁻¹ L⁻ᵀ v.
+        Y: L⁻ᵀ J_iᵀ (nv×m_i), so that J_i M⁻¹ v = Y_iᵀ D⁻¹ L⁻ᵀ v (:meth:`J_Minv`).
         Minv_JT: M⁻¹ J_iᵀ (nv×m_i).
         Lambda_factor: clamped LDLᵀ of Λ_i⁻¹, to apply Λ_i without forming it.
         Lambda: Λ_i (m_i×m_i), kg or kg·m².
         Jbar: J̄_i (nv×m_i).
         mu: μ_i (m_i), task Coriolis/centrifugal force.
         p: p_i (m_i), task gravity force.
+        projectors: N_1 … N_{k+1} (nv×nv), N_1 = I (Basso eq. 19).
         status: 1 if a task inertia was clamped near a singularity, else 0.
     """
 
@@ -59,6 +60,7 @@ class OpspaceModel:
     Jbar: tuple
     mu: tuple
     p: tuple
+    projectors: tuple
     status: ca.SX
 
     def apply_N(self, i: int, x: ca.SX) -> ca.SX:
@@ -71,11 +73,11 @@ class OpspaceModel:
 
     def N(self, i: int) -> ca.SX:
         """The n×n projector N_i, i = 1..k+1 (Basso eq. 19)."""
-        n = self.sym.robot.nv
-        result = ca.SX.eye(n)
-        for k in range(i - 1):
-            result = result - ca.mtimes(ca.mtimes(result, self.J[k].T), self.Jbar[k].T)
-        return result
+        return self.projectors[i - 1]
+
+    def J_Minv(self, i: int, v: ca.SX) -> ca.SX:
+        """J_i M⁻¹ v = Y_iᵀ D⁻¹ L⁻ᵀ v for i = 1..k, without forming M⁻¹ (v is nv×c)."""
+        return ca.mtimes(self.Y[i - 1].T, self.factor.scale(self.factor.solve_lt(v)))
 
     def stacked_jacobian(self) -> tuple[ca.SX, ca.SX]:
         """Wu eqs. (5-6): J̃ = [J_i N_iᵀ] (Σm_i×nv) and J̃⁻¹ = [J̄_1 … J̄_k] (nv×Σm_i)."""
@@ -110,18 +112,18 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None) -> Opspac
     b = sym.h - sym.g  # C(q, q̇) q̇, N·m
     Js, dJdqs, Ys, Minv_JTs, factors, Lambdas, Jbars, mus, ps = ([] for _ in range(9))
     status = ca.SX(0)
-    partial = OpspaceModel(sym, tasks, factor, (), (), (), (), (), (), (), (), (), status)
+    projectors = [ca.SX.eye(sym.robot.nv)]  # N_1 = I
     for i, task in enumerate(tasks):
         J, dJdq = task_jacobian(sym, task)
         Y = factor.solve_lt(J.T)  # L⁻ᵀ Jᵀ
-        Minv_JT = factor.solve_l(factor.scale(Y))
+        scaled = factor.scale(Y)  # D⁻¹ L⁻ᵀ Jᵀ
+        Minv_JT = factor.solve_l(scaled)
         if i == 0:
-            Lambda_inv = ca.mtimes(Y.T, factor.scale(Y))  # J M⁻¹ Jᵀ, symmetric by construction
+            Lambda_inv = ca.mtimes(Y.T, scaled)  # J M⁻¹ Jᵀ, symmetric by construction
             Z = Minv_JT
         else:
             # M⁻¹ N_i J_iᵀ = N_iᵀ M⁻¹ J_iᵀ (dynamic consistency of N_i).
-            N_i = partial.N(i + 1)
-            Z = ca.mtimes(N_i.T, Minv_JT)
+            Z = ca.mtimes(projectors[i].T, Minv_JT)
             Lambda_inv = ca.mtimes(J, Z)
             Lambda_inv = 0.5 * (Lambda_inv + Lambda_inv.T)
         Lambda_factor = spd_ldl(Lambda_inv)
@@ -137,6 +139,7 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None) -> Opspac
         Jbars.append(Jbar)
         mus.append(ca.mtimes(Lambda, ca.mtimes(Minv_JT.T, b) - dJdq))
         ps.append(ca.mtimes(Lambda, ca.mtimes(Minv_JT.T, sym.g)))
-        partial = OpspaceModel(sym, tasks, factor, tuple(Js), tuple(dJdqs), tuple(Ys), tuple(Minv_JTs),
-                               tuple(factors), tuple(Lambdas), tuple(Jbars), tuple(mus), tuple(ps), status)
-    return partial
+        N_i = projectors[i]
+        projectors.append(N_i - ca.mtimes(ca.mtimes(N_i, J.T), Jbar.T))  # N_{i+1}, Basso eq. 19
+    return OpspaceModel(sym, tasks, factor, tuple(Js), tuple(dJdqs), tuple(Ys), tuple(Minv_JTs), tuple(factors),
+                        tuple(Lambdas), tuple(Jbars), tuple(mus), tuple(ps), tuple(projectors), status)

@@ -53,10 +53,9 @@ def build_mrosc(robot: RobotModel) -> ControllerSpec:
     nv = robot.nv
     tau_null, posture, posture_defaults = posture_torque(robot, sym)
     task, commands = task_inputs(sym, ops)
-    factor = ops.factor
-    null_in_task = ca.mtimes(ops.Y[0].T, factor.scale(factor.solve_lt(tau_null)))  # J Â⁻¹ τ_null
+    null_in_task = ops.J_Minv(1, tau_null)  # J Â⁻¹ τ_null
     force = ops.Lambda_factor[0].solve(commands[0] - ops.dJdq[0] - null_in_task)
-    ddq_d = factor.solve(ca.mtimes(ops.J[0].T, force) + tau_null)
+    ddq_d = ops.factor.solve(ca.mtimes(ops.J[0].T, force) + tau_null)
     outer = make_function(
         f"{prefix}_outer_loop", "outer_loop", state_inputs(sym) + task + posture,
         [("ddq_d", ddq_d, "desired joint acceleration q̈_d (rad/s²), Vuong eq. 25"),

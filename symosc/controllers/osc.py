@@ -90,12 +90,11 @@ def single_task_torque(sym: SymbolicModel, ops: OpspaceModel, u: ca.SX, tau_null
     """One task: τ = Jᵀ(Λu + μ + p) + N_2 x with x = g + τ_null, fused to one solve.
 
     Since μ + p = Λ(J M⁻¹ h − J̇q̇) (Basso eqs. 24-25) and N_2 x = x − JᵀΛ J M⁻¹ x
-    (eq. 15), τ = x + JᵀΛ(u − J̇q̇ + J M⁻¹(h − x)), with J M⁻¹ v = Yᵀ D⁻¹ L⁻ᵀ v and Λ
+    (eq. 15), τ = x + JᵀΛ(u − J̇q̇ + J M⁻¹(h − x)), with J M⁻¹ v by ``ops.J_Minv`` and Λ
     applied through the LDLᵀ of Λ⁻¹: neither M⁻¹, Λ nor J̄ is formed.
     """
     x = sym.g + tau_null
-    factor = ops.factor
-    projected = ca.mtimes(ops.Y[0].T, factor.scale(factor.solve_lt(sym.h - x)))
+    projected = ops.J_Minv(1, sym.h - x)
     force = ops.Lambda_factor[0].solve(u - ops.dJdq[0] + projected)
     return x + ca.mtimes(ops.J[0].T, force)
 
