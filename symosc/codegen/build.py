@@ -69,7 +69,7 @@ def library_name(prefix: str) -> str:
 
 
 def find_program(variable: str, defaults: tuple[str, ...], error: type[Exception], message: str) -> str:
-    """A compiler: ``$variable`` if set, else the first of ``defaults`` on PATH.
+    """A program (compiler): ``$variable`` if set, else the first of ``defaults`` on PATH.
 
     Args:
         variable: environment variable naming the program (``CC``, ``CXX``).

@@ -24,7 +24,7 @@ import numpy as np
 
 from symosc import __version__
 from symosc._paths import templates_dir
-from symosc.codegen.build import cache_dir, machine_key, tuning_flags
+from symosc.codegen.build import cache_dir, find_program, first_error, machine_key, tuning_flags
 from symosc.errors import InputError
 from symosc.robot import RobotModel
 
@@ -67,13 +67,13 @@ def include_dirs() -> list[Path]:
 
 
 def find_cxx() -> str:
-    import shutil
+    """The C++ compiler: ``$CXX``, else ``c++``, ``g++`` or ``clang++`` on PATH.
 
-    for candidate in ([os.environ["CXX"]] if os.environ.get("CXX") else ["c++", "g++", "clang++"]):
-        path = shutil.which(candidate)
-        if path:
-            return path
-    raise BaselineUnavailable("no C++ compiler found (install g++ or set CXX)")
+    Raises:
+        BaselineUnavailable: none found.
+    """
+    return find_program("CXX", ("c++", "g++", "clang++"), BaselineUnavailable,
+                        "no C++ compiler found (install g++ or set CXX)")
 
 
 def build_baseline(progress=None) -> Path:
@@ -100,8 +100,7 @@ def build_baseline(progress=None) -> Path:
         temporary = Path(work, "pinocchio_osc")
         result = subprocess.run([cxx, *command_tail, "-o", str(temporary), str(cpp)], capture_output=True, text=True)
         if result.returncode != 0:
-            first = next((line for line in result.stderr.splitlines() if "error" in line), result.stderr.strip())
-            raise BaselineUnavailable(f"C++ baseline build failed: {first[:300]}")
+            raise BaselineUnavailable(f"C++ baseline build failed: {first_error(result.stderr)[:300]}")
         os.replace(temporary, binary)
     return binary
 
@@ -154,25 +153,26 @@ def run_baseline(robot: RobotModel, inputs: dict[str, np.ndarray], repeats: int,
     Returns:
         (median ns/call, best ns/call, tau (N, nv) of the first pass[, rerun]).
     """
+    from symosc.bench import flat_column_major
     from symosc.codegen.timing import run_timed
 
     binary = build_baseline(progress)
     text = model_text(robot)
     count = len(inputs["q"])
-    blocks = [np.asarray(inputs[name], dtype=float).reshape(count, len(inputs[name][0]), -1)
-              .transpose(0, 2, 1).reshape(count, -1) for name in STATE_ORDER if name in inputs]
+    names = [name for name in STATE_ORDER if name in inputs]
+    values = {name: np.asarray(inputs[name], dtype=float) for name in names}
+    ports = [{"name": name, "shape": [len(values[name][0]), -1]} for name in names]  # (N, rows) or (N, rows, cols)
     with tempfile.TemporaryDirectory(prefix="symosc-pin-run-", dir=keep) as temporary:
         work = Path(keep) if keep is not None else Path(temporary)
         model_file, states_file, out_file = (work / n for n in ("model.txt", "states.bin", "tau.bin"))
         model_file.write_text(text)
-        np.ascontiguousarray(np.hstack(blocks)).tofile(states_file)
-        result = subprocess.run([str(binary), str(model_file), str(states_file), str(out_file),
-                                 str(repeats), str(iterations)], capture_output=True, text=True)
-        if result.returncode != 0:
-            raise InputError(f"Pinocchio C++ baseline failed: {result.stderr.strip()[:300]}")
-        median, best, _ = result.stdout.split()
+        flat_column_major(values, ports).tofile(states_file)
+        command = [str(binary), str(model_file), str(states_file), str(out_file), str(repeats), str(iterations)]
+        try:
+            median, best = run_timed(command)
+        except subprocess.CalledProcessError as error:
+            raise InputError(f"Pinocchio C++ baseline failed: {error.stderr.strip()[:300]}") from None
         tau = np.fromfile(out_file).reshape(count, robot.nv)
-    command = [str(binary), str(model_file), str(states_file), str(out_file), str(repeats), str(iterations)]
     if keep is not None:
-        return float(median), float(best), tau, lambda: run_timed(command)
-    return float(median), float(best), tau
+        return median, best, tau, lambda: run_timed(command)
+    return median, best, tau
