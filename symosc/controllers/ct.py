@@ -11,8 +11,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symosc.controllers.osc import configuration_error, state_inputs
-from symosc.controllers.spec import ControllerSpec, identifier, make_function, opspace_function
+from symosc.controllers.osc import configuration_error
+from symosc.controllers.spec import ControllerSpec, identifier, make_function, opspace_function, state_inputs
 from symosc.opspace import opspace
 from symosc.robot import RobotModel
 from symosc.symbolic import symbolic_model

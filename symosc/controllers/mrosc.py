@@ -27,8 +27,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symosc.controllers.osc import STATUS_DOC, posture_torque, state_inputs, task_defaults, task_inputs
-from symosc.controllers.spec import ControllerSpec, identifier, make_function, opspace_function
+from symosc.controllers.osc import posture_torque, task_defaults, task_inputs
+from symosc.controllers.spec import (
+    STATUS_DOC, ControllerSpec, identifier, make_function, opspace_function, state_inputs,
+)
 from symosc.errors import InputError
 from symosc.opspace import opspace
 from symosc.robot import RobotModel

@@ -20,7 +20,9 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from symosc.controllers.spec import ControllerSpec, identifier, make_function, opspace_function
+from symosc.controllers.spec import (
+    STATUS_DOC, ControllerSpec, identifier, make_function, opspace_function, state_inputs,
+)
 from symosc.errors import InputError
 from symosc.opspace import OpspaceModel, opspace
 from symosc.robot import RobotModel
@@ -117,15 +119,6 @@ def osc_torque(sym: SymbolicModel, ops: OpspaceModel, commands: list, tau_null: 
     return tau + ops.apply_N(len(commands) + 1, sym.g + tau_null)
 
 
-STATE_DOCS = {"q": "joint configuration (rad or m), Pinocchio joint order",
-              "dq": "joint velocity (rad/s or m/s)"}
-
-
-def state_inputs(sym: SymbolicModel) -> list:
-    """The ``q`` and ``dq`` inputs every generated function starts with."""
-    return [("q", sym.q, STATE_DOCS["q"]), ("dq", sym.dq, STATE_DOCS["dq"])]
-
-
 def posture_torque(robot: RobotModel, sym: SymbolicModel, stiffness: bool = True):
     """τ_null = −K_nd q̇ − K_np (q ⊖ q_rest) (Vuong eqs. 31-32), its inputs and defaults.
 
@@ -152,9 +145,6 @@ def task_defaults(robot: RobotModel) -> dict:
         defaults.update({f"kp{i}": task.kp, f"kd{i}": task.kd,
                          f"v{i}_d": np.zeros(task.dim), f"a{i}_d": np.zeros(task.dim)})
     return defaults
-
-
-STATUS_DOC = "1 if a task inertia was clamped near a singularity, else 0"
 
 
 def build_osc(robot: RobotModel, controller: str = "osc") -> ControllerSpec:

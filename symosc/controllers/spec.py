@@ -11,6 +11,13 @@ import numpy as np
 from symosc.linalg import simplification_off
 from symosc.opspace import OpspaceModel
 from symosc.robot import RobotModel
+from symosc.symbolic import SymbolicModel
+
+#: Docs of the ``q`` and ``dq`` inputs every generated function starts with.
+STATE_DOCS = {"q": "joint configuration (rad or m), Pinocchio joint order",
+              "dq": "joint velocity (rad/s or m/s)"}
+#: Doc of the ``status`` outputs.
+STATUS_DOC = "1 if a task inertia was clamped near a singularity, else 0"
 
 
 @dataclass(frozen=True)
@@ -100,11 +107,15 @@ def _default(value) -> tuple[float, ...] | None:
     return tuple(float(v) for v in np.asarray(value, dtype=float).ravel(order="F"))
 
 
+def state_inputs(sym: SymbolicModel) -> list:
+    """The ``q`` and ``dq`` inputs every generated function starts with."""
+    return [("q", sym.q, STATE_DOCS["q"]), ("dq", sym.dq, STATE_DOCS["dq"])]
+
+
 def opspace_function(prefix: str, ops: OpspaceModel) -> FunctionSpec:
     """The ``opspace`` role: q, dq → M, h, g and per task J, J̇q̇, Λ, μ, p, J̄, N (Basso 11-19)."""
     sym = ops.sym
-    inputs = [("q", sym.q, "joint configuration (rad or m), Pinocchio joint order"),
-              ("dq", sym.dq, "joint velocity (rad/s or m/s)")]
+    inputs = state_inputs(sym)
     outputs = [("M", sym.M, "joint-space inertia matrix (kg·m²), Basso eq. 5"),
                ("h", sym.h, "C(q, dq) dq + g(q) (N·m)"),
                ("g", sym.g, "gravity torque g(q) (N·m)")]
@@ -126,6 +137,6 @@ def opspace_function(prefix: str, ops: OpspaceModel) -> FunctionSpec:
         (f"N{count + 1}", ops.N(count + 1), "projector onto the null space of all tasks, Basso eq. 19b"),
         ("Jstack", stacked, "stacked projected Jacobians [J_i N_iᵀ], Wu eq. 5"),
         ("Jstack_inv", stacked_inverse, "[J̄_1 … J̄_k], the inverse of Jstack, Wu eq. 6"),
-        ("status", ops.status, "1 if a task inertia was clamped near a singularity, else 0"),
+        ("status", ops.status, STATUS_DOC),
     ]
     return make_function(f"{prefix}_opspace", "opspace", inputs, outputs)
