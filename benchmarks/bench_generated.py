@@ -41,7 +41,7 @@ def measure(name: str) -> dict:
     with tempfile.TemporaryDirectory(prefix="symosc-scaling-") as out:
         os.environ["SYMOSC_CACHE"] = str(Path(out, "cache"))  # force a real compile
         folder = write_folder(files, Path(out) / robot.name / "osc", build=False)
-        meta = json.loads((folder / "meta.json").read_text())
+        meta = json.loads(files["meta.json"])
         c_file = folder / f"{spec.prefix}.c"
         start = time.perf_counter()
         compile_library(c_file, folder / meta["library"], meta["spec_sha256"])

@@ -1,13 +1,14 @@
 """Why the 17-DOF torque runs at half the Panda's instructions per cycle: code size.
 
-Run:  python benchmarks/icache.py [ROBOT]   (default g1_upper)
+Run:  python benchmarks/icache.py [ROBOT]   (default g1_upper; ``talos`` is
+      symosc.bench.talos_robot)
 
 Generates, for the robot's symbolic model, functions of M alone, h alone, and M and h
-together, plus the full ``osc`` torque; times each from a C loop (library flags) and
-reports SX instructions, machine-code bytes of the compiled function (``size`` of the
-object file) and ns per SX instruction. The loop calls the same function over and over,
-so code that fits the L1 instruction cache runs from it; larger straight-line code is
-fetched from L2 on every call.
+together, plus the full ``osc`` torque; times each from a C loop (library flags; lowest
+median of 3 runs of one compiled harness) and reports SX instructions, machine-code
+bytes of the compiled function (``size`` of the object file) and ns per SX instruction.
+The loop calls the same function over and over, so code that fits the L1 instruction
+cache runs from it; larger straight-line code is fetched from L2 on every call.
 """
 
 from __future__ import annotations
@@ -20,29 +21,26 @@ from pathlib import Path
 
 import casadi as ca
 
-from symosc.bench import bench_states
-from symosc.codegen.build import default_flags, find_compiler
+from symosc.bench import bench_states, resolve_robot
+from symosc.codegen.build import compile_object, default_flags
 from symosc.codegen.render import render, write_folder
 from symosc.codegen.timing import time_c_loop
 from symosc.controllers import build_controller
 from symosc.controllers.osc import state_inputs
 from symosc.controllers.spec import ControllerSpec, make_function
-from symosc.robot import load_robot
 from symosc.symbolic import symbolic_model
 
 
-def text_bytes(c_file: Path, flags: tuple[str, ...]) -> int:
-    """Machine-code bytes (.text) of a generated C file compiled with ``flags``."""
-    with tempfile.TemporaryDirectory() as work:
-        obj = Path(work, "f.o")
-        flags = [f for f in flags if f not in ("-shared", "-fPIC")]
-        subprocess.run([find_compiler(), *flags, "-c", "-o", str(obj), str(c_file)], check=True)
-        return int(subprocess.run(["size", str(obj)], capture_output=True, text=True,
-                                  check=True).stdout.splitlines()[1].split()[0])
+def text_bytes(c_file: Path, spec_sha256: str, flags: tuple[str, ...]) -> int:
+    """Machine-code bytes (.text) of a generated C file compiled with ``flags`` (the
+    cached object file the C loop was linked with)."""
+    obj = compile_object(c_file, spec_sha256, tuple(f for f in flags if f not in ("-shared", "-fPIC")))
+    return int(subprocess.run(["size", str(obj)], capture_output=True, text=True,
+                              check=True).stdout.splitlines()[1].split()[0])
 
 
 def main(name: str) -> None:
-    robot = load_robot(name)
+    robot = resolve_robot(name)
     sym = symbolic_model(robot)
     specs = {}
     for label, exprs in {"M": [sym.M], "h": [sym.h], "M and h": [sym.M, sym.h]}.items():
@@ -56,16 +54,18 @@ def main(name: str) -> None:
     print("|---|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory(prefix="symosc-icache-") as tmp:
         for label, spec in specs.items():
-            folder = write_folder(render(spec), Path(tmp) / spec.prefix, build=False)
-            meta = json.loads((folder / "meta.json").read_text())
+            files = render(spec)
+            folder = write_folder(files, Path(tmp) / spec.prefix, build=False)
+            meta = json.loads(files["meta.json"])
             entry = meta["functions"][0]
             c_file = folder / f"{spec.prefix}.c"
             flags = default_flags(c_file.stat().st_size)
             inputs = bench_states(robot, entry)
-            ns = min(time_c_loop(folder, meta, entry, inputs, repeats=9)["median_ns"] for _ in range(3))
+            result = time_c_loop(folder, meta, entry, inputs, repeats=9, keep=folder)
+            ns = min([result["median_ns"]] + [result["rerun"]()[0] for _ in range(2)])
             count = spec.functions[0].function.n_instructions()
-            print(f"| {label} | {count} | {text_bytes(c_file, flags) / 1000:.0f} | {ns:.0f} | {ns / count:.3f} |",
-                  flush=True)
+            code = text_bytes(c_file, meta["spec_sha256"], flags)
+            print(f"| {label} | {count} | {code / 1000:.0f} | {ns:.0f} | {ns / count:.3f} |", flush=True)
 
 
 if __name__ == "__main__":
