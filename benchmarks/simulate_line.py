@@ -28,13 +28,14 @@ from symosc.sim.run import simulate
 from symosc.sim.scenario import load_scenario
 
 
-def _time(call, repeats: int) -> tuple[list[float], object]:
-    times, result = [], None
+def _time(call, repeats: int) -> tuple[list[float], list]:
+    """Wall times of ``repeats`` calls of ``call`` and their results."""
+    times, results = [], []
     for _ in range(repeats):
         start = time.perf_counter()
-        result = call()
+        results.append(call())
         times.append(time.perf_counter() - start)
-    return times, result
+    return times, results
 
 
 def main() -> None:
@@ -48,10 +49,9 @@ def main() -> None:
     simulate(args.robot, "osc", line)  # warm the generated folder and library cache
     print(f"{args.robot} osc, physics step 1 ms, control 1 kHz, {args.repeats} repeats (median / best)")
     for scenario in (motion_only, line):
-        totals, result = _time(lambda: simulate(args.robot, "osc", scenario), args.repeats)
-        loops = [result.record.wall_time]
-        loops += [simulate(args.robot, "osc", scenario).record.wall_time for _ in range(args.repeats - 1)]
-        steps = result.metrics["steps"]
+        totals, results = _time(lambda: simulate(args.robot, "osc", scenario), args.repeats)
+        loops = [result.record.wall_time for result in results]
+        steps = results[-1].metrics["steps"]
         print(f"  {scenario.name:<8} {steps} steps: simulate() {statistics.median(totals):.3f} / {min(totals):.3f} s, "
               f"loop {statistics.median(loops):.3f} / {min(loops):.3f} s "
               f"({1e6 * statistics.median(loops) / steps:.0f} µs per control step)")
