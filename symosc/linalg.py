@@ -68,10 +68,8 @@ class TreeFactor:
     D_inv: tuple
 
     def ancestors(self, i: int):
-        j = self.parent[i]
-        while j >= 0:
-            yield j
-            j = self.parent[j]
+        """Ancestor DOFs of DOF ``i``, nearest first."""
+        return _ancestors(self.parent, i)
 
     def solve_lt(self, B: ca.SX) -> ca.SX:
         """Y = L⁻ᵀ B (B is n×c)."""
@@ -128,30 +126,25 @@ def tree_ldl(M: ca.SX, parent: tuple[int, ...]) -> TreeFactor:
         The :class:`TreeFactor`.
     """
     n = M.shape[0]
-    H = {(i, j): M[i, j] for i in range(n) for j in range(n) if j == i or _is_ancestor(parent, j, i)}
+    H = {(i, j): M[i, j] for i in range(n) for j in range(n) if j == i or j in _ancestors(parent, i)}
     D_inv = [None] * n
     for k in range(n - 1, -1, -1):
         D_inv[k] = reciprocal(H[k, k])
-        i = parent[k]
-        while i >= 0:
+        for i in _ancestors(parent, k):
             a = H[k, i] * D_inv[k]
-            j = i
-            while j >= 0:
+            for j in (i, *_ancestors(parent, i)):
                 H[i, j] = H[i, j] - a * H[k, j]
-                j = parent[j]
             H[k, i] = a
-            i = parent[i]
     L = {(i, j): H[i, j] for (i, j) in H if i != j}
     return TreeFactor(parent=tuple(parent), L=L, D=tuple(H[i, i] for i in range(n)), D_inv=tuple(D_inv))
 
 
-def _is_ancestor(parent, j: int, i: int) -> bool:
-    k = parent[i]
-    while k >= 0:
-        if k == j:
-            return True
-        k = parent[k]
-    return False
+def _ancestors(parent: tuple[int, ...], i: int):
+    """Ancestor DOFs of DOF ``i`` (``parent`` as from :func:`dof_parents`), nearest first."""
+    j = parent[i]
+    while j >= 0:
+        yield j
+        j = parent[j]
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,19 +153,18 @@ class DenseFactor:
 
     Attributes:
         L: nested lists, L[i][j] for j < i.
-        D: pivots, each ≥ ``PIVOT_FLOOR`` × max diag(A).
-        D_inv: their reciprocals 1/D_i (of the clamped pivots), one division each.
+        D_inv: reciprocals 1/D_i of the pivots D_i, each clamped to ≥ ``PIVOT_FLOOR`` ×
+            max diag(A), one division each.
         clamped: SX flag, 1 if a pivot was raised to the floor (singular task), else 0.
     """
 
     L: list
-    D: list
     D_inv: list
     clamped: ca.SX
 
     def solve(self, b: ca.SX) -> ca.SX:
         """A⁻¹ b by forward substitution, scaling and back substitution (b is m×1)."""
-        m = len(self.D)
+        m = len(self.D_inv)
         y = [b[i] for i in range(m)]
         for i in range(m):
             for k in range(i):
@@ -185,7 +177,7 @@ class DenseFactor:
 
     def inverse(self) -> ca.SX:
         """A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹, symmetric."""
-        m = len(self.D)
+        m = len(self.D_inv)
         X = ca.SX.eye(m)  # X = L⁻¹, unit lower triangular
         for i in range(m):
             for j in range(i):
@@ -226,4 +218,4 @@ def spd_ldl(A: ca.SX) -> DenseFactor:
         for i in range(j + 1, m):
             s = A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
             L[i][j] = s * D_inv[j]
-    return DenseFactor(L=L, D=D, D_inv=D_inv, clamped=clamped)
+    return DenseFactor(L=L, D_inv=D_inv, clamped=clamped)

@@ -55,7 +55,7 @@ class OpspaceModel:
     dJdq: tuple
     Y: tuple
     Minv_JT: tuple
-    Lambda_factor: tuple
+    Lambda_factor: tuple[DenseFactor, ...]
     Lambda: tuple
     Jbar: tuple
     mu: tuple
