@@ -2,7 +2,7 @@
 
 Every error a user can cause is an :class:`InputError` (CLI exit code 2) whose message is
 one line naming the file, element or field at fault. A check or gain condition that does
-not hold is a :class:`CheckFailed` (exit code 1).
+not hold is not an error: the command reports it and exits with code 1 (``symosc.cli``).
 """
 
 
@@ -14,11 +14,3 @@ class SymoscError(Exception):
 
 class InputError(SymoscError):
     """Bad input: a missing or malformed file, an unknown name, an invalid field."""
-
-    exit_code = 2
-
-
-class CheckFailed(SymoscError):
-    """A numerical check or a gain condition failed."""
-
-    exit_code = 1
