@@ -25,6 +25,7 @@ import math
 
 import casadi as ca
 
+from symosc.codegen.emit import SINCOS_C, Dag, Parts
 from symosc.controllers.spec import ControllerSpec
 
 #: Flags of the batch library: host SIMD, both cores, IEEE-exact (no FMA contraction).
@@ -195,18 +196,15 @@ def _vector_expression(op: int, operands: list[str], helpers: set, name: str) ->
     raise NotImplementedError(f"{name}: CasADi operation {op} has no batch form")
 
 
-def function_block(function: ca.Function, name: str, helpers: set, part_size: int | None = None) -> list[str]:
+def function_block(function: ca.Function, name: str, helpers: set, dag: Dag) -> list[str]:
     """C lines of ``static void <name>(...)`` (one block of SYMOSC_LANES states) and of
     the part functions it calls.
 
     The block gathers every input entry into ``x[]`` (and sin/cos of joint angles into
     ``trig[]``, one sincos per lane), runs the parts, which leave the outputs in ``y[]``,
-    and scatters ``y[]``.
+    and scatters ``y[]``. ``dag`` is :func:`~symosc.codegen.emit.build_dag` of ``function``.
     """
-    from symosc.codegen.emit import build_dag
-
-    part_size = part_size or BATCH_PART_SIZE
-    nodes, outputs = build_dag(function)
+    nodes, outputs = dag
     n_in = function.n_in()
     in_offset = [0]
     for i in range(n_in):
@@ -222,15 +220,7 @@ def function_block(function: ca.Function, name: str, helpers: set, part_size: in
             trig.setdefault(nodes[node.args[0]].leaf, len(trig))
             continue
         order.append(index)
-    part = {index: k // part_size for k, index in enumerate(order)}
-    crossing: dict[int, int] = {}
-    for index in order:
-        for a in nodes[index].args:
-            if a in part and part[a] != part[index]:
-                crossing.setdefault(a, len(crossing))
-    out_slot = {}
-    for k, (out, nz, index) in enumerate(outputs):
-        out_slot.setdefault(index, []).append(k)
+    parts = Parts(nodes, order, BATCH_PART_SIZE, outputs)
 
     def ref(index: int, here: int) -> str:
         node = nodes[index]
@@ -238,27 +228,27 @@ def function_block(function: ca.Function, name: str, helpers: set, part_size: in
             return f"x[{in_offset[node.leaf[0]] + node.leaf[1]}]"
         if node.op == ca.OP_CONST:
             return f"VSET({_constant(node.leaf)})"
-        if node.op in (ca.OP_SIN, ca.OP_COS) and index not in part:
+        if node.op in (ca.OP_SIN, ca.OP_COS) and index not in parts.part:
             return f"trig[{2 * trig[nodes[node.args[0]].leaf] + (node.op == ca.OP_COS)}]"
-        return f"t{index}" if part[index] == here else f"m[{crossing[index]}]"
+        return parts.local(index, here)
+
+    def write(target: tuple, value: str) -> str:
+        return f"  y[{target[0]}] = {value};"
 
     lines = []
-    count = (len(order) + part_size - 1) // part_size
-    for k in range(count):
+    for k, chunk in enumerate(parts.chunks):
         lines.append(f"static void {name}_part{k}(const V* x, const V* trig, V* m, V* y) {{")
         lines.append("  (void)x; (void)trig; (void)m; (void)y;")
-        for index in order[k * part_size:(k + 1) * part_size]:
+        for index in chunk:
             node = nodes[index]
             expression = _vector_expression(node.op, [ref(a, k) for a in node.args], helpers, function.name())
             lines.append(f"  const V t{index} = {expression};")
-            if index in crossing:
-                lines.append(f"  m[{crossing[index]}] = t{index};")
-            for slot in out_slot.pop(index, []):
-                lines.append(f"  y[{slot}] = t{index};")
+            lines += parts.stores(index, write)
         lines.append("}")
     lines.append(f"static void {name}(const double* const* in, const long* st, double* const* out, const long* ot,"
                  " const long* idx) {")
-    lines.append(f"  V x[{in_offset[-1] + 1}], trig[{2 * len(trig) + 1}], m[{len(crossing) + 1}], y[{len(outputs) + 1}];")
+    lines.append(f"  V x[{in_offset[-1] + 1}], trig[{2 * len(trig) + 1}], m[{len(parts.crossing) + 1}], "
+                 f"y[{len(outputs) + 1}];")
     for i in range(n_in):
         lines.append(f"  {{ const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[{i}] + idx[l] * st[{3 * i}];")
         lines.append(f"    const long r = st[{3 * i + 1}], c = st[{3 * i + 2}];")
@@ -267,10 +257,8 @@ def function_block(function: ca.Function, name: str, helpers: set, part_size: in
         lines.append("  }")
     for (i, nz), k in trig.items():
         lines.append(f"  symosc_vsincos(x[{in_offset[i] + nz}], &trig[{2 * k}], &trig[{2 * k + 1}]);")
-    lines += [f"  {name}_part{k}(x, trig, m, y);" for k in range(count)]
-    for index, slots in sorted(out_slot.items()):  # outputs that are inputs, constants or trig
-        for slot in slots:
-            lines.append(f"  y[{slot}] = {ref(index, -1)};")
+    lines += [f"  {name}_part{k}(x, trig, m, y);" for k in range(len(parts.chunks))]
+    lines += parts.leftover_stores(ref, write)  # outputs that are inputs, constants or trig
     for j in range(function.n_out()):
         lines.append(f"  {{ double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[{j}] + idx[l] * ot[{3 * j}];")
         lines.append(f"    const long r = ot[{3 * j + 1}], c = ot[{3 * j + 2}];")
@@ -282,26 +270,26 @@ def function_block(function: ca.Function, name: str, helpers: set, part_size: in
     return lines
 
 
-def render_batch(spec: ControllerSpec, spec_sha256: str, header: str) -> tuple[str, bool]:
+def render_batch(spec: ControllerSpec, spec_sha256: str, header: str, dags: list[Dag]) -> tuple[str, bool]:
     """The batch section of ``<prefix>.c`` for ``spec`` (deterministic), and whether it
     needs the single-call functions (compiled in too when ``SYMOSC_BATCH`` is defined).
 
-    ``header`` is a comment opening the section. Functions with an operation that has no
-    lane form are evaluated state by state through the single-call C function.
+    ``header`` is a comment opening the section; ``dags`` the
+    :func:`~symosc.codegen.emit.build_dag` of each function of ``spec``. Functions with an
+    operation that has no lane form are evaluated state by state through the single-call
+    C function.
     """
     helpers: set = set()
     bodies, table, fallback = [], [], False
-    for index, spec_function in enumerate(spec.functions):
+    for index, (spec_function, dag) in enumerate(zip(spec.functions, dags)):
         function = spec_function.function
         name = f"symosc_block{index}"
         try:
-            bodies += function_block(function, name, helpers) + [""]
+            bodies += function_block(function, name, helpers, dag) + [""]
         except NotImplementedError:
             fallback = True
             bodies += _fallback_block(function, spec_function.name, name) + [""]
         table.append(name)
-    from symosc.codegen.emit import SINCOS_C
-
     parts = [header, _PRELUDE.replace("@SINCOS@", SINCOS_C)]
     if not fallback:
         parts.append(f'CASADI_SYMBOL_EXPORT const char* {spec.prefix}_spec_sha256(void) {{ return "{spec_sha256}"; }}')

@@ -9,7 +9,8 @@ Operations are CasADi's (same operands, same order), so results equal CasADi's o
 bit for bit;
 ``fmax``/``fmin`` are inlined with x86 glibc's semantics (the non-NaN operand, else
 ``x > y ? x : y``), and sin/cos come from :data:`SINCOS_C` (one reduction for both), as
-in the batch kernels, so single calls and batches agree bit for bit.
+in the batch kernels, so single calls and batches agree bit for bit. :class:`Parts`
+(large functions as a chain of part functions) is shared with the batch kernels.
 """
 
 from __future__ import annotations
@@ -35,8 +36,15 @@ class Node:
     leaf: object = None
 
 
-def build_dag(function: ca.Function) -> tuple[list[Node], list[tuple[int, int, int]]]:
-    """Nodes of ``function`` in CasADi's order, and its outputs (output, nz, node id)."""
+#: What :func:`build_dag` returns: the nodes, and the outputs as (output, nz, node id).
+Dag = tuple[list[Node], list[tuple[int, int, int]]]
+
+
+def build_dag(function: ca.Function) -> Dag:
+    """Nodes of ``function`` in CasADi's order, and its outputs (output, nz, node id).
+
+    Built once per function by :func:`symosc.codegen.render.render` and shared by the
+    single-call bodies and the batch kernels."""
     nodes: list[Node] = []
     slot: dict[int, int] = {}  # work slot -> node currently held
     outputs = []
@@ -112,10 +120,10 @@ static inline void symosc_sincos(double x, double* s, double* c) {
 """
 
 
-def supported(function: ca.Function) -> bool:
-    """True when every instruction of ``function`` has a scalar form here."""
-    known = set(_SCALAR) | {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST}
-    return all(function.instruction_id(k) in known for k in range(function.n_instructions()))
+def supported(nodes: list[Node]) -> bool:
+    """True when every instruction (the nodes of :func:`build_dag`) has a scalar form here."""
+    known = set(_SCALAR) | {ca.OP_INPUT, ca.OP_CONST}
+    return all(node.op in known for node in nodes)
 
 
 def _literal(value: float) -> str:
@@ -130,22 +138,22 @@ def _literal(value: float) -> str:
 def replace_bodies(body: str, functions: list) -> str:
     """CasADi's generated C with each ``casadi_fK`` body re-emitted by :func:`scalar_body`.
 
-    ``functions``: (C name, ca.Function) pairs; CasADi's wrapper ``<name>(...)`` says
-    which ``casadi_fK`` implements each. Functions with an operation outside
-    :data:`_SCALAR` keep CasADi's body.
+    ``functions``: (C name, ca.Function, its :func:`build_dag`) triples; CasADi's wrapper
+    ``<name>(...)`` says which ``casadi_fK`` implements each. Functions with an operation
+    outside :data:`_SCALAR` keep CasADi's body.
     """
     import re
 
     first = True
-    for name, function in functions:
+    for name, function, dag in functions:
         match = re.search(r"int " + re.escape(name) + r"\(const casadi_real\*\* arg[^{]*\{\s*return (casadi_f\d+)\(", body)
-        if match is None or not supported(function):
+        if match is None or not supported(dag[0]):
             continue
         head = f"static int {match.group(1)}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {{"
         begin = body.index(head)
         start = begin + len(head)
         end = body.index("\n}\n", start)
-        helpers, lines = scalar_body(function)
+        helpers, lines = scalar_body(function, dag)
         prefix = "\n".join(helpers) + "\n\n" if helpers else ""
         if first:
             prefix = SINCOS_C + "\n" + prefix
@@ -162,26 +170,59 @@ SPLIT_ABOVE = 6000
 PART_SIZE = 150
 
 
-def scalar_body(function: ca.Function) -> tuple[list[str], list[str]]:
+class Parts:
+    """Compute nodes emitted as consecutive parts (C functions) of ``size`` nodes; values
+    used by a later part cross through a stack array ``m[]``. Shared by the single-call
+    bodies and the batch kernels.
+
+    Attributes:
+        chunks: the node ids of each part, in order.
+        part: node id → its part.
+        crossing: node id → its slot in ``m[]``, for values used by a later part.
+        targets: node id → the outputs it is written to, (slot in ``outputs``, output,
+            nz) triples; :meth:`stores` pops them as they are written.
+    """
+
+    def __init__(self, nodes: list[Node], order: list[int], size: int, outputs: list[tuple[int, int, int]]):
+        self.chunks = [order[k * size:(k + 1) * size] for k in range((len(order) + size - 1) // size)]
+        self.part = {index: k // size for k, index in enumerate(order)}
+        self.crossing: dict[int, int] = {}
+        for index in order:
+            for a in nodes[index].args:
+                if a in self.part and self.part[a] != self.part[index]:
+                    self.crossing.setdefault(a, len(self.crossing))
+        self.targets: dict[int, list] = {}
+        for slot, (out, nz, index) in enumerate(outputs):
+            self.targets.setdefault(index, []).append((slot, out, nz))
+
+    def local(self, index: int, here: int) -> str:
+        """How part ``here`` reads compute node ``index``: ``t<index>`` or its ``m[]`` slot."""
+        return f"t{index}" if self.part[index] == here else f"m[{self.crossing[index]}]"
+
+    def stores(self, index: int, write) -> list[str]:
+        """Lines after ``t<index>`` is computed: its ``m[]`` slot if it crosses parts, then
+        ``write(target, "t<index>")`` for each output it is written to."""
+        lines = [f"  m[{self.crossing[index]}] = t{index};"] if index in self.crossing else []
+        return lines + [write(target, f"t{index}") for target in self.targets.pop(index, [])]
+
+    def leftover_stores(self, ref, write) -> list[str]:
+        """Lines writing the outputs no part computed (inputs, constants, ...):
+        ``write(target, ref(index, -1))``."""
+        return [write(target, ref(index, -1)) for index, targets in sorted(self.targets.items()) for target in targets]
+
+
+def scalar_body(function: ca.Function, dag: Dag) -> tuple[list[str], list[str]]:
     """(helper functions, body lines) of CasADi's ``casadi_fK`` for ``function``.
 
     The body (between the braces) reads the inputs in place, computes one ``const
     casadi_real`` per instruction in CasADi's order and writes each output when known;
     above :data:`SPLIT_ABOVE` instructions it calls ``static`` part functions instead.
+    ``dag`` is :func:`build_dag` of ``function``.
     """
-    nodes, outputs = build_dag(function)
+    nodes, outputs = dag
     order = [i for i, n in enumerate(nodes) if n.op not in (ca.OP_INPUT, ca.OP_CONST)]
     split = len(order) > SPLIT_ABOVE
-    size = PART_SIZE if split else max(len(order), 1)
-    part = {index: k // size for k, index in enumerate(order)}
-    crossing: dict[int, int] = {}
-    for index in order:
-        for a in nodes[index].args:
-            if a in part and part[a] != part[index]:
-                crossing.setdefault(a, len(crossing))
-    stores: dict[int, list] = {}
-    for out, nz, index in outputs:
-        stores.setdefault(index, []).append((out, nz))
+    parts = Parts(nodes, order, PART_SIZE if split else max(len(order), 1), outputs)
 
     def ref(index: int, here: int) -> str:
         node = nodes[index]
@@ -189,7 +230,11 @@ def scalar_body(function: ca.Function) -> tuple[list[str], list[str]]:
             return f"x{node.leaf[0]}[{node.leaf[1]}]"
         if node.op == ca.OP_CONST:
             return _literal(node.leaf)
-        return f"t{index}" if part[index] == here else f"m[{crossing[index]}]"
+        return parts.local(index, here)
+
+    def write(target: tuple, value: str) -> str:
+        _, out, nz = target
+        return f"  if (r{out}) r{out}[{nz}] = {value};"
 
     def statements(indices: list[int], here: int) -> list[str]:
         lines = []
@@ -206,10 +251,7 @@ def scalar_body(function: ca.Function) -> tuple[list[str], list[str]]:
             else:
                 expression = _SCALAR[node.op].format(a=operands[0], b=operands[-1])
             lines.append(f"  const casadi_real t{index} = {expression};")
-            if index in crossing:
-                lines.append(f"  m[{crossing[index]}] = t{index};")
-            for out, nz in stores.pop(index, []):
-                lines.append(f"  if (r{out}) r{out}[{nz}] = t{index};")
+            lines += parts.stores(index, write)
         return lines
 
     n_in, n_out = function.n_in(), function.n_out()
@@ -225,15 +267,13 @@ def scalar_body(function: ca.Function) -> tuple[list[str], list[str]]:
         ins = ", ".join(f"const casadi_real* x{i}" for i in range(n_in))
         outs = ", ".join(f"casadi_real* r{j}" for j in range(n_out))
         name = f"symosc_{function.name()}_part"
-        body.append(f"  casadi_real m[{len(crossing) + 1}];")
-        for k in range((len(order) + size - 1) // size):
+        body.append(f"  casadi_real m[{len(parts.crossing) + 1}];")
+        for k, chunk in enumerate(parts.chunks):
             helpers.append(f"static void {name}{k}({ins}, {outs}, casadi_real* m) {{")
-            helpers += statements(order[k * size:(k + 1) * size], k)
+            helpers += statements(chunk, k)
             helpers.append("}")
             args = ", ".join([f"x{i}" for i in range(n_in)] + [f"r{j}" for j in range(n_out)] + ["m"])
             body.append(f"  {name}{k}({args});")
-    for index, targets in sorted(stores.items()):  # outputs that are inputs or constants
-        for out, nz in targets:
-            body.append(f"  if (r{out}) r{out}[{nz}] = {ref(index, -1)};")
+    body += parts.leftover_stores(ref, write)  # outputs that are inputs or constants
     body.append("  return 0;")
     return helpers, body

@@ -20,7 +20,7 @@ import jinja2
 
 from symosc import __version__
 from symosc._paths import templates_dir
-from symosc.codegen.emit import replace_bodies
+from symosc.codegen.emit import Dag, build_dag, replace_bodies
 from symosc.controllers.spec import ControllerSpec, FunctionSpec, Port
 
 CODEGEN_OPTIONS = {"with_header": True, "verbose": False, "casadi_int": "long long int", "casadi_real": "double"}
@@ -42,15 +42,16 @@ def _environment() -> jinja2.Environment:
                               undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
 
 
-def _casadi_sources(spec: ControllerSpec) -> tuple[str, str]:
-    """The CasADi-generated C body and header of all functions of ``spec``."""
+def _casadi_sources(spec: ControllerSpec, dags: list[Dag]) -> tuple[str, str]:
+    """The CasADi-generated C body and header of all functions of ``spec`` (bodies
+    re-emitted from ``dags``, the :func:`~symosc.codegen.emit.build_dag` of each)."""
     generator = ca.CodeGenerator(spec.prefix, CODEGEN_OPTIONS)
     for function in spec.functions:
         generator.add(function.function)
     with tempfile.TemporaryDirectory(prefix="symosc-cg-") as folder:
         generator.generate(folder + os.sep)
         body = Path(folder, spec.prefix + ".c").read_text()
-        body = replace_bodies(body, [(f.name, f.function) for f in spec.functions])
+        body = replace_bodies(body, [(f.name, f.function, dag) for f, dag in zip(spec.functions, dags)])
         header = Path(folder, spec.prefix + ".h").read_text()
     return body, header
 
@@ -96,7 +97,8 @@ def render(spec: ControllerSpec) -> dict[str, str]:
     """
     from symosc.codegen.build import default_flags, library_name
 
-    body, header = _casadi_sources(spec)
+    dags = [build_dag(f.function) for f in spec.functions]  # shared by the single-call and batch code
+    body, header = _casadi_sources(spec, dags)
     digest = spec_digest(spec, body)
     robot = spec.robot
     context = {
@@ -108,7 +110,8 @@ def render(spec: ControllerSpec) -> dict[str, str]:
     from symosc.codegen.batch import BATCH_FLAGS, render_batch
 
     batch_text, needs_single = render_batch(
-        spec, digest, "/* symosc: batch-major kernels, compiled only with -DSYMOSC_BATCH (see meta.json batch). */")
+        spec, digest, "/* symosc: batch-major kernels, compiled only with -DSYMOSC_BATCH (see meta.json batch). */",
+        dags)
     single = body + environment.get_template("api.c.j2").render(context)
     if not needs_single:
         single = "#ifndef SYMOSC_BATCH\n" + single + "#endif /* SYMOSC_BATCH */\n"
