@@ -2,37 +2,18 @@
 
 from __future__ import annotations
 
+from functools import partial
+
+from symosc.controllers.ct import build_ct_joint
+from symosc.controllers.mrosc import build_mrosc
+from symosc.controllers.osc import build_osc
 from symosc.controllers.spec import ControllerSpec, FunctionSpec, Port
 from symosc.errors import InputError
 from symosc.robot import RobotModel
 
-
-def _osc(robot: RobotModel) -> ControllerSpec:
-    from symosc.controllers.osc import build_osc
-
-    return build_osc(robot, "osc")
-
-
-def _ct_task(robot: RobotModel) -> ControllerSpec:
-    from symosc.controllers.osc import build_osc
-
-    return build_osc(robot, "ct_task")
-
-
-def _ct_joint(robot: RobotModel) -> ControllerSpec:
-    from symosc.controllers.ct import build_ct_joint
-
-    return build_ct_joint(robot)
-
-
-def _mrosc(robot: RobotModel) -> ControllerSpec:
-    from symosc.controllers.mrosc import build_mrosc
-
-    return build_mrosc(robot)
-
-
 #: Controller name → builder (Vuong eqs. 6, 7, 25-32; Khatib OSC).
-CONTROLLERS = {"osc": _osc, "ct_task": _ct_task, "ct_joint": _ct_joint, "mrosc": _mrosc}
+CONTROLLERS = {"osc": partial(build_osc, controller="osc"), "ct_task": partial(build_osc, controller="ct_task"),
+               "ct_joint": build_ct_joint, "mrosc": build_mrosc}
 
 
 def build_controller(robot: RobotModel, controller: str = "osc") -> ControllerSpec:
