@@ -136,16 +136,33 @@ def _w_interval(s: float, r: float) -> list[float] | None:
     return [ok[0][0], ok[-1][1]] if ok else None
 
 
+def _schur_inequalities(kp: float, kv: float, k: float, sigma: float) -> tuple[float, float, bool]:
+    """``(β, k_v - 1, k_p > β and (k_v-1)(k_p-β) > k_p²/4 and k > 0)`` of :func:`schur_condition`."""
+    beta = k * sigma / 4.0
+    c = kv - 1.0
+    return beta, c, kp > beta and c * (kp - beta) > kp * kp / 4.0 and k > 0
+
+
+def _schur_margin(kp: float, c: float, beta: float) -> float:
+    """``λ_min(M₁ - β11ᵀ)`` with ``c = k_v - 1``."""
+    m = np.array([[kp - beta, kp / 2 - beta], [kp / 2 - beta, c - beta]])
+    return float(np.linalg.eigvalsh(m)[0])
+
+
+def schur_holds(kp: float, kv: float, k: float, sigma: float) -> bool:
+    """``schur_condition(kp, kv, k, sigma).holds`` without building the details."""
+    beta, c, holds = _schur_inequalities(kp, kv, k, sigma)
+    return bool(holds and _schur_margin(kp, c, beta) > 0)
+
+
 def schur_condition(kp: float, kv: float, k: float, sigma: float) -> Verdict:
     """Exact ``Q_s ≻ 0`` over the set (K_I = αK): ``k_p > β``, ``(k_v-1)(k_p-β) > k_p²/4``.
 
     Derived from Vuong eq. (40) by the Schur complement (:func:`derive`), ``β = kσ/4``.
     The margin is ``λ_min(M₁ - β11ᵀ)``, positive iff the condition holds.
     """
-    beta = k * sigma / 4.0
-    c = kv - 1.0
-    m = np.array([[kp - beta, kp / 2 - beta], [kp / 2 - beta, c - beta]])
-    margin = float(np.linalg.eigvalsh(m)[0])
+    beta, c, holds = _schur_inequalities(kp, kv, k, sigma)
+    margin = _schur_margin(kp, c, beta)
     details = {"beta": beta, "inequalities": {"kp > beta": kp - beta, "(kv-1)(kp-beta) - kp^2/4": c * (kp - beta) - kp * kp / 4},
                "margin_units": "λ_min(M1 - β 11ᵀ), 1/s² (SI)",
                "kp_interval_for_kv": _kp_interval(c, 0.0, beta),
@@ -154,8 +171,33 @@ def schur_condition(kp: float, kv: float, k: float, sigma: float) -> Verdict:
                "max_k_for_kp_kv": 4.0 * (kp - kp * kp / (4.0 * c)) / sigma
                if c > 0 and sigma > 0 and kp < 4.0 * c else None,
                "w_interval_eq24": _w_interval(beta, 0.0)}
-    holds = kp > beta and c * (kp - beta) > kp * kp / 4.0 and k > 0
     return Verdict(bool(holds and margin > 0), margin, details)
+
+
+def _block_rhs(k: float, alpha: float, lam_min: float, k_h: float, paper: bool) -> tuple[float, float, float]:
+    """``(D, coefficient, rhs)`` of :func:`block_condition`: ``rhs = coefficient · k^p``
+    (p = 2 for the paper's form, 1 for the corrected one); ∞ when D = 0 (α = 0 or λ̲ ≤ 0)."""
+    d = d_term(alpha, lam_min) if alpha > 0 and lam_min > 0 else 0.0
+    base = alpha + 1.0 if paper else 1.0 + alpha * alpha
+    factor = base * k * k if paper else base * k
+    rhs = factor * k_h * k_h / d if d > 0 else math.inf
+    coefficient = base * k_h**2 / d if d > 0 else math.inf
+    return d, coefficient, rhs
+
+
+def _block_inequalities(kp: float, kv: float, k: float, alpha: float, l1: float, rhs: float,
+                        paper: bool) -> dict:
+    parts = {"kp > 0": kp, "kv - kp/4 - 1 > 0": kv - kp / 4.0 - 1.0, "alpha > 0": alpha, "k > 0": k,
+             "lambda1 - rhs": l1 - rhs}
+    if paper:
+        parts["1 - alpha > 0"] = 1.0 - alpha
+    return parts
+
+
+def block_holds(kp: float, kv: float, k: float, alpha: float, lam_min: float, k_h: float, paper: bool) -> bool:
+    """``block_condition(...).holds`` without building the details."""
+    rhs = _block_rhs(k, alpha, lam_min, k_h, paper)[2]
+    return all(v > 0 for v in _block_inequalities(kp, kv, k, alpha, lambda1(kp, kv), rhs, paper).values())
 
 
 def block_condition(kp: float, kv: float, k: float, alpha: float, lam_min: float, k_h: float,
@@ -164,18 +206,13 @@ def block_condition(kp: float, kv: float, k: float, alpha: float, lam_min: float
 
     Paper: ``k_p > 0``, ``k_v > k_p/4 + 1``, ``0 < α < 1``, ``λ₁ > (α+1) k² k_H² / D``.
     Corrected: ``k > 0``, ``α > 0``, ``λ₁ > (1+α²) k k_H² / D`` (sufficient, from
-    ``λ_min(M₁)λ_min(kN) > ‖C‖²``). Margin ``λ₁ - rhs`` (1/s², SI).
+    ``λ_min(M₁)λ_min(kN) > ‖C‖²``). Margin ``λ₁ - rhs`` (1/s², SI); with α = 0 (D = 0)
+    the right side is infinite and the condition fails.
     """
-    d = d_term(alpha, lam_min) if alpha > 0 and lam_min > 0 else 0.0
-    factor = (alpha + 1.0) * k * k if paper else (1.0 + alpha * alpha) * k
-    rhs = factor * k_h * k_h / d if d > 0 else math.inf
+    d, coefficient, rhs = _block_rhs(k, alpha, lam_min, k_h, paper)
     l1 = lambda1(kp, kv)
-    parts = {"kp > 0": kp, "kv - kp/4 - 1 > 0": kv - kp / 4.0 - 1.0, "alpha > 0": alpha, "k > 0": k,
-             "lambda1 - rhs": l1 - rhs}
-    if paper:
-        parts["1 - alpha > 0"] = 1.0 - alpha
+    parts = _block_inequalities(kp, kv, k, alpha, l1, rhs, paper)
     c = kv - 1.0
-    coefficient = (alpha + 1.0) * k_h**2 / d if paper else (1.0 + alpha * alpha) * k_h**2 / d
     details = {"lambda1": l1, "rhs": rhs, "D": d, "inequalities": parts,
                "margin_units": "λ₁ - rhs, 1/s² (SI)",
                "kp_interval_for_kv": _kp_interval(c, rhs, rhs) if math.isfinite(rhs) else None,

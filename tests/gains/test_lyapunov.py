@@ -125,3 +125,20 @@ def test_derived_bound_implies_positive_q_on_10k_states(name, mass_error):
     Ah = A if model is None else pinocchio_evaluator(model)(worst)[0]
     one = Samples(worst[None], A[None], Ah[None], J[None], s.box, label)
     assert sampled_q(one, lo * (1 - 1e-3), 40.0, 1e-2, 0.5)["indefinite"] == 1
+
+
+def test_alpha_zero_fails_the_block_conditions_instead_of_crashing(tmp_path):
+    """α = 0 gives D = 0: the right side of (41) is infinite, the condition fails (no ZeroDivisionError)."""
+    for paper in (False, True):
+        verdict = lya.block_condition(400.0, 40.0, 100.0, 0.0, 1.0, 1.0, paper)
+        assert not verdict.holds and verdict.margin == -np.inf
+        assert verdict.details["D"] == 0.0 and verdict.details["max_k_for_kp_kv"] is None
+        assert not lya.block_holds(400.0, 40.0, 100.0, 0.0, 1.0, 1.0, paper)
+    from symosc.gains.verify import run_verify
+
+    path = tmp_path / "alpha0.toml"
+    path.write_text("[mrosc]\nalpha = 0.0\n[verify]\nsamples = 200\n")
+    with np.errstate(divide="ignore", invalid="ignore"):  # P's scaled eigenvalue is nan at α = 0
+        result = run_verify("arm1", "mrosc", config=path)
+    assert not result.all_hold
+    assert not result.condition("gains_positive").holds and not result.condition("lyapunov_Q_corrected").holds
