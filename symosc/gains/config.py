@@ -36,15 +36,6 @@ VERIFY_FIELDS = ("samples", "seed", "mass_error")
 ROBOT_TABLES = ("robot", "tasks", "posture")
 
 
-def _mrosc_defaults() -> tuple[float, float, int]:
-    try:
-        from symosc.controllers.mrosc import DEFAULT_ALPHA, DEFAULT_K, DEFAULT_OUTER_MULTIPLE
-
-        return float(DEFAULT_K), float(DEFAULT_ALPHA), int(DEFAULT_OUTER_MULTIPLE)
-    except ImportError:  # controllers not installed: the values documented in the issue
-        return 100.0, 0.5, 4
-
-
 @dataclass(frozen=True)
 class Gains:
     """Scalar gains of the conditions.
@@ -93,7 +84,9 @@ def default_gains(robot: RobotModel, controller: str, dt: float) -> Gains:
         source += " (rows differ: maximum used)"
     if controller != "mrosc":
         return Gains(kp, kv, source=source)
-    k, alpha, multiple = _mrosc_defaults()
+    from symosc.controllers.mrosc import DEFAULT_ALPHA, DEFAULT_K, DEFAULT_OUTER_MULTIPLE  # local: imports casadi
+
+    k, alpha, multiple = float(DEFAULT_K), float(DEFAULT_ALPHA), int(DEFAULT_OUTER_MULTIPLE)
     return Gains(kp, kv, k, alpha, inner_dt=dt, outer_dt=multiple * dt,
                  source=source + f"; k, alpha, outer_dt = {multiple} dt: symosc.controllers.mrosc defaults")
 
