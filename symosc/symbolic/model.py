@@ -38,7 +38,8 @@ class SymbolicModel:
         h: C(q, q̇) q̇ + g(q) (nv), N·m.
         g: gravity torque (nv), N·m.
         placements: per joint (universe first) world rotation oR and position op (m).
-        subspaces: per joint the motion subspace S (6×nv_j, numpy, joint frame).
+        subspaces: per joint (universe: None) the motion subspace S as SX constants
+            ``(S_lin, S_ang)``, its linear and angular rows (3×nv_j each, joint frame).
         velocities: per joint the body velocity (linear at the joint origin, angular),
             joint axes (m/s, rad/s).
         accelerations: per joint the body acceleration at q̈ = 0 without gravity, same
@@ -76,9 +77,9 @@ class SymbolicModel:
         J = ca.SX.zeros(6, model.nv)
         for k in _support(model, joint):
             oR, op = self.placements[k]
-            S = self.subspaces[k]
-            axes = ca.mtimes(oR, constant(S[3:6, :]))  # world axes of the joint's rotations
-            linear = ca.mtimes(oR, constant(S[0:3, :])) + ca.mtimes(skew(op - p), axes)
+            S_lin, S_ang = self.subspaces[k]
+            axes = ca.mtimes(oR, S_ang)  # world axes of the joint's rotations
+            linear = ca.mtimes(oR, S_lin) + ca.mtimes(skew(op - p), axes)
             J[0:3, model.idx_vs[k]:model.idx_vs[k] + model.nvs[k]] = linear
             J[3:6, model.idx_vs[k]:model.idx_vs[k] + model.nvs[k]] = axes
         return J
@@ -187,12 +188,13 @@ def symbolic_model(robot: RobotModel) -> SymbolicModel:
         R = ca.mtimes(R_place, R_J)
         p = constant(placement.translation) + ca.mtimes(R_place, p_J)
         local.append((R, p))
-        subspaces.append(S)
+        S_lin, S_ang = constant(S[0:3, :]), constant(S[3:6, :])
+        subspaces.append((S_lin, S_ang))
         oR_parent, op_parent = world[parent]
         world.append((ca.mtimes(oR_parent, R), op_parent + ca.mtimes(oR_parent, p)))
         # Motion transform parent → child: (R, p)⁻¹ acting on (linear, angular).
-        joint_lin = ca.mtimes(constant(S[0:3, :]), dq[iv:iv + nv_j])
-        joint_ang = ca.mtimes(constant(S[3:6, :]), dq[iv:iv + nv_j])
+        joint_lin = ca.mtimes(S_lin, dq[iv:iv + nv_j])
+        joint_ang = ca.mtimes(S_ang, dq[iv:iv + nv_j])
         v_lin_p, v_ang_p = velocities[parent]
         v_ang = ca.mtimes(R.T, v_ang_p) + joint_ang
         v_lin = ca.mtimes(R.T, v_lin_p + ca.cross(v_ang_p, p)) + joint_lin
@@ -222,7 +224,7 @@ def symbolic_model(robot: RobotModel) -> SymbolicModel:
     for j in range(model.njoints - 1, 0, -1):
         parent = model.parents[j]
         iv, nv_j = model.idx_vs[j], model.nvs[j]
-        S_lin, S_ang = constant(subspaces[j][0:3, :]), constant(subspaces[j][3:6, :])
+        S_lin, S_ang = subspaces[j]
         mass, first, rotational = composite[j]
         f_lin, f_ang = forces[j]
         h[iv:iv + nv_j] = ca.mtimes(S_lin.T, f_lin) + ca.mtimes(S_ang.T, f_ang)
@@ -238,8 +240,8 @@ def symbolic_model(robot: RobotModel) -> SymbolicModel:
             F_ang = ca.mtimes(R, F_ang) + ca.mtimes(skew(p), F_lin)
             k = model.parents[k]
             ik, nv_k = model.idx_vs[k], model.nvs[k]
-            block = (ca.mtimes(constant(subspaces[k][0:3, :]).T, F_lin)
-                     + ca.mtimes(constant(subspaces[k][3:6, :]).T, F_ang))
+            S_lin_k, S_ang_k = subspaces[k]
+            block = ca.mtimes(S_lin_k.T, F_lin) + ca.mtimes(S_ang_k.T, F_ang)
             M[ik:ik + nv_k, iv:iv + nv_j] = block
             M[iv:iv + nv_j, ik:ik + nv_k] = block.T
         if parent > 0:

@@ -111,13 +111,16 @@ def joint_transform(joint: pin.JointModel, q: ca.SX, name: str):
 
 
 def _subspace(joint: pin.JointModel) -> np.ndarray:
-    """Constant motion subspace (6,) of a 1-DOF joint, read from Pinocchio (axis snapped)."""
+    """Constant motion subspace (6,) of a 1-DOF joint, read from Pinocchio.
+
+    Not snapped here: :func:`axis_rotation` and :func:`constant` snap where it is used.
+    """
     data = joint.createData()
     q0 = np.zeros(joint.nq)
     if joint.nq == 2:
         q0[0] = 1.0  # (cos, sin) of a continuous joint at angle 0
     joint.calc(data, q0)
-    return np.vectorize(snap)(np.asarray(data.S).reshape(6))
+    return np.asarray(data.S).reshape(6)
 
 
 def cross_motion(v_lin, v_ang, m_lin, m_ang):
