@@ -14,9 +14,10 @@ in place, never copied). Outputs are (N, rows) / (N, rows, cols) arrays, newly a
 or the caller's (``outputs=``, e.g. from :meth:`BatchEvaluator.allocate`).
 
 The work runs in ``lib<prefix>_batch.so``, compiled on first use from the folder's
-``<prefix>_batch.c`` (:mod:`symosc.codegen.batch`) for this CPU with
-:data:`~symosc.codegen.batch.BATCH_FLAGS`, cached like the single-call library and
-refused when its spec hash differs from meta.json. Results equal single calls bit for bit.
+``<prefix>.c`` (meta.json ``batch.source``; its ``SYMOSC_BATCH`` section,
+:mod:`symosc.codegen.batch`) for this CPU with :data:`~symosc.codegen.batch.BATCH_FLAGS`,
+cached like the single-call library and refused when its spec hash differs from
+meta.json. Results equal single calls bit for bit.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ def default_threads() -> int:
 def load_batch_library(controller) -> ctypes.CDLL:
     """Build (cached) and load the batch library of a loaded controller, hash-checked."""
     from symosc.codegen.build import compile_library
+    from symosc.codegen.load import open_checked_library
 
     meta, folder = controller.meta, Path(controller.folder)
     entry = meta.get("batch")
@@ -55,12 +57,8 @@ def load_batch_library(controller) -> ctypes.CDLL:
     library_path = folder / entry["library"]
     if not library_path.is_file():
         compile_library(folder / entry["source"], library_path, meta["spec_sha256"], flags=tuple(entry["flags"]))
-    library = ctypes.CDLL(str(library_path.resolve()))
-    prefix = Path(meta["library"]).stem.removeprefix("lib")
-    stamp = getattr(library, f"{prefix}_spec_sha256")
-    stamp.restype = ctypes.c_char_p
-    if stamp().decode() != meta["spec_sha256"]:
-        raise InputError(f"{library_path}: spec hash does not match meta.json; delete it or regenerate")
+    library = open_checked_library(library_path, controller.prefix, meta["spec_sha256"],
+                                   "{path}: spec hash does not match meta.json; delete it or regenerate")
     controller._batch_library = library
     return library
 
@@ -84,7 +82,7 @@ class BatchEvaluator:
         entry = entries[self.index]
         self.name, self.inputs, self.outputs = entry["name"], entry["inputs"], entry["outputs"]
         library = load_batch_library(controller)
-        prefix = Path(controller.meta["library"]).stem.removeprefix("lib")
+        prefix = controller.prefix
         self._eval = getattr(library, f"{prefix}_batch_eval")
         self._eval.restype = ctypes.c_int
         self._eval.argtypes = [ctypes.c_int, ctypes.c_long, ctypes.POINTER(_double_p), _long_p,
@@ -95,6 +93,7 @@ class BatchEvaluator:
         self.threads = threads or default_threads()
         self._defaults = {p["name"]: np.reshape(p["default"], self._natural(p), order="F")
                           for p in self.inputs if "default" in p}
+        self._names = frozenset(p["name"] for p in self.inputs)
 
     @staticmethod
     def _natural(port: dict) -> tuple[int, ...]:
@@ -105,7 +104,8 @@ class BatchEvaluator:
         """Output arrays for ``count`` states: {name: (count, rows[, cols])}."""
         return {p["name"]: np.empty((count, *self._natural(p))) for p in self.outputs}
 
-    def _strides(self, port: dict, array: np.ndarray, batched: bool) -> tuple[int, int, int]:
+    @staticmethod
+    def _strides(array: np.ndarray, batched: bool) -> tuple[int, int, int]:
         strides = [s // 8 for s in array.strides]
         if not batched:
             strides = [0] + strides
@@ -132,7 +132,7 @@ class BatchEvaluator:
         return array, batched
 
     def __call__(self, outputs: dict[str, np.ndarray] | None = None, **values) -> dict[str, np.ndarray]:
-        unknown = set(values) - {p["name"] for p in self.inputs}
+        unknown = set(values) - self._names
         if unknown:
             raise InputError(f"{self.name}: unknown input(s) {sorted(unknown)}")
         arrays, strides, count = [], [], None
@@ -146,7 +146,7 @@ class BatchEvaluator:
                     raise InputError(f"{self.name}: input '{port['name']}' has {len(array)} states, others {count}")
                 count = len(array)
             arrays.append(array)
-            strides += self._strides(port, array, batched)
+            strides += self._strides(array, batched)
         if count is None:
             raise InputError(f"{self.name}: no batched input (give at least one (N, ...) array)")
         result = outputs if outputs is not None else self.allocate(count)
@@ -157,7 +157,7 @@ class BatchEvaluator:
                 raise InputError(f"{self.name}: output '{port['name']}' must be float64 of shape "
                                  f"{(count, *self._natural(port))}")
             out_arrays.append(array)
-            out_strides += self._strides(port, array, True)
+            out_strides += self._strides(array, True)
         arg = (_double_p * len(arrays))(*[a.ctypes.data_as(_double_p) for a in arrays])
         res = (_double_p * len(out_arrays))(*[a.ctypes.data_as(_double_p) for a in out_arrays])
         code = self._eval(self.index, count, arg, (ctypes.c_long * len(strides))(*strides), res,

@@ -32,10 +32,8 @@ class GeneratedFunction:
         self.role = entry["role"]
         self.inputs = entry["inputs"]
         self.outputs = entry["outputs"]
-        self._eval = getattr(library, self.name)
-        self._eval.restype = ctypes.c_int
-        self._eval.argtypes = [ctypes.POINTER(_double_p), ctypes.POINTER(_double_p),
-                               ctypes.POINTER(_int), _double_p, ctypes.c_int]
+        self._names = frozenset(p["name"] for p in self.inputs)
+        self._eval = _untyped(getattr(library, self.name))
         sizes = [_int() for _ in range(4)]
         work = getattr(library, self.name + "_work")
         work.argtypes = [ctypes.POINTER(_int)] * 4
@@ -53,7 +51,7 @@ class GeneratedFunction:
         self._w_p = self._w.ctypes.data_as(_double_p)
 
     def __call__(self, **values) -> dict[str, np.ndarray]:
-        unknown = set(values) - {p["name"] for p in self.inputs}
+        unknown = set(values) - self._names
         if unknown:
             raise TypeError(f"{self.name}: unknown input(s) {sorted(unknown)}")
         for port, buffer in zip(self.inputs, self._in):
@@ -85,6 +83,14 @@ class GeneratedFunction:
         return array.reshape(rows) if cols == 1 else array
 
 
+def _untyped(function):
+    """The library's ``int f(arg, res, iw, w, mem)`` as a prototype without argtypes,
+    built once per function and shared by its calls and :class:`BoundCall`: ctypes'
+    per-call conversion of POINTER(POINTER(c_double)) arguments costs ~0.7 µs, and the
+    callers pass ctypes objects (and the int 0) already."""
+    return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
+
+
 def _buffer(port: dict, given) -> np.ndarray:
     shape = tuple(port["shape"])
     if given is None:
@@ -114,10 +120,7 @@ class BoundCall:
         self._res = (_double_p * max(len(outs), 1))(*[a.ctypes.data_as(_double_p) for a in outs])
         self._iw = np.zeros_like(function._iw)
         self._w = np.zeros_like(function._w)
-        # A prototype without argtypes: ctypes' per-call conversion of POINTER(POINTER(
-        # c_double)) arguments costs ~0.7 µs; the arguments here are ctypes objects already.
-        address = ctypes.cast(function._eval, ctypes.c_void_p).value
-        self._eval = ctypes.CFUNCTYPE(ctypes.c_int)(address)
+        self._eval = function._eval  # the prototype without argtypes (see _untyped)
         self._args = (self._arg, self._res, self._iw.ctypes.data_as(ctypes.POINTER(_int)),
                       self._w.ctypes.data_as(_double_p), 0)
         #: The fastest form: ``bound.call()`` (no Python frame of its own).
@@ -135,12 +138,14 @@ class Controller:
     Attributes:
         folder: the generated folder.
         meta: its meta.json.
+        prefix: the C prefix of its files and symbols (``<prefix>.c``, ``<prefix>_spec_sha256``).
         functions: {function name: GeneratedFunction}.
     """
 
     def __init__(self, folder: Path, meta: dict, library: ctypes.CDLL):
         self.folder = folder
         self.meta = meta
+        self.prefix = meta_prefix(meta)
         self._library = library
         self.functions = {entry["name"]: GeneratedFunction(library, entry) for entry in meta["functions"]}
         self._by_role = {f.role: f for f in self.functions.values()}
@@ -154,6 +159,31 @@ class Controller:
     @property
     def roles(self) -> list[str]:
         return sorted(self._by_role)
+
+
+def meta_prefix(meta: dict) -> str:
+    """The C prefix of a generated folder, from its meta.json (``lib<prefix>.so``)."""
+    return Path(meta["library"]).stem.removeprefix("lib")
+
+
+def open_checked_library(path: Path, prefix: str, expected: str, mismatch: str) -> ctypes.CDLL:
+    """Load the library ``path`` and check that ``<prefix>_spec_sha256()`` is ``expected``.
+
+    Args:
+        mismatch: the error text when it is not; ``{path}`` is replaced by ``path``,
+            ``{embedded}`` and ``{expected}`` by the first 12 digits of the two hashes.
+
+    Raises:
+        OSError, AttributeError: not loadable, or no ``<prefix>_spec_sha256``.
+        InputError: the hashes differ.
+    """
+    library = ctypes.CDLL(str(Path(path).resolve()))
+    stamp = getattr(library, f"{prefix}_spec_sha256")
+    stamp.restype = ctypes.c_char_p
+    embedded = stamp().decode()
+    if embedded != expected:
+        raise InputError(mismatch.format(path=path, embedded=embedded[:12], expected=expected[:12]))
+    return library
 
 
 def load_folder(folder: str | Path) -> Controller:
@@ -171,20 +201,15 @@ def load_folder(folder: str | Path) -> Controller:
     try:
         meta = json.loads(meta_path.read_text())
         library_path = folder / meta["library"]
-        prefix = Path(meta["library"]).stem.removeprefix("lib")
+        prefix = meta_prefix(meta)
         expected = meta["spec_sha256"]
     except (json.JSONDecodeError, KeyError) as error:
         raise InputError(f"{meta_path}: malformed meta.json ({error})") from None
     if not library_path.is_file():
         compile_library(folder / f"{prefix}.c", library_path, expected)
     try:
-        library = ctypes.CDLL(str(library_path.resolve()))
-        stamp = getattr(library, f"{prefix}_spec_sha256")
+        library = open_checked_library(library_path, prefix, expected, "{path}: spec hash {embedded}… does not "
+                                       "match meta.json ({expected}…); regenerate with `symosc generate`")
     except (OSError, AttributeError) as error:
         raise InputError(f"{library_path}: not a symosc library ({error})") from None
-    stamp.restype = ctypes.c_char_p
-    embedded = stamp().decode()
-    if embedded != expected:
-        raise InputError(f"{library_path}: spec hash {embedded[:12]}… does not match meta.json "
-                         f"({expected[:12]}…); regenerate with `symosc generate`")
     return Controller(folder, meta, library)
