@@ -50,11 +50,12 @@ def bench_states(robot: RobotModel, function: dict, count: int = 64, seed: int =
     data = model.createData()
     rng = np.random.default_rng(seed)
     tasks = robot.tasks
+    task_frames = [t.frame for t in tasks if t.frame]
+    frames = [model.getFrameId(frame) for frame in task_frames]
     qs, dqs, placements = [], [], []
     while len(qs) < count:
         q = pin.integrate(model, robot.q_rest, rng.uniform(-Q_SPREAD, Q_SPREAD, model.nv))
         pin.framesForwardKinematics(model, data, q)
-        frames = [model.getFrameId(t.frame) for t in tasks if t.frame]
         if frames:
             J = np.reshape(pin.computeFrameJacobian(model, data, q, frames[0], pin.LOCAL_WORLD_ALIGNED),
                            (6, model.nv))[list(tasks[0].rows)]
@@ -71,7 +72,7 @@ def bench_states(robot: RobotModel, function: dict, count: int = 64, seed: int =
         elif name == "dq":
             value = np.array(dqs)
         elif name[0] in "xR" and name[1:].removesuffix("_d").isdigit() and tasks[int(name[1:-2]) - 1].frame:
-            index = [t.frame for t in tasks if t.frame].index(tasks[int(name[1:-2]) - 1].frame)
+            index = task_frames.index(tasks[int(name[1:-2]) - 1].frame)
             if name[0] == "x":
                 value = np.array([p[index].translation + rng.uniform(-0.05, 0.05, 3) for p in placements])
             else:
@@ -186,7 +187,8 @@ def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: in
         tau_entry = next((f for f in meta["functions"] if f["role"] == "tau"), meta["functions"][0])
         values = {}
         for entry in meta["functions"]:  # every function's inputs, the same states
-            values.update({k: v for k, v in bench_states(model, entry, states).items() if k not in values})
+            if any(p["name"] not in values for p in entry["inputs"]):
+                values.update({k: v for k, v in bench_states(model, entry, states).items() if k not in values})
         if controller != "osc" or tau_entry["role"] != "tau":
             if pinocchio_cpp or python:
                 notes.append(f"baselines skipped: they implement the osc law, not '{controller}'")

@@ -20,7 +20,7 @@ from symosc.robot import RobotModel
 def _median_ns(call, count: int, repeats: int, minimum_s: float = 0.05) -> float:
     """Median over ``repeats`` of the mean ns of ``call(i)`` over states i = 0..count-1."""
     call(0)
-    loops, times = 1, []
+    times = []
     start = time.perf_counter()
     for i in range(count):
         call(i)

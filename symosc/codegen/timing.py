@@ -21,6 +21,7 @@ import numpy as np
 from symosc import __version__
 from symosc._paths import templates_dir
 from symosc.codegen.build import compile_object, default_flags, find_compiler
+from symosc.codegen.load import meta_prefix
 from symosc.errors import InputError
 
 
@@ -75,7 +76,7 @@ def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndar
     """
     from symosc.bench import flat_column_major
 
-    prefix = Path(meta["library"]).stem.removeprefix("lib")
+    prefix = meta_prefix(meta)
     outs = entry["outputs"]
     out_offsets = _offsets(outs)
     states = flat_column_major(inputs, entry["inputs"])
