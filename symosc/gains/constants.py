@@ -91,6 +91,10 @@ DEFINITIONS: dict[str, tuple[str, int, Callable]] = {
                     lambda A, Ah, J: omega_eigenvalues(A, Ah, J)[1][..., 0]),
 }
 
+#: The Ω constants on the samples: (index in :attr:`Samples.omega`, eigenvalue index), so
+#: that the eigenvalues of all samples are computed once (the optimiser uses DEFINITIONS).
+_FROM_OMEGA = {"omega_q_max": (0, -1), "omega_q_min": (0, 0), "omega_x_max": (1, -1), "omega_x_min": (1, 0)}
+
 
 def robot_constants(robot: RobotModel, samples: Samples, model: RobotModel | None = None,
                     names: tuple[str, ...] = tuple(DEFINITIONS), starts: int = 3, optimise: bool = True,
@@ -128,7 +132,11 @@ def robot_constants(robot: RobotModel, samples: Samples, model: RobotModel | Non
             out[name] = Constant(name, symbol, 1.0, 1.0, tuple(float(v) for v in samples.q[0]),
                                  "exact: Â = A ⇒ Ω_q = A⁻¹Â = I and Ω_x = Λ⁻¹Λ̂ = I", over, len(samples.q))
             continue
-        values = np.asarray(fn(samples.A, samples.Ahat, samples.J), dtype=float)
+        if name in _FROM_OMEGA:
+            which, end = _FROM_OMEGA[name]
+            values = np.asarray(samples.omega[which][..., end], dtype=float)
+        else:
+            values = np.asarray(fn(samples.A, samples.Ahat, samples.J), dtype=float)
         order = np.argsort(-sense * values)
         best_i = int(order[0])
         best, best_q = float(values[best_i]), samples.q[best_i]

@@ -10,13 +10,15 @@ evaluator may also carry a ``batch`` attribute ``Q (N, nq) ↦ (M (N,n,n), J (N,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Callable
 
 import numpy as np
 import pinocchio as pin
 
 from symosc.errors import InputError
+from symosc.gains.discrete import omega_eigenvalues
 from symosc.robot import RobotModel
 
 Evaluator = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -184,6 +186,12 @@ class Samples:
     box: str
     model_label: str
 
+    @cached_property
+    def omega(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(eig_q (N, n), eig_x (N, m))``: eigenvalues of Ω_q = A⁻¹Â and Ω_x = Λ⁻¹Λ̂ per
+        state (:func:`~symosc.gains.discrete.omega_eigenvalues`), computed on first use."""
+        return omega_eigenvalues(self.A, self.Ahat, self.J)
+
 
 def sample_states(robot: RobotModel, count: int = 10_000, seed: int = 0, model: RobotModel | None = None,
                   model_label: str = "nominal (Â = A)", evaluator: Evaluator | None = None,
@@ -207,3 +215,10 @@ def sample_states(robot: RobotModel, count: int = 10_000, seed: int = 0, model: 
     else:
         Ahat, _ = evaluate_many(model_evaluator or pinocchio_evaluator(model), qs)
     return Samples(q=qs, A=A, Ahat=Ahat, J=J, box=joint_box(robot)[2], model_label=model_label)
+
+
+def with_model(samples: Samples, model: RobotModel, model_label: str) -> Samples:
+    """``samples`` (same states, plant A and J) with Â from ``model`` (Pinocchio), as
+    :func:`sample_states` with ``model`` gives it for the same robot, count and seed."""
+    Ahat, _ = evaluate_many(pinocchio_evaluator(model), samples.q)
+    return replace(samples, Ahat=Ahat, model_label=model_label)

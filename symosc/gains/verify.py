@@ -33,7 +33,7 @@ from symosc.gains import discrete as dsc
 from symosc.gains.conditions import Condition, condition_dict, lyapunov_conditions
 from symosc.gains.config import Gains, default_gains, with_overrides
 from symosc.gains.constants import Constant, robot_constants
-from symosc.gains.sampling import Evaluator, model_robot, sample_states
+from symosc.gains.sampling import Evaluator, model_robot, sample_states, with_model
 from symosc.robot import RobotModel
 
 #: Vuong eq. (24): "the upper limit of the control gains is w < 200".
@@ -148,14 +148,9 @@ def _pi_condition(id_: str, lams: tuple[float, float], k: float, alpha: float, T
                      k_max / k - 1.0 if k > 0 else -1.0, details, required)
 
 
-def _discrete_case(robot: RobotModel, label: str, model: RobotModel | None, count: int, seed: int,
-                   dt: float) -> tuple[dsc.DiscreteLimits, dict]:
-    samples = sample_states(robot, count, seed, model=model, model_label=label)
-    return _limits_from_samples(samples, label, dt)
-
-
 def _limits_from_samples(samples, label: str, dt: float) -> tuple[dsc.DiscreteLimits, dict]:
-    eig_q, eig_x = dsc.omega_eigenvalues(samples.A, samples.Ahat, samples.J)
+    """Discrete limits and Lemma 1 checks from the samples' Ω eigenvalues (:attr:`Samples.omega`)."""
+    eig_q, eig_x = samples.omega
     limits = dsc.discrete_limits(label, dt, eig_q, eig_x)
     square = samples.J.shape[-2] == samples.J.shape[-1]
     tol = 1e-9 * np.max(np.abs(eig_q), axis=-1, keepdims=True)
@@ -254,19 +249,24 @@ def verify(robot: RobotModel, controller: str, gains: Gains | dict | None = None
                 "paper_eq18_literal_wT": dsc.first_unstable(
                     lambda w: dsc.spectral_radius(dsc.paper_eq18_matrix(lam_x[1], w, 1.0)), 8.0)}
     if controller == "mrosc":
-        discrete |= {"outer_dt": g.outer_dt, "w_max_outer": dsc.w_max_bisect([1.0], g.outer_dt),
-                     "w_max_outer_delay": dsc.w_max_bisect([1.0], g.outer_dt, True), "inner_dt": g.inner_dt,
-                     "k_max_inner": dsc.pi_k_max(lam_q, g.alpha, g.inner_dt),
-                     "k_max_inner_delay": dsc.pi_k_max(lam_q, g.alpha, g.inner_dt, True)}
+        found = {c.id: c.details for c in conditions}  # w_max of the outer loop (λ = 1), k_max of the inner
+        discrete |= {"outer_dt": g.outer_dt, "w_max_outer": found["discrete_outer"]["w_max"],
+                     "w_max_outer_delay": found["discrete_outer_delay"]["w_max"], "inner_dt": g.inner_dt,
+                     "k_max_inner": found["discrete_inner"]["k_max"],
+                     "k_max_inner_delay": found["discrete_inner_delay"]["k_max"]}
     if sensitivity:
         say("model-error sensitivity of the discrete limits (±20 %)")
         cases = [limits.as_dict() | {"lemma1": lemma}]
         if controller == "mrosc":
             cases[0] |= {"k_max_inner": discrete["k_max_inner"], "k_max_inner_delay": discrete["k_max_inner_delay"]}
+        # The cases keep the states and Pinocchio's plant A, J (those of ``states`` unless a
+        # custom evaluator gave them); only Â changes.
+        plant = states if evaluator is None else sample_states(robot, samples, seed)
         for title, kwargs in (("uniform ×1.2", {"factors": {"*": 1.2}}), ("uniform ×0.8", {"factors": {"*": 0.8}}),
                               (f"random per-link ±20 %, seed {seed}", {"mass_error": 0.2, "seed": seed})):
             perturbed, text = model_robot(robot, **kwargs)
-            case, case_lemma = _discrete_case(robot, f"{title}: {text}", perturbed, samples, seed, dt)
+            case_label = f"{title}: {text}"
+            case, case_lemma = _limits_from_samples(with_model(plant, perturbed, case_label), case_label, dt)
             cases.append(case.as_dict() | {"lemma1": case_lemma})
             if controller == "mrosc":
                 cases[-1] |= {"k_max_inner": dsc.pi_k_max(case.lam_q, g.alpha, g.inner_dt),
