@@ -50,6 +50,11 @@ def configuration_error(robot: RobotModel, q: ca.SX, q_ref: ca.SX) -> ca.SX:
 def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
     """Reference/gain inputs and the commanded accelerations u_i (Vuong eq. 26) per task."""
     inputs, commands = [], []
+    if any(task.kind == "joints" for task in ops.tasks):
+        # Joint coordinates relative to the neutral configuration (angle 0 of a
+        # continuous joint is (cos, sin) = (1, 0)).
+        neutral = ca.SX(ca.DM(pin.neutral(sym.robot.model)))
+        joint_coordinates = configuration_error(sym.robot, sym.q, neutral)
     for i, task in enumerate(ops.tasks, start=1):
         m = task.dim
         v_d = ca.SX.sym(f"v{i}_d", m)
@@ -58,10 +63,7 @@ def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
         kd = ca.SX.sym(f"kd{i}", m)
         if task.kind == "joints":
             x_d = ca.SX.sym(f"x{i}_d", m)
-            # Joint coordinates relative to the neutral configuration (angle 0 of a
-            # continuous joint is (cos, sin) = (1, 0)).
-            neutral = ca.SX(ca.DM(pin.neutral(sym.robot.model)))
-            error = x_d - configuration_error(sym.robot, sym.q, neutral)[list(task.rows)]
+            error = x_d - joint_coordinates[list(task.rows)]
             inputs.append((f"x{i}_d", x_d, f"task {i}: desired joint positions (rad or m)"))
         else:
             R, p = sym.frame_placement(task.frame)
@@ -75,8 +77,7 @@ def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
                 full[3:6] = orientation_error(R_d, R)
                 inputs.append((f"R{i}_d", R_d, f"task {i}: desired rotation of frame '{task.frame}' (world, column-major)"))
             error = full[list(task.rows)]
-        J, dJdq = ops.J[i - 1], ops.dJdq[i - 1]
-        velocity = ca.mtimes(J, sym.dq)
+        velocity = ca.mtimes(ops.J[i - 1], sym.dq)
         rows = f"rows {list(task.rows)}"
         inputs += [
             (f"v{i}_d", v_d, f"task {i}: desired task velocity, {rows} (m/s, rad/s, world)"),
