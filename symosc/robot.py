@@ -153,9 +153,9 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = Non
     if path.suffix.lower() in (".urdf", ".xml", ".mjcf"):
         if not path.is_file():
             raise InputError(f"{path}: no such file")
-        model = _parse_description(path, floating_base)
+        model, description_raw = _parse_description(path, floating_base)
         meta = {"robot": {"name": path.stem}}
-        return _finish(meta, path, model, frame, path.read_bytes(), overrides, locked=[])
+        return _finish(meta, path, model, frame, description_raw, overrides, locked=[])
     if path.suffix or "/" in text:
         raise InputError(f"{path}: no such robot file or folder (expected .urdf, .xml or a folder)")
     raise InputError(f"unknown robot '{text}' (built-in: {', '.join(builtin_robots())})")
@@ -219,17 +219,22 @@ def _load_folder(folder: Path, frame: str | None, overrides: tuple | None = None
         description = folder / source
     if not description.is_file():
         raise InputError(f"{toml_path}: field robot.source: no such file {description}")
-    model = _parse_description(description, bool(robot.get("floating_base", False)))
+    model, description_raw = _parse_description(description, bool(robot.get("floating_base", False)))
     locked = list(robot.get("locked_joints", []))
     model = _lock_joints(model, locked, robot.get("locked_values", {}), toml_path)
     meta = dict(meta, robot=dict(robot, name=robot.get("name", folder.name), _toml=toml_path))
-    return _finish(meta, description, model, frame, description.read_bytes() + raw, overrides, locked)
+    return _finish(meta, description, model, frame, description_raw + raw, overrides, locked)
 
 
-def _parse_description(path: Path, floating_base: bool = False) -> pin.Model:
-    """Parse a URDF or MJCF file with Pinocchio after validating its inertias."""
+def _parse_description(path: Path, floating_base: bool = False) -> tuple[pin.Model, bytes]:
+    """Parse a URDF or MJCF file with Pinocchio after validating its inertias.
+
+    Returns:
+        The model and the file's bytes (read once, for the source hash).
+    """
+    raw = path.read_bytes()
     try:
-        root = ElementTree.parse(path).getroot()
+        root = ElementTree.fromstring(raw)
     except ElementTree.ParseError as error:
         raise InputError(f"{path}: malformed XML: {error}") from None
     if root.tag == "robot":
@@ -249,7 +254,7 @@ def _parse_description(path: Path, floating_base: bool = False) -> pin.Model:
         message = message.split("message: ", 1)[-1]  # drop Pinocchio's C++ source location
         raise InputError(f"{path}: cannot be parsed: {message}") from None
     _check_model_inertias(path, model)
-    return model
+    return model, raw
 
 
 def _check_urdf_inertials(path: Path, root: ElementTree.Element) -> None:
