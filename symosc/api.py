@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from symosc.robot import RobotModel, load_robot
+from symosc.robot import DEFAULT_ROBOT, RobotModel, load_robot
 
 DEFAULT_OUT = Path("generated")
 
 
-def generate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
+def generate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "osc",
              out: str | Path = DEFAULT_OUT, build: bool = True, frame: str | None = None) -> Path:
     """Generate (and compile) a controller: writes ``<out>/<robot>/<controller>/``.
 

@@ -11,7 +11,9 @@ import sys
 import time
 from pathlib import Path
 
+from symosc.api import DEFAULT_OUT
 from symosc.errors import SymoscError
+from symosc.robot import DEFAULT_ROBOT
 
 
 def progress(message: str) -> None:
@@ -96,21 +98,21 @@ def _parser() -> argparse.ArgumentParser:
 
     generate = commands.add_parser("generate", help="generate and compile a controller",
                                    description="Generate C for a controller, compile it, and print its folder.")
-    generate.add_argument("robot", nargs="?", default="panda",
-                          help="built-in robot name, robot folder, URDF or MJCF file (default: panda)")
+    generate.add_argument("robot", nargs="?", default=DEFAULT_ROBOT,
+                          help=f"built-in robot name, robot folder, URDF or MJCF file (default: {DEFAULT_ROBOT})")
     generate.add_argument("--controller", default="osc", help="controller name (default: osc)")
     generate.add_argument("--frame", help="task frame, for a URDF/MJCF given by path")
     generate.add_argument("--config", type=Path,
                           help="TOML overriding tasks, gains, posture, q_rest (schema: robots/README.md)")
-    generate.add_argument("--out", type=Path, default=Path("generated"), help="output directory (default: generated/)")
+    generate.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output directory (default: {DEFAULT_OUT}/)")
     generate.add_argument("--no-build", action="store_true", help="write the C files only, do not compile")
     generate.set_defaults(run=_generate)
 
     bench = commands.add_parser("bench", help="time the generated controller against Pinocchio and MuJoCo",
                                 description="Time the generated functions (C loop, batched, from Python) against a "
                                             "Pinocchio C++ baseline, Pinocchio/MuJoCo + numpy; print ns/call and ratios.")
-    bench.add_argument("robot", nargs="?", default="panda",
-                       help="built-in robot, robot folder, URDF/MJCF, or 'talos' (default: panda)")
+    bench.add_argument("robot", nargs="?", default=DEFAULT_ROBOT,
+                       help=f"built-in robot, robot folder, URDF/MJCF, or 'talos' (default: {DEFAULT_ROBOT})")
     bench.add_argument("--controller", default="osc", help="controller name (default: osc)")
     bench.add_argument("--json", type=Path, help="write the results and ratios to this JSON file")
     bench.add_argument("--states", type=int, default=64, help="number of random states (default: 64)")
