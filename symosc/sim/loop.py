@@ -137,11 +137,31 @@ class StateMap:
         return pinocchio_state_from_mujoco(self.model, self.mj_model, d.qpos, d.qvel)
 
     def write(self, d: mujoco.MjData, q: np.ndarray, v: np.ndarray) -> None:
+        """MuJoCo's qpos, qvel from a Pinocchio state (q, v)."""
+        if self.simple:
+            d.qpos[self.qpos_index], d.qvel[self.dof_index] = q, v
+            return
         d.qpos[:], d.qvel[:] = mujoco_state_from_pinocchio(self.model, self.mj_model, q, v)
 
     def set_ctrl(self, d: mujoco.MjData, tau: np.ndarray) -> None:
         """Actuator controls from a Pinocchio-order torque (motors, gear 1)."""
         d.ctrl[self.actuators] = tau[self.act_dofs]
+
+
+def start_data(robot: RobotModel, mj_model: mujoco.MjModel, states: StateMap | None = None) -> mujoco.MjData:
+    """New data of the plant at ``robot.q_start``, at rest (qpos, qvel only: no kinematics yet)."""
+    d = mujoco.MjData(mj_model)
+    (states or StateMap(robot.model, mj_model)).write(d, np.asarray(robot.q_start, dtype=float), np.zeros(robot.nv))
+    return d
+
+
+def start_poses(robot: RobotModel, mj_model: mujoco.MjModel) -> list:
+    """(position (m), rotation world <- frame) of every task's site at ``robot.q_start``
+    (None for joint tasks): the start poses the references are relative to."""
+    d = start_data(robot, mj_model)
+    mujoco.mj_kinematics(mj_model, d)
+    return [None if s < 0 else (d.site_xpos[s].copy(), d.site_xmat[s].reshape(3, 3).copy())
+            for s in task_sites(robot, mj_model)]
 
 
 def task_errors(robot: RobotModel, d: mujoco.MjData, sites: list[int], targets: list[dict],
@@ -200,8 +220,7 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
     nq, nv, ntask = robot.nq, robot.nv, len(robot.tasks)
     states = StateMap(robot.model, mj_model)
     sites = task_sites(robot, mj_model)
-    d = mujoco.MjData(mj_model)
-    states.write(d, np.asarray(robot.q_start, dtype=float), np.zeros(nv))
+    d = start_data(robot, mj_model, states)
     mujoco.mj_forward(mj_model, d)
     rng = np.random.default_rng(options.noise_seed)
     limits = np.full(nv, np.inf) if options.effort_limits is None else np.asarray(options.effort_limits, float)

@@ -27,7 +27,8 @@ import numpy as np
 import pinocchio as pin
 
 from symosc.robot import RobotModel
-from symosc.sim.plant import mujoco_state_from_pinocchio, task_sites, velocity_map
+from symosc.sim.loop import StateMap
+from symosc.sim.plant import task_sites, velocity_map
 
 
 class ReferenceOSC:
@@ -47,6 +48,7 @@ class ReferenceOSC:
         self.T = velocity_map(robot.model, mj_model, q0)  # constant for fixed-base robots
         if robot.floating_base:
             raise NotImplementedError("ReferenceOSC: floating-base robots are not supported")
+        self._states = StateMap(robot.model, mj_model)
         self.sites = task_sites(robot, mj_model)
         self._jacp, self._jacr = np.zeros((3, mj_model.nv)), np.zeros((3, mj_model.nv))
         self._M = np.zeros((mj_model.nv, mj_model.nv))
@@ -59,8 +61,7 @@ class ReferenceOSC:
 
     # -- MuJoCo quantities, in Pinocchio velocity order ------------------------------
     def _set_state(self, q: np.ndarray, dq: np.ndarray) -> None:
-        qpos, qvel = mujoco_state_from_pinocchio(self.robot.model, self.m, q, dq)
-        self.d.qpos[:], self.d.qvel[:] = qpos, qvel
+        self._states.write(self.d, q, dq)
         mujoco.mj_fwdPosition(self.m, self.d)  # kinematics, com, CRB (M), site poses
         mujoco.mj_fwdVelocity(self.m, self.d)  # cvel, cdof_dot, qfrc_bias
 

@@ -9,19 +9,19 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from symosc.codegen.build import cache_dir
 from symosc.errors import InputError
 from symosc.robot import RobotModel, load_robot
-from symosc.sim.loop import LoopOptions, SimRecord, run_loop
+from symosc.sim.loop import LoopOptions, SimRecord, run_loop, start_poses
 from symosc.sim.metrics import summarize, summary_text
 from symosc.sim.perturb import MassPerturbation, apply_perturbation, link_factors
-from symosc.sim.plant import PlantOptions, build_plant, task_sites
+from symosc.sim.plant import PlantOptions, build_plant
 from symosc.sim.policies import make_policy
 from symosc.sim.scenario import Scenario, load_scenario
 from symosc.sim.trajectory import build_references
@@ -60,8 +60,8 @@ class SimulationResult:
 
 def sim_cache_dir() -> Path:
     """Where :func:`simulate` generates controllers: ``$SYMOSC_CACHE/sim`` (default
-    ``~/.cache/symosc/sim``)."""
-    return Path(os.environ.get("SYMOSC_CACHE", Path.home() / ".cache" / "symosc")) / "sim"
+    ``~/.cache/symosc/sim``): the ``sim`` folder of :func:`symosc.codegen.build.cache_dir`."""
+    return cache_dir() / "sim"
 
 
 def default_timestep(control_dt: float) -> float:
@@ -100,6 +100,17 @@ def _model_error(robot: RobotModel, model_error, seed: int) -> MassPerturbation 
     if isinstance(model_error, dict):
         return link_factors(robot, factors=model_error, seed=seed)
     return link_factors(robot, scale=float(model_error), seed=seed)
+
+
+def controller_robot(robot: RobotModel, model_error=None, seed: int = 0) -> tuple[MassPerturbation | None, RobotModel]:
+    """The mass perturbation and the robot :func:`simulate` generates the controller from
+    for ``model_error`` and ``seed`` (same meaning as there; ``robot`` itself when exact).
+
+    With :func:`controller_folder` this gives the ``folder`` for repeated runs of one
+    controller (e.g. a gain search) without regenerating it at every call.
+    """
+    perturbation = _model_error(robot, model_error, seed)
+    return perturbation, robot if perturbation is None else apply_perturbation(robot, perturbation)
 
 
 #: Inputs that are references or state, never gain overrides.
@@ -182,8 +193,7 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
         raise InputError(f"unknown implementation '{implementation}' (generated, numpy)")
     if nominal.floating_base:
         raise InputError(f"robot '{nominal.name}': simulate supports fixed-base robots only")
-    perturbation = _model_error(nominal, model_error, seed)
-    ctrl_robot = nominal if perturbation is None else apply_perturbation(nominal, perturbation)
+    perturbation, ctrl_robot = controller_robot(nominal, model_error, seed)
     control_dt = control_dt or nominal.control_dt
     step = timestep or spec.plant.timestep or default_timestep(control_dt)
     try:
@@ -205,15 +215,7 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
         policy = ReferenceOSC(nominal, mj_model)
     shadow = ReferenceOSC(nominal, mj_model) if compare_reference else None
 
-    import mujoco
-
-    from symosc.sim.loop import StateMap
-
-    data = mujoco.MjData(mj_model)
-    StateMap(nominal.model, mj_model).write(data, np.asarray(nominal.q_start, float), np.zeros(nominal.nv))
-    mujoco.mj_kinematics(mj_model, data)
-    poses = [None if s < 0 else (data.site_xpos[s].copy(), data.site_xmat[s].reshape(3, 3).copy())
-             for s in task_sites(nominal, mj_model)]
+    poses = start_poses(nominal, mj_model)
     q0 = pin.difference(nominal.model, pin.neutral(nominal.model), np.asarray(nominal.q_start, float))
     references = build_references(nominal, spec, poses, q0)
     if implementation == "generated":
@@ -227,9 +229,9 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
         q_std=spec.noise.q_std, dq_std=spec.noise.dq_std, noise_seed=spec.noise.seed,
         effort_limits=tuple(np.asarray(nominal.effort_limits, float).tolist()), wrench=spec.wrench,
         divergence=spec.divergence, probe_null_space=probe_null_space)
+    overrides = _gains(nominal, gains, getattr(policy, "inputs", None))
     try:
-        record = run_loop(nominal, mj_model, policy, references, options, shadow=shadow,
-                          extra_inputs=_gains(nominal, gains, getattr(policy, "inputs", None)))
+        record = run_loop(nominal, mj_model, policy, references, options, shadow=shadow, extra_inputs=overrides)
     except ValueError as error:
         raise InputError(f"scenario '{spec.name}' on robot '{nominal.name}': {error}") from None
 
@@ -240,7 +242,7 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
         "kind": "link mass and inertia scale", **perturbation.as_dict(),
         "controller_robot": ctrl_robot.name}
     metrics["scenario_description"] = spec.description
-    metrics["gains"] = {k: v.tolist() for k, v in _gains(nominal, gains, getattr(policy, "inputs", None)).items()}
+    metrics["gains"] = {k: v.tolist() for k, v in overrides.items()}
     if json_path is not None:
         path = Path(json_path)
         path.parent.mkdir(parents=True, exist_ok=True)
