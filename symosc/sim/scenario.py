@@ -41,7 +41,8 @@ onto a task's kept rows. Schema (units SI, vectors in world = base axes)::
     [plant]                     # plant only: the controller does not know these
     joint_damping = 0.0         # N·m·s/rad
     joint_frictionloss = 0.0    # N·m
-    timestep = 0.001            # s, physics step; must divide the control period
+    timestep = 0.001            # s, physics step dividing the control period (default: the
+                                #    largest <= 1 ms)
     integrator = "implicitfast"
     [divergence]
     position_m = 0.5            # stop when a task position error exceeds this
@@ -166,7 +167,10 @@ class _Table:
         raise InputError(f"{self.where}: field {self.prefix}{key}: {message}")
 
     def number(self, key: str, default, minimum=None, strict=False, integer=False):
+        """The number at ``key``, else ``default`` (None: an optional field, absent → None)."""
         self.used.add(key)
+        if default is None and key not in self.data:
+            return None
         value = self.data.get(key, default)
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             self._fail(key, f"expected a finite number, got {value!r}")
@@ -259,10 +263,6 @@ def _simple(t: _Table | None, cls, fields: dict):
     for key, kind in fields.items():
         if kind == "int":
             values[key] = t.number(key, getattr(default, key), 0, integer=True)
-        elif kind == "timestep":
-            value = t.data.get(key)
-            values[key] = None if value is None else t.number(key, 0.001, 0.0, strict=True)
-            t.used.add(key)
         elif isinstance(kind, tuple):
             values[key] = t.choice(key, getattr(default, key), kind)
         else:
@@ -292,7 +292,7 @@ def parse_scenario(data: dict, where: str, name: str) -> Scenario:
         wrench=None if wrench is None else _wrench(wrench),
         noise=_simple(root.table("noise"), NoiseSpec, {"q_std": "nonneg", "dq_std": "nonneg", "seed": "int"}),
         plant=_simple(root.table("plant"), PlantSpec, {
-            "joint_damping": "nonneg", "joint_frictionloss": "nonneg", "timestep": "timestep",
+            "joint_damping": "nonneg", "joint_frictionloss": "nonneg", "timestep": "positive",
             "integrator": ("implicitfast", "euler", "rk4", "implicit")}),
         divergence=_simple(root.table("divergence"), DivergenceSpec,
                            {"position_m": "positive", "angle_rad": "positive"}),
