@@ -24,7 +24,9 @@ import numpy as np
 
 from symosc.gains.discrete import period_for_limit, pi_k_max, w_max_closed_form
 from symosc.robot import RobotModel, load_robot
-from symosc.sim.run import simulate
+from symosc.sim.metrics import position_angle_norms
+from symosc.sim.plot import pyplot
+from symosc.sim.run import controller_folder, controller_robot, simulate
 from symosc.sim.scenario import load_scenario
 
 #: Fig. 2: the paper's limit w < 200 rad/s (Vuong eq. 24).
@@ -35,6 +37,8 @@ BRACKET = (0.98, 1.02)
 #: chattering: above this fraction, or above twice the controller's own roughness at the
 #: lowest gain (the multi-rate law's torque has a sawtooth at the outer rate by design).
 CHATTER = 0.5
+#: Fig. 2: joint-space (Vuong eq. 6) and task-space (eq. 7) PD computed torque.
+FIG2_CONTROLLERS = ("ct_joint", "ct_task")
 
 
 def _unlimited(robot: RobotModel) -> RobotModel:
@@ -66,12 +70,28 @@ class StabilityCheck:
         return self.stable_below and self.diverged_above
 
 
+def _folders(robot: RobotModel, errors: dict, controllers, seed: int = 0) -> dict:
+    """One generated controller per (model error, controller), for all the runs that use it.
+
+    Args:
+        robot: the nominal robot.
+        errors: {key: ``model_error`` of :func:`~symosc.sim.run.simulate`}.
+        controllers: controller names.
+        seed: seed of random mass factors.
+
+    Returns:
+        {(key, controller): generated folder}, to pass as ``folder`` with that model error.
+    """
+    return {(key, controller): controller_folder(controller_robot(robot, error, seed)[1], controller)
+            for key, error in errors.items() for controller in controllers}
+
+
 def _late_error(result) -> tuple[float, float]:
     """(initial error, largest error over the last quarter of the run): norm of task 1's
-    position rows (m), or of all its rows for an orientation-only task."""
-    task = result.robot.tasks[0]
-    rows = [k for k, r in enumerate(task.rows) if r < 3] or list(range(task.dim))
-    error = np.linalg.norm(np.asarray(result.record.task_errors[0])[:, rows], axis=1)
+    position rows (m), or of its angle rows for an orientation-only task
+    (:func:`~symosc.sim.metrics.position_angle_norms`)."""
+    position, angle = position_angle_norms(result.robot, result.record, 0)
+    error = position if position is not None else angle
     return float(error[0]), float(error[3 * len(error) // 4:].max())
 
 
@@ -97,36 +117,37 @@ def fig2(out: Path | None = None, robots: tuple[str, ...] = ("arm1", "pa10")) ->
     """
     T = period_for_limit(PAPER_LIMIT)  # s: w_max T = 1 for Ω = I (ZOH, eq. 24)
     step = dataclasses.replace(load_scenario("step"), duration=4.0)  # s: slow modes near the limit
-    checks = []
+    checks, plotted = [], None
     for name in robots:
         nominal = _unlimited(load_robot(name))
-        heavier = {joint: 1.2 for joint in nominal.joint_names}  # Â = 1.2 A: Ω = 1.2 I
-        cases = [("exact model", None, step, w_max_closed_form(1.0, T)),
-                 ("Â = 1.2 A", heavier, step, w_max_closed_form(1.2, T)),
-                 ("one-step delay", None, dataclasses.replace(step, delay_steps=1),
+        errors = {"exact": None, "heavier": {joint: 1.2 for joint in nominal.joint_names}}  # Â = 1.2 A: Ω = 1.2 I
+        folders = _folders(nominal, errors, FIG2_CONTROLLERS)
+        cases = [("exact model", "exact", step, w_max_closed_form(1.0, T)),
+                 ("Â = 1.2 A", "heavier", step, w_max_closed_form(1.2, T)),
+                 ("one-step delay", "exact", dataclasses.replace(step, delay_steps=1),
                   w_max_closed_form(1.0, T, delay=True))]
         for case, error, scenario, w_max in cases:
-            for controller in ("ct_joint", "ct_task"):
-                runs = [simulate(nominal, controller, scenario, control_dt=T, model_error=error,
-                                 gains=_pd_gains(controller, nominal, f * w_max)) for f in BRACKET]
+            for controller in FIG2_CONTROLLERS:
+                runs = [simulate(nominal, controller, scenario, control_dt=T, model_error=errors[error],
+                                 folder=folders[error, controller], gains=_pd_gains(controller, nominal, f * w_max))
+                        for f in BRACKET]
                 checks.append(StabilityCheck(name, case, controller, w_max, _stable(runs[0]), _diverging(runs[1])))
+        if plotted is None:  # the plots use the first robot, exact model
+            plotted = nominal, {c: folders["exact", c] for c in FIG2_CONTROLLERS}
     path = None
     if out is not None:
-        path = _fig2_report(Path(out), _unlimited(load_robot(robots[0])), T, checks)
+        path = _fig2_report(Path(out), *plotted, T, checks)
     return checks, path
 
 
-def _fig2_report(out: Path, robot: RobotModel, T: float, checks: list[StabilityCheck]) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def _fig2_report(out: Path, robot: RobotModel, folders: dict, T: float, checks: list[StabilityCheck]) -> Path:
+    """Write ``vuong_fig2.md`` and ``.png``; ``folders``: {controller: generated folder} of ``robot``."""
+    plt = pyplot()
     out.mkdir(parents=True, exist_ok=True)
     figure, axes = plt.subplots(1, 2, figsize=(11, 4))
     for w in (50.0, 100.0, 150.0, 0.98 * PAPER_LIMIT):
-        runs = {c: simulate(robot, c, "step", control_dt=T, gains=_pd_gains(c, robot, w))
-                for c in ("ct_joint", "ct_task")}
+        runs = {c: simulate(robot, c, "step", control_dt=T, folder=folders[c], gains=_pd_gains(c, robot, w))
+                for c in FIG2_CONTROLLERS}
         t = runs["ct_joint"].record.t
         y = {c: -r.record.task_errors[0][:, 0] for c, r in runs.items()}  # y − y_d (m)
         axes[0].plot(t, 1e3 * (y["ct_joint"] + 0.05), label=f"w = {w:.0f}")
@@ -254,11 +275,13 @@ def fig4(out: Path | None = None, mass_error: float = 0.2, seed: int = 0, dampin
               ("multi-rate OSC, outer 250 Hz, inner 1 kHz", "mrosc", inner(dt), dt, 4 * dt),
               ("conventional OSC, 1 kHz", "osc", {}, dt, None),
               ("multi-rate OSC, outer 1 kHz, inner 4 kHz", "mrosc", inner(dt / 4), dt / 4, dt)]
+    folders = _folders(robot, {"mass error": mass_error}, ("osc", "mrosc"), seed)
     runs = []
     for label, controller, extra, control_dt, outer_dt in setups:
         def run(w, controller=controller, extra=extra, control_dt=control_dt, outer_dt=outer_dt):
             return simulate(robot, controller, scenario, model_error=mass_error, seed=seed, control_dt=control_dt,
-                            outer_dt=outer_dt, gains={**_pd_gains(controller, robot, w), **extra})
+                            outer_dt=outer_dt, folder=folders["mass error", controller],
+                            gains={**_pd_gains(controller, robot, w), **extra})
         w_max = _largest_stable(run, iterations=iterations)
         result = run(margin * w_max)
         errors = np.asarray(result.record.task_errors[0])[:, :3]
@@ -273,11 +296,7 @@ def fig4(out: Path | None = None, mass_error: float = 0.2, seed: int = 0, dampin
 
 
 def _fig4_report(out: Path, runs, mass_error, seed, damping, friction, alpha) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     out.mkdir(parents=True, exist_ok=True)
     figure, axes = plt.subplots(1, 3, figsize=(13, 3.8), sharex=True)
     for tuned, result in runs:
