@@ -182,17 +182,10 @@ def _figure_png(fig) -> str:
     return base64.b64encode(buffer.getvalue()).decode()
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _plot_radius(result) -> str:
-    plt = _pyplot()
+    from symosc.sim.plot import pyplot  # local: the sim modules import MuJoCo
+
+    plt = pyplot()
     disc = result.discrete
     fig, ax = plt.subplots(figsize=(7, 4))
     T = disc["dt"]
@@ -214,7 +207,9 @@ def _plot_radius(result) -> str:
 
 
 def _plot_q(result) -> str:
-    plt = _pyplot()
+    from symosc.sim.plot import pyplot  # local: the sim modules import MuJoCo
+
+    plt = pyplot()
     g = result.gains
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
     values = result.plots["q_min_eigenvalue"]

@@ -1,4 +1,5 @@
-"""PNG of a run: task errors, posture error and torques over time (matplotlib, Agg)."""
+"""PNG of a run: task errors, posture error and torques over time (matplotlib, Agg), and the
+Agg :func:`pyplot` shared by the reports."""
 
 from __future__ import annotations
 
@@ -11,14 +12,20 @@ from symosc.sim.loop import SimRecord
 from symosc.sim.metrics import position_angle_norms
 
 
-def plot_record(robot: RobotModel, record: SimRecord, path: str | Path, title: str = "") -> Path:
-    """Write a PNG with task position (mm) and angle (mrad) errors, posture error (rad)
-    and applied torques (N·m) against time (s); effort limits dashed."""
+def pyplot():
+    """``matplotlib.pyplot`` on the non-interactive Agg backend (files only, no display)."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def plot_record(robot: RobotModel, record: SimRecord, path: str | Path, title: str = "") -> Path:
+    """Write a PNG with task position (mm) and angle (mrad) errors, posture error (rad)
+    and applied torques (N·m) against time (s); effort limits dashed."""
+    plt = pyplot()
     path = Path(path)
     fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
     ax_pos, ax_ang, ax_post, ax_tau = axes
