@@ -218,7 +218,16 @@ def sample_states(robot: RobotModel, count: int = 10_000, seed: int = 0, model: 
 
 
 def with_model(samples: Samples, model: RobotModel, model_label: str) -> Samples:
-    """``samples`` (same states, plant A and J) with Â from ``model`` (Pinocchio), as
-    :func:`sample_states` with ``model`` gives it for the same robot, count and seed."""
+    """Samples of another controller model on the same states.
+
+    Args:
+        samples: states with the plant's A and J.
+        model: robot giving Â (Pinocchio, :func:`pinocchio_evaluator`).
+        model_label: description of Â.
+
+    Returns:
+        ``samples`` with Â from ``model``: what :func:`sample_states` with ``model`` gives
+        for the same robot, count and seed, without re-evaluating A and J.
+    """
     Ahat, _ = evaluate_many(pinocchio_evaluator(model), samples.q)
     return replace(samples, Ahat=Ahat, model_label=model_label)

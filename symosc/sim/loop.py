@@ -149,15 +149,25 @@ class StateMap:
 
 
 def start_data(robot: RobotModel, mj_model: mujoco.MjModel, states: StateMap | None = None) -> mujoco.MjData:
-    """New data of the plant at ``robot.q_start``, at rest (qpos, qvel only: no kinematics yet)."""
+    """New data of the plant at ``robot.q_start``, at rest (qpos, qvel only: no kinematics yet).
+
+    Args:
+        robot: the nominal robot.
+        mj_model: its plant.
+        states: the state map of the pair (default: a new one).
+    """
     d = mujoco.MjData(mj_model)
     (states or StateMap(robot.model, mj_model)).write(d, np.asarray(robot.q_start, dtype=float), np.zeros(robot.nv))
     return d
 
 
 def start_poses(robot: RobotModel, mj_model: mujoco.MjModel) -> list:
-    """(position (m), rotation world <- frame) of every task's site at ``robot.q_start``
-    (None for joint tasks): the start poses the references are relative to."""
+    """Start poses of the task frames, the poses the references are relative to.
+
+    Returns:
+        Per task of ``robot``: (position (m), rotation world <- frame) of its site at
+        ``robot.q_start`` (``mj_kinematics``), or None for a joint task.
+    """
     d = start_data(robot, mj_model)
     mujoco.mj_kinematics(mj_model, d)
     return [None if s < 0 else (d.site_xpos[s].copy(), d.site_xmat[s].reshape(3, 3).copy())

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from symosc.api import generate, load
 from symosc.codegen.build import cache_dir
 from symosc.errors import InputError
 from symosc.robot import RobotModel, load_robot
@@ -23,6 +24,7 @@ from symosc.sim.metrics import summarize, summary_text
 from symosc.sim.perturb import MassPerturbation, apply_perturbation, link_factors
 from symosc.sim.plant import PlantOptions, build_plant
 from symosc.sim.policies import make_policy
+from symosc.sim.reference import ReferenceOSC
 from symosc.sim.scenario import Scenario, load_scenario
 from symosc.sim.trajectory import build_references
 
@@ -75,8 +77,6 @@ def controller_folder(robot: RobotModel, controller: str, folder: str | Path | N
     Raises:
         InputError: ``folder`` was generated for another robot, model or controller.
     """
-    from symosc.api import generate
-
     if folder is None:
         return generate(robot, controller, out=sim_cache_dir())
     folder = Path(folder)
@@ -103,11 +103,18 @@ def _model_error(robot: RobotModel, model_error, seed: int) -> MassPerturbation 
 
 
 def controller_robot(robot: RobotModel, model_error=None, seed: int = 0) -> tuple[MassPerturbation | None, RobotModel]:
-    """The mass perturbation and the robot :func:`simulate` generates the controller from
-    for ``model_error`` and ``seed`` (same meaning as there; ``robot`` itself when exact).
+    """The robot :func:`simulate` generates the controller from.
 
     With :func:`controller_folder` this gives the ``folder`` for repeated runs of one
     controller (e.g. a gain search) without regenerating it at every call.
+
+    Args:
+        robot: the nominal robot.
+        model_error, seed: as in :func:`simulate`.
+
+    Returns:
+        The mass perturbation (None for the exact model) and the controller's robot
+        (``robot`` itself for the exact model).
     """
     perturbation = _model_error(robot, model_error, seed)
     return perturbation, robot if perturbation is None else apply_perturbation(robot, perturbation)
@@ -184,9 +191,6 @@ def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
     Raises:
         InputError: unknown robot, controller, scenario or implementation; bad options.
     """
-    from symosc.api import load
-    from symosc.sim.reference import ReferenceOSC
-
     nominal = robot if isinstance(robot, RobotModel) else load_robot(robot)
     spec = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     if implementation not in ("generated", "numpy"):
