@@ -259,6 +259,8 @@ def p_min_eigenvalue(A: np.ndarray, kv: float, k: float, alpha: float) -> np.nda
     In = np.eye(n)
     block = np.concatenate([np.concatenate([A, alpha * A], -1),
                             np.concatenate([alpha * A, alpha * k * In + alpha**2 * A], -1)], -2) / 2
-    d = 1.0 / np.sqrt(np.abs(np.diagonal(block, axis1=-2, axis2=-1)))
+    diagonal = np.abs(np.diagonal(block, axis1=-2, axis2=-1))
+    # rows with a zero diagonal (α = 0) stay unscaled: their eigenvalue 0 says P ≯ 0, not NaN
+    d = 1.0 / np.sqrt(np.where(diagonal > 0, diagonal, 1.0))
     bottom = np.linalg.eigvalsh(block * d[..., :, None] * d[..., None, :])[..., 0]
     return np.minimum(top, bottom)

@@ -138,7 +138,9 @@ def test_alpha_zero_fails_the_block_conditions_instead_of_crashing(tmp_path):
 
     path = tmp_path / "alpha0.toml"
     path.write_text("[mrosc]\nalpha = 0.0\n[verify]\nsamples = 200\n")
-    with np.errstate(divide="ignore", invalid="ignore"):  # P's scaled eigenvalue is nan at α = 0
+    with np.errstate(divide="raise", invalid="raise"):  # no nan from P's scaled eigenvalue either
         result = run_verify("arm1", "mrosc", config=path)
     assert not result.all_hold
     assert not result.condition("gains_positive").holds and not result.condition("lyapunov_Q_corrected").holds
+    P = result.condition("lyapunov_P")
+    assert not P.holds and P.details["sampled_min_scaled_eigenvalue_P"] <= 0.0
