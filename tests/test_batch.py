@@ -28,7 +28,7 @@ def _assert_equal_to_single(function, values, outputs):
                                           err_msg=f"{function.name} output {name}, state {i}")
 
 
-@pytest.mark.parametrize("name", ["panda", "pantilt", "exo4", "arm1"])
+@pytest.mark.parametrize("name", ["panda", "pantilt", "exo4", "arm1", "g1_upper"])
 @pytest.mark.parametrize("role", ["tau", "opspace"])
 def test_batch_equals_single_calls_bit_for_bit(generated, name, role):
     controller = generated(name)

@@ -135,15 +135,19 @@ def _literal(value: float) -> str:
     return f"({text})" if text.startswith("-") else text
 
 
-def replace_bodies(body: str, functions: list) -> str:
+def replace_bodies(body: str, functions: list, lane_bodies: dict | None = None) -> str:
     """CasADi's generated C with each ``casadi_fK`` body re-emitted by :func:`scalar_body`.
 
     ``functions``: (C name, ca.Function, its :func:`build_dag`) triples; CasADi's wrapper
     ``<name>(...)`` says which ``casadi_fK`` implements each. Functions with an operation
-    outside :data:`_SCALAR` keep CasADi's body.
+    outside :data:`_SCALAR` keep CasADi's body. ``lane_bodies``: C name → (helpers,
+    lines) of a 2-lane body (:mod:`symosc.codegen.lanes`) used instead.
     """
     import re
 
+    from symosc.codegen.lanes import VECTOR_C
+
+    lane_bodies = lane_bodies or {}
     first = True
     for name, function, dag in functions:
         match = re.search(r"int " + re.escape(name) + r"\(const casadi_real\*\* arg[^{]*\{\s*return (casadi_f\d+)\(", body)
@@ -153,10 +157,10 @@ def replace_bodies(body: str, functions: list) -> str:
         begin = body.index(head)
         start = begin + len(head)
         end = body.index("\n}\n", start)
-        helpers, lines = scalar_body(function, dag)
+        helpers, lines = lane_bodies[name] if name in lane_bodies else scalar_body(function, dag)
         prefix = "\n".join(helpers) + "\n\n" if helpers else ""
         if first:
-            prefix = SINCOS_C + "\n" + prefix
+            prefix = SINCOS_C + "\n" + (VECTOR_C + "\n" if lane_bodies else "") + prefix
             first = False
         body = body[:begin] + prefix + head + "\n" + "\n".join(lines) + body[end:]
     return body

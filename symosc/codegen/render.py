@@ -21,6 +21,7 @@ import jinja2
 from symosc import __version__
 from symosc._paths import templates_dir
 from symosc.codegen.emit import Dag, build_dag, replace_bodies
+from symosc.codegen.lanes import lane_code
 from symosc.controllers.spec import ControllerSpec, FunctionSpec, Port
 
 CODEGEN_OPTIONS = {"with_header": True, "verbose": False, "casadi_int": "long long int", "casadi_real": "double"}
@@ -42,16 +43,18 @@ def _environment() -> jinja2.Environment:
                               undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
 
 
-def _casadi_sources(spec: ControllerSpec, dags: list[Dag]) -> tuple[str, str]:
+def _casadi_sources(spec: ControllerSpec, dags: list[Dag], lane_bodies: dict) -> tuple[str, str]:
     """The CasADi-generated C body and header of all functions of ``spec`` (bodies
-    re-emitted from ``dags``, the :func:`~symosc.codegen.emit.build_dag` of each)."""
+    re-emitted from ``dags``, the :func:`~symosc.codegen.emit.build_dag` of each, or
+    from ``lane_bodies``, {C name: 2-lane body})."""
     generator = ca.CodeGenerator(spec.prefix, CODEGEN_OPTIONS)
     for function in spec.functions:
         generator.add(function.function)
     with tempfile.TemporaryDirectory(prefix="symosc-cg-") as folder:
         generator.generate(folder + os.sep)
         body = Path(folder, spec.prefix + ".c").read_text()
-        body = replace_bodies(body, [(f.name, f.function, dag) for f, dag in zip(spec.functions, dags)])
+        body = replace_bodies(body, [(f.name, f.function, dag) for f, dag in zip(spec.functions, dags)],
+                              lane_bodies)
         header = Path(folder, spec.prefix + ".h").read_text()
     return body, header
 
@@ -97,8 +100,12 @@ def render(spec: ControllerSpec) -> dict[str, str]:
     """
     from symosc.codegen.build import default_flags, library_name
 
-    dags = [build_dag(f.function) for f in spec.functions]  # shared by the single-call and batch code
-    body, header = _casadi_sources(spec, dags)
+    # One DAG per function, shared by the single-call and batch code; functions with a
+    # lock-step build (mirrored arms or legs) get 2-lane single-call code, and batch
+    # kernels from the same DAG, so the two agree bit for bit.
+    lanes = {f.name: lane_code(f.lanes) for f in spec.functions if f.lanes is not None}
+    dags = [lanes[f.name].dag if f.name in lanes else build_dag(f.function) for f in spec.functions]
+    body, header = _casadi_sources(spec, dags, {name: code.body for name, code in lanes.items()})
     digest = spec_digest(spec, body)
     robot = spec.robot
     context = {

@@ -37,15 +37,41 @@ class Port:
     default: tuple[float, ...] | None = None
 
 
+#: Inputs indexed like q ("q") or like dq ("v"): in 2-lane code (:mod:`symosc.symbolic.lanes`)
+#: the entries of paired joints are corresponding leaves.
+PER_JOINT_INPUTS = {"q": "q", "dq": "v", "q_rest": "q", "kp_null": "v", "kd_null": "v"}
+
+
+@dataclass(frozen=True, eq=False)
+class LaneFunction:
+    """A function built with mirrored subtrees in lock-step, for 2-lane code.
+
+    Attributes:
+        function: the same inputs and outputs as its :class:`FunctionSpec`, plus a last
+            input holding the lane parameters (the per-body constants that differ).
+        seeds: ((input, nz) of lane 0, (input, nz) of lane 1) of corresponding leaves.
+        values: the lane parameters' values, in the order of the last input.
+    """
+
+    function: ca.Function
+    seeds: tuple[tuple[tuple[int, int], tuple[int, int]], ...]
+    values: tuple[float, ...]
+
+
 @dataclass(frozen=True, eq=False)
 class FunctionSpec:
-    """A CasADi SX function to generate, with its role and documented ports."""
+    """A CasADi SX function to generate, with its role and documented ports.
+
+    ``lanes``: the same function built in lock-step over mirrored subtrees (2-lane
+    single-call code, :mod:`symosc.codegen.lanes`), or None.
+    """
 
     name: str
     role: str
     inputs: tuple[Port, ...]
     outputs: tuple[Port, ...]
     function: ca.Function
+    lanes: LaneFunction | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,18 +99,15 @@ def identifier(text: str) -> str:
     return name if name and not name[0].isdigit() else "r_" + name
 
 
-def make_function(name: str, role: str, inputs: list[tuple[str, ca.SX, str]],
-                  outputs: list[tuple[str, ca.SX, str]], defaults: dict | None = None) -> FunctionSpec:
-    """Build a :class:`FunctionSpec` from (name, SX, doc) triples, with CSE.
+def _cse_function(name: str, inputs: list, outputs: list) -> ca.Function:
+    """ca.Function of (name, SX, doc) triples with CSE and densified outputs.
 
-    Outputs are densified so every generated output is a plain column-major array. The
-    CSE pass runs with CasADi's on-the-fly simplification off, so that it only merges
+    The CSE pass runs with CasADi's on-the-fly simplification off, so that it only merges
     common subexpressions and does not rewrite the products with shared pivot
     reciprocals (``symosc.linalg.reciprocal``) back into one division each.
     """
-    defaults = defaults or {}
     with simplification_off():
-        function = ca.Function(
+        return ca.Function(
             name,
             [x for _, x, _ in inputs],
             [ca.densify(ca.SX(y)) for _, y, _ in outputs],
@@ -92,12 +115,53 @@ def make_function(name: str, role: str, inputs: list[tuple[str, ca.SX, str]],
             [n for n, _, _ in outputs],
             {"cse": True},
         )
+
+
+def make_function(name: str, role: str, inputs: list[tuple[str, ca.SX, str]],
+                  outputs: list[tuple[str, ca.SX, str]], defaults: dict | None = None,
+                  lanes: LaneFunction | None = None) -> FunctionSpec:
+    """Build a :class:`FunctionSpec` from (name, SX, doc) triples, with CSE.
+
+    Outputs are densified so every generated output is a plain column-major array.
+    ``lanes``: its lock-step build (:func:`lane_function`), if any.
+    """
+    defaults = defaults or {}
     return FunctionSpec(
         name=name,
         role=role,
         inputs=tuple(Port(n, tuple(x.shape), d, _default(defaults.get(n))) for n, x, d in inputs),
         outputs=tuple(Port(n, tuple(y.shape), d) for n, y, d in outputs),
+        function=_cse_function(name, inputs, outputs),
+        lanes=lanes,
+    )
+
+
+def lane_function(sym: SymbolicModel, inputs: list, outputs: list) -> LaneFunction | None:
+    """The :class:`LaneFunction` of (name, SX, doc) inputs and outputs built on ``sym``, a
+    model made with ``lanes=True`` (None if it has no mirrored subtrees).
+
+    Seeds are the model's (q, dq, differing constants) and the per-joint inputs of
+    :data:`PER_JOINT_INPUTS`.
+    """
+    lanes = sym.lanes
+    if lanes is None:
+        return None
+    model = sym.robot.model
+    parameters = ca.vertcat(*[symbol for symbol, _ in lanes.parameters])
+    seeds = list(lanes.seeds)
+    for name, x, _ in inputs:
+        if name in PER_JOINT_INPUTS and name not in ("q", "dq"):
+            seeds += lanes.joint_vector_seeds(model, x, per=PER_JOINT_INPUTS[name])
+    where = {}
+    for i, x in enumerate([x for _, x, _ in inputs] + [parameters]):
+        for k in range(x.numel()):
+            where[x[k].element_hash()] = (i, k)
+    function = _cse_function("lanes",
+                             inputs + [("lane_parameters", parameters, "")], outputs)
+    return LaneFunction(
         function=function,
+        seeds=tuple((where[a.element_hash()], where[b.element_hash()]) for a, b in seeds),
+        values=tuple(value for _, value in lanes.parameters),
     )
 
 

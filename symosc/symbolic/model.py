@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from symosc.robot import RobotModel
+from symosc.symbolic.lanes import LaneConstants, Lanes, lane_pairs
 from symosc.symbolic.spatial import (
     constant, cross_motion, inertia_times, joint_transform, skew,
 )
@@ -44,6 +45,9 @@ class SymbolicModel:
             joint axes (m/s, rad/s).
         accelerations: per joint the body acceleration at q̈ = 0 without gravity, same
             point and axes (m/s², rad/s²).
+        lanes: for a model built with ``lanes=True`` and mirrored subtrees, their
+            :class:`~symosc.symbolic.lanes.Lanes` (per-body constants that differ are
+            symbols); else None.
     """
 
     robot: RobotModel
@@ -56,6 +60,7 @@ class SymbolicModel:
     subspaces: tuple
     velocities: tuple
     accelerations: tuple
+    lanes: Lanes | None = None
 
     def _frame(self, name: str):
         model = self.robot.model
@@ -159,16 +164,20 @@ def _newton_euler(mass: float, c: ca.SX, I_c: ca.SX, v: ca.SX, omega: ca.SX, a: 
     return F, n
 
 
-def symbolic_model(robot: RobotModel) -> SymbolicModel:
+def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
     """Build the CasADi model of ``robot`` (one forward and one backward pass).
 
     Args:
         robot: a loaded robot.
+        lanes: build mirrored sibling subtrees in lock-step
+            (:mod:`symosc.symbolic.lanes`): their differing body constants become
+            symbols, listed in ``SymbolicModel.lanes`` with their values.
 
     Returns:
         The :class:`SymbolicModel` with M, h, g and the per-joint kinematics.
     """
     model = robot.model
+    constants = LaneConstants(lane_pairs(model) if lanes else ())
     q = ca.SX.sym("q", model.nq)
     dq = ca.SX.sym("dq", model.nv)
     zero = ca.SX.zeros(3, 1)
@@ -183,10 +192,9 @@ def symbolic_model(robot: RobotModel) -> SymbolicModel:
         parent = model.parents[j]
         iq, iv, nv_j = model.idx_qs[j], model.idx_vs[j], model.nvs[j]
         R_J, p_J, S = joint_transform(model.joints[j], q[iq:iq + model.nqs[j]], model.names[j])
-        placement = model.jointPlacements[j]
-        R_place = constant(placement.rotation)
+        R_place = constants(j, "rotation", lambda k: model.jointPlacements[k].rotation)
         R = ca.mtimes(R_place, R_J)
-        p = constant(placement.translation) + ca.mtimes(R_place, p_J)
+        p = constants(j, "translation", lambda k: model.jointPlacements[k].translation) + ca.mtimes(R_place, p_J)
         local.append((R, p))
         S_lin, S_ang = constant(S[0:3, :]), constant(S[3:6, :])
         subspaces.append((S_lin, S_ang))
@@ -209,10 +217,9 @@ def symbolic_model(robot: RobotModel) -> SymbolicModel:
     composite = [None]
     forces = [None]
     for j in range(1, model.njoints):
-        body = model.inertias[j]
-        mass = float(body.mass)
-        c = constant(body.lever)
-        I_c = constant(body.inertia)  # about the centre of mass, body axes (kg·m²)
+        mass = constants(j, "mass", lambda k: model.inertias[k].mass)  # kg
+        c = constants(j, "lever", lambda k: model.inertias[k].lever)  # centre of mass (m)
+        I_c = constants(j, "inertia", lambda k: model.inertias[k].inertia)  # about c, body axes (kg·m²)
         composite.append((mass, mass * c, I_c - mass * ca.mtimes(skew(c), skew(c))))
         v_lin, v_ang = velocities[j]
         a_lin, a_ang = accelerations[j]
@@ -260,5 +267,6 @@ def symbolic_model(robot: RobotModel) -> SymbolicModel:
         robot=robot, q=q, dq=dq, M=M, h=h, g=g,
         placements=tuple(world), subspaces=tuple(subspaces),
         velocities=tuple(velocities), accelerations=tuple(accelerations),
+        lanes=constants.lanes(model, q, dq),
     )
 

@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 1f71e4b66a0633c9d84eb1de3f7b81483d249ec34e5a866aae972f57463a64fc
+ * spec sha256: 9542aa46dab943bc8c3597af8ff8bb5a8c21b4cb8d219d9786a60f3d7e3f2745
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

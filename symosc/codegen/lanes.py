@@ -1,0 +1,282 @@
+"""2-lane C bodies: the mirrored subtrees of a lock-step build computed as one stream.
+
+A :class:`~symosc.controllers.spec.LaneFunction` holds two isomorphic subgraphs (the
+left and right arm's recursions, :mod:`symosc.symbolic.lanes`). :func:`pair_nodes`
+matches them from their seeds (corresponding inputs and constants) upwards: a node of
+lane 0 pairs with the node of lane 1 that has the same operation on the partners of its
+lane-0 operands and the same other operands. :func:`lane_body` then emits each pair as
+one operation on a 2-lane vector (GCC/clang vector extensions: SSE2 on x86-64, NEON on
+aarch64), and everything else as :mod:`symosc.codegen.emit` does. Per lane the
+arithmetic is the same IEEE operations on the same operands as the scalar code, so
+results are equal bit for bit. Nodes that depend on lane parameters only (products of
+body constants) are evaluated here, exactly as CasADi folds them in the scalar build.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import casadi as ca
+
+from symosc.codegen.emit import _SCALAR, Dag, Node, Parts, _literal, build_dag
+
+#: Operations a pair is computed with, as C on ``symosc_v2`` (sin and cos: per lane).
+_VECTOR = {
+    ca.OP_ASSIGN: "{a}", ca.OP_ADD: "{a}+{b}", ca.OP_SUB: "{a}-{b}", ca.OP_MUL: "{a}*{b}",
+    ca.OP_DIV: "{a}/{b}", ca.OP_NEG: "-{a}", ca.OP_SQ: "{a}*{a}", ca.OP_TWICE: "2.*{a}",
+    ca.OP_INV: "1./{a}",
+}
+_TRIG = (ca.OP_SIN, ca.OP_COS)
+
+#: Exact evaluation of parameter-only nodes (Python floats are IEEE doubles, as in C).
+_FOLD = {
+    ca.OP_ASSIGN: lambda a, b: a, ca.OP_ADD: lambda a, b: a + b, ca.OP_SUB: lambda a, b: a - b,
+    ca.OP_MUL: lambda a, b: a * b, ca.OP_NEG: lambda a, b: -a, ca.OP_SQ: lambda a, b: a * a,
+    ca.OP_TWICE: lambda a, b: 2.0 * a, ca.OP_DIV: lambda a, b: a / b, ca.OP_INV: lambda a, b: 1.0 / a,
+    ca.OP_SQRT: lambda a, b: math.sqrt(a),
+}
+
+#: The 2-lane type, defined once per C file.
+VECTOR_C = r"""#ifndef SYMOSC_V2_DEFINED
+#define SYMOSC_V2_DEFINED
+#if !defined(__GNUC__) && !defined(__clang__)
+#error "symosc 2-lane code needs GCC or clang vector extensions"
+#endif
+typedef double symosc_v2 __attribute__((vector_size(16)));
+#endif
+"""
+
+NEUTRAL, LANE0, LANE1, MIXED = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class Pairing:
+    """Result of :func:`pair_nodes`.
+
+    Attributes:
+        partner: node id → its corresponding node in the other lane (leaves included).
+        first: lane-0 compute node id → its lane-1 partner.
+        folded: node id → its value, for nodes computed from constants only.
+    """
+
+    partner: dict
+    first: dict
+    folded: dict
+
+    def unit(self, i: int) -> int:
+        """The unit of compute node ``i``: its lane-0 node if paired, else itself."""
+        return i if i in self.first or i not in self.partner else self.partner[i]
+
+
+def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int) -> Pairing:
+    """Match the lane-0 and lane-1 subgraphs of ``dag`` (see the module docstring).
+
+    Args:
+        dag: :func:`~symosc.codegen.emit.build_dag` of the lane function.
+        seeds: ((input, nz), (input, nz)) pairs of corresponding leaves.
+        values: the lane parameters' values (input ``parameter_input``).
+    """
+    nodes, _ = dag
+    leaf = {node.leaf: i for i, node in enumerate(nodes) if node.op == ca.OP_INPUT}
+    lane = [NEUTRAL] * len(nodes)
+    partner: dict[int, int] = {}
+    for a, b in seeds:
+        if a in leaf and b in leaf:
+            partner[leaf[a]], partner[leaf[b]] = leaf[b], leaf[a]
+            lane[leaf[a]], lane[leaf[b]] = LANE0, LANE1
+    folded: dict[int, float] = {}
+    for i, node in enumerate(nodes):
+        if node.op == ca.OP_CONST:
+            folded[i] = node.leaf
+        elif node.op == ca.OP_INPUT:
+            if node.leaf[0] == parameter_input:
+                folded[i] = values[node.leaf[1]]
+        else:
+            for a in node.args:
+                lane[i] |= lane[a]
+            if node.op in _FOLD and all(a in folded for a in node.args):
+                x = [folded[a] for a in node.args]
+                try:
+                    folded[i] = _FOLD[node.op](x[0], x[-1])
+                except (ZeroDivisionError, ValueError):  # left to the C code (inf, NaN)
+                    pass
+
+    def key(i: int, swap: bool):
+        node = nodes[i]
+        args = []
+        for a in node.args:
+            if lane[a] == NEUTRAL:
+                args.append(("c", nodes[a].leaf) if nodes[a].op == ca.OP_CONST else a)
+            elif swap:
+                if a not in partner:
+                    return None
+                args.append(partner[a])
+            else:
+                args.append(a)
+        return node.op, tuple(args)
+
+    ones = {key(i, False): i for i, node in enumerate(nodes)
+            if lane[i] == LANE1 and node.args and (node.op in _VECTOR or node.op in _TRIG)}
+    first = {}
+    for i, node in enumerate(nodes):
+        if lane[i] != LANE0 or not node.args or not (node.op in _VECTOR or node.op in _TRIG):
+            continue
+        match = ones.get(key(i, True))
+        if match is not None and match not in partner:
+            partner[i], partner[match] = match, i
+            first[i] = match
+    return Pairing(partner=partner, first=first, folded=folded)
+
+
+def _units(nodes: list[Node], pairing: Pairing, outputs) -> tuple[list[int], dict[int, list[int]]]:
+    """Emission order of the units (a pair, named by its lane-0 node, or a single node):
+    depth-first post-order from the outputs, as CasADi orders its own instructions.
+
+    Returns:
+        (order of unit ids, unit id → operand unit ids).
+    """
+    unit = pairing.unit
+    folded = pairing.folded
+
+    def computed(i: int) -> bool:
+        return nodes[i].op not in (ca.OP_INPUT, ca.OP_CONST) and i not in folded
+
+    children: dict[int, list[int]] = {}
+    for i in range(len(nodes)):
+        if computed(i):
+            u = unit(i)
+            below = children.setdefault(u, [])
+            for a in nodes[i].args:
+                if computed(a) and unit(a) not in below:
+                    below.append(unit(a))
+    order, seen = [], set()
+    roots = [unit(i) for _, _, i in outputs if computed(i)] + sorted(children)
+    for root in roots:
+        if root in seen:
+            continue
+        stack = [(root, iter(children[root]))]
+        seen.add(root)
+        while stack:
+            u, pending = stack[-1]
+            for c in pending:
+                if c not in seen:
+                    seen.add(c)
+                    stack.append((c, iter(children[c])))
+                    break
+            else:
+                stack.pop()
+                order.append(u)
+    return order, children
+
+
+def lane_body(function: ca.Function, dag: Dag, pairing: Pairing) -> list[str]:
+    """Body lines of CasADi's ``casadi_fK`` for the lane build ``function`` (its
+    :func:`~symosc.codegen.emit.build_dag` ``dag``, paired by ``pairing``): the inputs
+    read in place, one ``const casadi_real`` per single node and one ``const symosc_v2``
+    per pair, each output written when known. The last input (lane parameters) is not
+    read: its values are literals.
+    """
+    nodes, outputs = dag
+    first, folded = pairing.first, pairing.folded
+    order, _ = _units(nodes, pairing, outputs)
+    targets: dict[int, list] = {}
+    for out, nz, index in outputs:
+        targets.setdefault(index, []).append((out, nz))
+
+    def scalar(i: int) -> str:
+        node = nodes[i]
+        if i in folded:
+            return _literal(folded[i])
+        if node.op == ca.OP_INPUT:
+            return f"x{node.leaf[0]}[{node.leaf[1]}]"
+        if i in first:
+            return f"v{i}[0]"
+        if i in pairing.partner:
+            return f"v{pairing.partner[i]}[1]"
+        return f"t{i}"
+
+    def vector(a: int, b: int) -> str:
+        if a in folded and b in folded:
+            if repr(folded[a]) == repr(folded[b]):
+                return scalar(a)
+            return f"((symosc_v2){{{scalar(a)}, {scalar(b)}}})"
+        if a == b or (nodes[a].op == ca.OP_CONST and nodes[b].op == ca.OP_CONST and a not in pairing.partner):
+            return scalar(a)  # the same value in both lanes (broadcast by the operation)
+        if a in first and first[a] == b:
+            return f"v{a}"
+        return f"((symosc_v2){{{scalar(a)}, {scalar(b)}}})"
+
+    lines = []
+    trig: dict = {}
+    n_in, n_out = function.n_in() - 1, function.n_out()
+    for u in order:
+        node = nodes[u]
+        if u in first:
+            other = nodes[first[u]]
+            operands = [vector(a, b) for a, b in zip(node.args, other.args)]
+            if node.op in _TRIG:
+                pair = (node.args[0], other.args[0])
+                name = trig.get(pair)
+                if name is None:
+                    name = trig[pair] = f"sc{u}"
+                    lines.append(f"  casadi_real {name}[4]; symosc_sincos({scalar(pair[0])}, {name}, {name} + 1);"
+                                 f" symosc_sincos({scalar(pair[1])}, {name} + 2, {name} + 3);")
+                k = int(node.op == ca.OP_COS)
+                expression = f"(symosc_v2){{{name}[{k}], {name}[{k + 2}]}}"
+            else:
+                expression = _VECTOR[node.op].format(a=operands[0], b=operands[-1])
+                if not any(re.fullmatch(r"v\d+", o) or o.startswith("((symosc_v2)") for o in operands):
+                    expression = f"(symosc_v2){{{expression}, {expression}}}"  # equal lanes
+            lines.append(f"  const symosc_v2 v{u} = {expression};")
+            members = ((u, f"v{u}[0]"), (first[u], f"v{u}[1]"))
+        else:
+            operands = [scalar(a) for a in node.args]
+            if node.op in _TRIG:
+                name = trig.get(node.args[0])
+                if name is None:
+                    name = trig[node.args[0]] = f"sc{u}"
+                    lines.append(f"  casadi_real {name}[2]; symosc_sincos({operands[0]}, {name}, {name} + 1);")
+                expression = f"{name}[{int(node.op == ca.OP_COS)}]"
+            else:
+                expression = _SCALAR[node.op].format(a=operands[0], b=operands[-1])
+            lines.append(f"  const casadi_real t{u} = {expression};")
+            members = ((u, f"t{u}"),)
+        for index, value in members:
+            for out, nz in targets.pop(index, []):
+                lines.append(f"  if (r{out}) r{out}[{nz}] = {value};")
+    for index, where in sorted(targets.items()):  # outputs that are inputs or constants
+        for out, nz in where:
+            lines.append(f"  if (r{out}) r{out}[{nz}] = {scalar(index)};")
+    largest = max([function.nnz_in(i) for i in range(n_in)] + [1])
+    head = [f"  static const casadi_real zero[{largest}] = {{0}};"]
+    head += [f"  const casadi_real* x{i} = arg[{i}] ? arg[{i}] : zero;" for i in range(n_in)]
+    head += [f"  casadi_real* r{j} = res[{j}];" for j in range(n_out)]
+    head.append("  (void)iw; (void)w; (void)mem;")
+    return head + lines + ["  return 0;"]
+
+
+@dataclass(frozen=True, eq=False)
+class LaneCode:
+    """A :class:`~symosc.controllers.spec.LaneFunction` prepared for code generation.
+
+    Attributes:
+        body: (helper functions, body lines) of its 2-lane ``casadi_fK``.
+        dag: its DAG with the lane parameters and the nodes computed from constants only
+            turned into constants: what the batch kernels are generated from, so that
+            batches equal single calls bit for bit.
+    """
+
+    body: tuple[list[str], list[str]]
+    dag: Dag
+
+
+def lane_code(lanes) -> LaneCode:
+    """Pair, emit and constant-fold a :class:`~symosc.controllers.spec.LaneFunction`."""
+    dag = build_dag(lanes.function)
+    pairing = pair_nodes(dag, lanes.seeds, lanes.values, lanes.function.n_in() - 1)
+    nodes, outputs = dag
+    folded_nodes = [Node(ca.OP_CONST, (), pairing.folded[i]) if i in pairing.folded else node
+                    for i, node in enumerate(nodes)]
+    return LaneCode(body=([], lane_body(lanes.function, dag, pairing)), dag=(folded_nodes, outputs))

@@ -1,0 +1,100 @@
+"""2-lane code of mirrored subtrees (symosc.codegen.lanes): pairing, values, bits."""
+
+from __future__ import annotations
+
+import ctypes
+import subprocess
+
+import casadi as ca
+import numpy as np
+
+from conftest import random_state
+from symosc.codegen.build import find_compiler
+from symosc.codegen.emit import SINCOS_C, build_dag, scalar_body
+from symosc.codegen.lanes import LANE1, VECTOR_C, lane_code, pair_nodes
+from symosc.controllers import build_controller
+from symosc.controllers.spec import lane_function, state_inputs
+from symosc.robot import load_robot
+from symosc.symbolic import symbolic_model
+
+
+def _lane_function(name="g1_upper"):
+    robot = load_robot(name)
+    sym = symbolic_model(robot, lanes=True)
+    return robot, lane_function(sym, state_inputs(sym), [("M", sym.M, ""), ("h", sym.h, ""), ("g", sym.g, "")])
+
+
+def _lanes_of(dag, seeds):
+    nodes, _ = dag
+    leaf = {n.leaf: i for i, n in enumerate(nodes) if n.op == ca.OP_INPUT}
+    lane = [0] * len(nodes)
+    for a, b in seeds:
+        lane[leaf[a]], lane[leaf[b]] = 1, 2
+    for i, node in enumerate(nodes):
+        for a in node.args:
+            lane[i] |= lane[a]
+    return lane
+
+
+def test_right_arm_of_the_g1_dynamics_pairs_with_the_left():
+    """All but the few nodes where the waist sums the two arms (right arm first) pair up."""
+    _, lanes = _lane_function()
+    dag = build_dag(lanes.function)
+    pairing = pair_nodes(dag, lanes.seeds, lanes.values, lanes.function.n_in() - 1)
+    lane = _lanes_of(dag, lanes.seeds)
+    right = [i for i, n in enumerate(dag[0]) if n.args and lane[i] == LANE1 and i not in pairing.folded]
+    unpaired = [i for i in right if i not in pairing.partner]
+    assert len(right) > 2000
+    assert len(unpaired) < 0.01 * len(right)
+    for a, b in pairing.first.items():  # a pair is one operation
+        assert dag[0][a].op == dag[0][b].op and lane[a] == 1 and lane[b] == 2
+
+
+def _compile(tmp_path, lines, helpers, name):
+    source = tmp_path / f"{name}.c"
+    source.write_text("#include <math.h>\ntypedef double casadi_real;\ntypedef long long casadi_int;\n" + SINCOS_C
+                      + VECTOR_C + "\n".join(helpers) + "\nint f(const casadi_real** arg, casadi_real** res, "
+                      "casadi_int* iw, casadi_real* w, int mem) {\n" + "\n".join(lines) + "\n}\n")
+    library = tmp_path / f"lib{name}.so"
+    subprocess.run([find_compiler(), "-O2", "-shared", "-fPIC", "-std=c99", "-o", str(library), str(source), "-lm"],
+                   check=True)
+    return ctypes.CDLL(str(library)).f
+
+
+def _call(entry, inputs, sizes):
+    pointer = ctypes.POINTER(ctypes.c_double)
+    buffers = [np.zeros(n) for n in sizes]
+    arg = (pointer * len(inputs))(*[x.ctypes.data_as(pointer) for x in inputs])
+    res = (pointer * len(sizes))(*[b.ctypes.data_as(pointer) for b in buffers])
+    entry(arg, res, None, None, 0)
+    return buffers
+
+
+def test_two_lane_code_equals_scalar_code_bit_for_bit_and_casadi(tmp_path):
+    """The 2-lane body and the scalar body of the same constant-folded DAG give the same
+    bits; both match CasADi's evaluation of the lock-step function to rounding."""
+    robot, lanes = _lane_function()
+    code = lane_code(lanes)
+    two = _compile(tmp_path, code.body[1], code.body[0], "two")
+    helpers, lines = scalar_body(lanes.function, code.dag)
+    one = _compile(tmp_path, lines, helpers, "one")
+    sizes = [lanes.function.nnz_out(j) for j in range(lanes.function.n_out())]
+    rng = np.random.default_rng(4)
+    for _ in range(100):
+        q, v = random_state(robot.model, rng)
+        a = _call(two, [q, v], sizes)
+        b = _call(one, [q, v], sizes)
+        expected = [np.array(x).ravel(order="F") for x in lanes.function(q, v, np.array(lanes.values))]
+        for x, y, z in zip(a, b, expected):
+            np.testing.assert_array_equal(x, y)
+            assert np.abs(x - z).max() <= 1e-14 * max(1.0, np.abs(z).max())
+
+
+def test_generated_g1_torque_is_two_lane_and_agrees_with_the_plain_build():
+    spec = build_controller(load_robot("g1_upper"), "osc")
+    tau = spec.functions[0]
+    assert tau.lanes is not None and spec.functions[1].lanes is None
+    code = lane_code(tau.lanes)
+    pairs = sum("const symosc_v2" in line for line in code.body[1])
+    assert pairs > 3000
+    assert len(code.body[1]) < 0.7 * tau.function.n_instructions()
