@@ -50,6 +50,13 @@ typedef double symosc_v2 __attribute__((vector_size(16)));
 
 NEUTRAL, LANE0, LANE1, MIXED = 0, 1, 2, 3
 
+#: 2-lane bodies above this many units (pairs and single nodes) are emitted as a chain of
+#: parts of LANE_PART_SIZE units. Measured (C loop, lowest median of 6 interleaved
+#: rounds): G1 torque 1458 ns whole, 932 with parts of 150, 902 with 300; Talos 1569,
+#: 1039, 999 ns. GCC allocates the vector registers far better in small functions.
+LANE_SPLIT_ABOVE = 2000
+LANE_PART_SIZE = 300
+
 
 @dataclass(frozen=True)
 class Pairing:
@@ -171,90 +178,127 @@ def _units(nodes: list[Node], pairing: Pairing, outputs) -> tuple[list[int], dic
     return order, children
 
 
-def lane_body(function: ca.Function, dag: Dag, pairing: Pairing) -> list[str]:
-    """Body lines of CasADi's ``casadi_fK`` for the lane build ``function`` (its
-    :func:`~symosc.codegen.emit.build_dag` ``dag``, paired by ``pairing``): the inputs
-    read in place, one ``const casadi_real`` per single node and one ``const symosc_v2``
-    per pair, each output written when known. The last input (lane parameters) is not
-    read: its values are literals.
+def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
+              split_above: int = LANE_SPLIT_ABOVE, part_size: int = LANE_PART_SIZE) -> tuple[list[str], list[str]]:
+    """(helper functions, body lines) of CasADi's ``casadi_fK`` for the lane build
+    ``function`` (its :func:`~symosc.codegen.emit.build_dag` ``dag``, paired by
+    ``pairing``): the inputs read in place, one ``const casadi_real`` per single node and
+    one ``const symosc_v2`` per pair, each output written when known; above
+    ``split_above`` units, a chain of part functions of ``part_size`` units (values
+    crossing parts go through stack arrays ``m[]`` and ``mv[]``), as
+    :func:`~symosc.codegen.emit.scalar_body` does. The last input (lane parameters) is
+    not read: its values are literals.
     """
     nodes, outputs = dag
-    first, folded = pairing.first, pairing.folded
-    order, _ = _units(nodes, pairing, outputs)
+    first, folded, partner = pairing.first, pairing.folded, pairing.partner
+    order, children = _units(nodes, pairing, outputs)
+    split = len(order) > split_above
+    parts = Parts({u: Node(nodes[u].op, tuple(children[u])) for u in order}, order,
+                  part_size if split else max(len(order), 1), [])
+    slots, count = {}, {"m": 0, "mv": 0}  # crossing unit -> its slot in m[] (single) or mv[] (pair)
+    for u in parts.crossing:
+        kind = "mv" if u in first else "m"
+        slots[u] = f"{kind}[{count[kind]}]"
+        count[kind] += 1
     targets: dict[int, list] = {}
     for out, nz, index in outputs:
         targets.setdefault(index, []).append((out, nz))
 
-    def scalar(i: int) -> str:
+    def name(u: int, here: int) -> str:
+        prefix = "v" if u in first else "t"
+        return f"{prefix}{u}" if parts.part[u] == here else slots[u]
+
+    def scalar(i: int, here: int) -> str:
         node = nodes[i]
         if i in folded:
             return _literal(folded[i])
         if node.op == ca.OP_INPUT:
             return f"x{node.leaf[0]}[{node.leaf[1]}]"
         if i in first:
-            return f"v{i}[0]"
-        if i in pairing.partner:
-            return f"v{pairing.partner[i]}[1]"
-        return f"t{i}"
+            return f"{name(i, here)}[0]"
+        if i in partner:
+            return f"{name(partner[i], here)}[1]"
+        return name(i, here)
 
-    def vector(a: int, b: int) -> str:
-        if a in folded and b in folded:
-            if repr(folded[a]) == repr(folded[b]):
-                return scalar(a)
-            return f"((symosc_v2){{{scalar(a)}, {scalar(b)}}})"
-        if a == b or (nodes[a].op == ca.OP_CONST and nodes[b].op == ca.OP_CONST and a not in pairing.partner):
-            return scalar(a)  # the same value in both lanes (broadcast by the operation)
-        if a in first and first[a] == b:
-            return f"v{a}"
-        return f"((symosc_v2){{{scalar(a)}, {scalar(b)}}})"
+    def vector(a: int, b: int, here: int) -> tuple[str, bool]:
+        """Operand text for lanes (a, b), and whether it is a vector (else broadcast)."""
+        if a in folded and b in folded and repr(folded[a]) == repr(folded[b]):
+            return scalar(a, here), False
+        if a == b or (nodes[a].op == ca.OP_CONST and nodes[b].op == ca.OP_CONST and a not in folded):
+            return scalar(a, here), False  # the same value in both lanes
+        if a in first and first[a] == b and a not in folded:
+            return name(a, here), True
+        return f"((symosc_v2){{{scalar(a, here)}, {scalar(b, here)}}})", True
 
-    lines = []
-    trig: dict = {}
+    def statements(units: list[int], here: int) -> list[str]:
+        lines = []
+        trig: dict = {}
+        for u in units:
+            node = nodes[u]
+            if u in first:
+                other = nodes[first[u]]
+                if node.op in _TRIG:
+                    pair = (node.args[0], other.args[0])
+                    cached = trig.get(pair)
+                    if cached is None:
+                        cached = trig[pair] = f"sc{u}"
+                        lines.append(f"  casadi_real {cached}[4]; symosc_sincos({scalar(pair[0], here)}, {cached}, "
+                                     f"{cached} + 1); symosc_sincos({scalar(pair[1], here)}, {cached} + 2, {cached} + 3);")
+                    k = int(node.op == ca.OP_COS)
+                    expression = f"(symosc_v2){{{cached}[{k}], {cached}[{k + 2}]}}"
+                else:
+                    operands = [vector(a, b, here) for a, b in zip(node.args, other.args)]
+                    expression = _VECTOR[node.op].format(a=operands[0][0], b=operands[-1][0])
+                    if not any(is_vector for _, is_vector in operands):
+                        expression = f"(symosc_v2){{{expression}, {expression}}}"  # equal lanes
+                lines.append(f"  const symosc_v2 v{u} = {expression};")
+                members = ((u, f"v{u}[0]"), (first[u], f"v{u}[1]"))
+            else:
+                operands = [scalar(a, here) for a in node.args]
+                if node.op in _TRIG:
+                    cached = trig.get(node.args[0])
+                    if cached is None:
+                        cached = trig[node.args[0]] = f"sc{u}"
+                        lines.append(f"  casadi_real {cached}[2]; symosc_sincos({operands[0]}, {cached}, {cached} + 1);")
+                    expression = f"{cached}[{int(node.op == ca.OP_COS)}]"
+                else:
+                    expression = _SCALAR[node.op].format(a=operands[0], b=operands[-1])
+                lines.append(f"  const casadi_real t{u} = {expression};")
+                members = ((u, f"t{u}"),)
+            if u in slots:
+                lines.append(f"  {slots[u]} = {'v' if u in first else 't'}{u};")
+            for index, value in members:
+                for out, nz in targets.pop(index, []):
+                    lines.append(f"  if (r{out}) r{out}[{nz}] = {value};")
+        return lines
+
     n_in, n_out = function.n_in() - 1, function.n_out()
-    for u in order:
-        node = nodes[u]
-        if u in first:
-            other = nodes[first[u]]
-            operands = [vector(a, b) for a, b in zip(node.args, other.args)]
-            if node.op in _TRIG:
-                pair = (node.args[0], other.args[0])
-                name = trig.get(pair)
-                if name is None:
-                    name = trig[pair] = f"sc{u}"
-                    lines.append(f"  casadi_real {name}[4]; symosc_sincos({scalar(pair[0])}, {name}, {name} + 1);"
-                                 f" symosc_sincos({scalar(pair[1])}, {name} + 2, {name} + 3);")
-                k = int(node.op == ca.OP_COS)
-                expression = f"(symosc_v2){{{name}[{k}], {name}[{k + 2}]}}"
-            else:
-                expression = _VECTOR[node.op].format(a=operands[0], b=operands[-1])
-                if not any(re.fullmatch(r"v\d+", o) or o.startswith("((symosc_v2)") for o in operands):
-                    expression = f"(symosc_v2){{{expression}, {expression}}}"  # equal lanes
-            lines.append(f"  const symosc_v2 v{u} = {expression};")
-            members = ((u, f"v{u}[0]"), (first[u], f"v{u}[1]"))
-        else:
-            operands = [scalar(a) for a in node.args]
-            if node.op in _TRIG:
-                name = trig.get(node.args[0])
-                if name is None:
-                    name = trig[node.args[0]] = f"sc{u}"
-                    lines.append(f"  casadi_real {name}[2]; symosc_sincos({operands[0]}, {name}, {name} + 1);")
-                expression = f"{name}[{int(node.op == ca.OP_COS)}]"
-            else:
-                expression = _SCALAR[node.op].format(a=operands[0], b=operands[-1])
-            lines.append(f"  const casadi_real t{u} = {expression};")
-            members = ((u, f"t{u}"),)
-        for index, value in members:
-            for out, nz in targets.pop(index, []):
-                lines.append(f"  if (r{out}) r{out}[{nz}] = {value};")
+    largest = max([function.nnz_in(i) for i in range(n_in)] + [1])
+    body = [f"  static const casadi_real zero[{largest}] = {{0}};"]
+    body += [f"  const casadi_real* x{i} = arg[{i}] ? arg[{i}] : zero;" for i in range(n_in)]
+    body += [f"  casadi_real* r{j} = res[{j}];" for j in range(n_out)]
+    body.append("  (void)iw; (void)w; (void)mem;")
+    helpers = []
+    if not split:
+        body += statements(order, 0)
+    else:
+        ins = ", ".join(f"const casadi_real* x{i}" for i in range(n_in))
+        outs = ", ".join(f"casadi_real* r{j}" for j in range(n_out))
+        part = f"symosc_{function.name()}_part"
+        body.append(f"  casadi_real m[{count['m'] + 1}];")
+        body.append(f"  symosc_v2 mv[{count['mv'] + 1}];")
+        for k, chunk in enumerate(parts.chunks):
+            helpers.append(f"static void {part}{k}({ins}, {outs}, casadi_real* m, symosc_v2* mv) {{")
+            helpers.append("  (void)m; (void)mv;")
+            helpers += statements(chunk, k)
+            helpers.append("}")
+            args = ", ".join([f"x{i}" for i in range(n_in)] + [f"r{j}" for j in range(n_out)] + ["m", "mv"])
+            body.append(f"  {part}{k}({args});")
     for index, where in sorted(targets.items()):  # outputs that are inputs or constants
         for out, nz in where:
-            lines.append(f"  if (r{out}) r{out}[{nz}] = {scalar(index)};")
-    largest = max([function.nnz_in(i) for i in range(n_in)] + [1])
-    head = [f"  static const casadi_real zero[{largest}] = {{0}};"]
-    head += [f"  const casadi_real* x{i} = arg[{i}] ? arg[{i}] : zero;" for i in range(n_in)]
-    head += [f"  casadi_real* r{j} = res[{j}];" for j in range(n_out)]
-    head.append("  (void)iw; (void)w; (void)mem;")
-    return head + lines + ["  return 0;"]
+            body.append(f"  if (r{out}) r{out}[{nz}] = {scalar(index, -1)};")
+    body.append("  return 0;")
+    return helpers, body
 
 
 @dataclass(frozen=True, eq=False)
@@ -279,4 +323,4 @@ def lane_code(lanes) -> LaneCode:
     nodes, outputs = dag
     folded_nodes = [Node(ca.OP_CONST, (), pairing.folded[i]) if i in pairing.folded else node
                     for i, node in enumerate(nodes)]
-    return LaneCode(body=([], lane_body(lanes.function, dag, pairing)), dag=(folded_nodes, outputs))
+    return LaneCode(body=lane_body(lanes.function, dag, pairing), dag=(folded_nodes, outputs))

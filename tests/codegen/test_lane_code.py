@@ -7,11 +7,12 @@ import subprocess
 
 import casadi as ca
 import numpy as np
+import pytest
 
 from conftest import random_state
 from symosc.codegen.build import find_compiler
 from symosc.codegen.emit import SINCOS_C, build_dag, scalar_body
-from symosc.codegen.lanes import LANE1, VECTOR_C, lane_code, pair_nodes
+from symosc.codegen.lanes import LANE1, VECTOR_C, lane_body, lane_code, pair_nodes
 from symosc.controllers import build_controller
 from symosc.controllers.spec import lane_function, state_inputs
 from symosc.robot import load_robot
@@ -70,12 +71,17 @@ def _call(entry, inputs, sizes):
     return buffers
 
 
-def test_two_lane_code_equals_scalar_code_bit_for_bit_and_casadi(tmp_path):
-    """The 2-lane body and the scalar body of the same constant-folded DAG give the same
-    bits; both match CasADi's evaluation of the lock-step function to rounding."""
+@pytest.mark.parametrize("split_above", [0, 10**9], ids=["parts", "whole"])
+def test_two_lane_code_equals_scalar_code_bit_for_bit_and_casadi(tmp_path, split_above):
+    """The 2-lane body (as parts or whole) and the scalar body of the same
+    constant-folded DAG give the same bits; both match CasADi's evaluation of the
+    lock-step function to rounding."""
     robot, lanes = _lane_function()
     code = lane_code(lanes)
-    two = _compile(tmp_path, code.body[1], code.body[0], "two")
+    dag = build_dag(lanes.function)
+    pairing = pair_nodes(dag, lanes.seeds, lanes.values, lanes.function.n_in() - 1)
+    helpers, lines = lane_body(lanes.function, dag, pairing, split_above=split_above)
+    two = _compile(tmp_path, lines, helpers, "two")
     helpers, lines = scalar_body(lanes.function, code.dag)
     one = _compile(tmp_path, lines, helpers, "one")
     sizes = [lanes.function.nnz_out(j) for j in range(lanes.function.n_out())]
@@ -95,6 +101,7 @@ def test_generated_g1_torque_is_two_lane_and_agrees_with_the_plain_build():
     tau = spec.functions[0]
     assert tau.lanes is not None and spec.functions[1].lanes is None
     code = lane_code(tau.lanes)
-    pairs = sum("const symosc_v2" in line for line in code.body[1])
-    assert pairs > 3000
-    assert len(code.body[1]) < 0.7 * tau.function.n_instructions()
+    statements = [line for line in code.body[0] + code.body[1] if line.startswith("  const ")]
+    assert sum("const symosc_v2" in line for line in statements) > 3000
+    assert len(statements) < 0.65 * tau.function.n_instructions()
+    assert any(line.startswith("static void symosc_") for line in code.body[0])  # split into parts

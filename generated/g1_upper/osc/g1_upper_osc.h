@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 9542aa46dab943bc8c3597af8ff8bb5a8c21b4cb8d219d9786a60f3d7e3f2745
+ * spec sha256: ff54be06a363bcdcfda955d8426b21ce73632f5fa7c5de294eee4a1d2a395ec9
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
