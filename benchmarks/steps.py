@@ -32,6 +32,7 @@ STEPS = [
     ("one sin/cos kernel (fdlibm polynomials) shared with the batch kernels", "f504e34"),
     ("150-instruction parts; -Os for C files above 1.2 MB", "474c809"),
     ("exact axis rotations, one reciprocal per pivot, centre-of-mass Newton-Euler", "dc2c0e6"),
+    ("mirrored subtrees in lock-step as 2-lane vector code, in 300-unit parts", "6eab919"),
 ]
 
 

@@ -9,7 +9,8 @@ one operation on a 2-lane vector (GCC/clang vector extensions: SSE2 on x86-64, N
 aarch64), and everything else as :mod:`symosc.codegen.emit` does. Per lane the
 arithmetic is the same IEEE operations on the same operands as the scalar code, so
 results are equal bit for bit. Nodes that depend on lane parameters only (products of
-body constants) are evaluated here, exactly as CasADi folds them in the scalar build.
+body constants) are evaluated here, in IEEE double arithmetic as the C code would; the
+batch kernels are generated from the same folded DAG (:func:`lane_code`).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ _VECTOR = {
 }
 _TRIG = (ca.OP_SIN, ca.OP_COS)
 
-#: Exact evaluation of parameter-only nodes (Python floats are IEEE doubles, as in C).
+#: Evaluation of parameter-only nodes (Python floats are IEEE doubles, as in C).
 _FOLD = {
     ca.OP_ASSIGN: lambda a, b: a, ca.OP_ADD: lambda a, b: a + b, ca.OP_SUB: lambda a, b: a - b,
     ca.OP_MUL: lambda a, b: a * b, ca.OP_NEG: lambda a, b: -a, ca.OP_SQ: lambda a, b: a * a,
@@ -115,7 +116,7 @@ def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int)
         args = []
         for a in node.args:
             if lane[a] == NEUTRAL:
-                args.append(("c", nodes[a].leaf) if nodes[a].op == ca.OP_CONST else a)
+                args.append(("c", repr(nodes[a].leaf)) if nodes[a].op == ca.OP_CONST else a)
             elif swap:
                 if a not in partner:
                     return None
@@ -131,7 +132,7 @@ def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int)
         if lane[i] != LANE0 or not node.args or not (node.op in _VECTOR or node.op in _TRIG):
             continue
         match = ones.get(key(i, True))
-        if match is not None and match not in partner:
+        if match is not None and match not in partner and (i in folded) == (match in folded):
             partner[i], partner[match] = match, i
             first[i] = match
     return Pairing(partner=partner, first=first, folded=folded)
@@ -224,8 +225,8 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
         """Operand text for lanes (a, b), and whether it is a vector (else broadcast)."""
         if a in folded and b in folded and repr(folded[a]) == repr(folded[b]):
             return scalar(a, here), False
-        if a == b or (nodes[a].op == ca.OP_CONST and nodes[b].op == ca.OP_CONST and a not in folded):
-            return scalar(a, here), False  # the same value in both lanes
+        if a == b:
+            return scalar(a, here), False  # the same node in both lanes
         if a in first and first[a] == b and a not in folded:
             return name(a, here), True
         return f"((symosc_v2){{{scalar(a, here)}, {scalar(b, here)}}})", True

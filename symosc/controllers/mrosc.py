@@ -29,12 +29,12 @@ import numpy as np
 
 from symosc.controllers.osc import posture_torque, task_defaults, task_inputs
 from symosc.controllers.spec import (
-    STATUS_DOC, ControllerSpec, identifier, make_function, opspace_function, state_inputs,
+    STATUS_DOC, ControllerSpec, Draft, identifier, make_functions, opspace_draft, state_inputs,
 )
 from symosc.errors import InputError
 from symosc.opspace import opspace
 from symosc.robot import RobotModel
-from symosc.symbolic import symbolic_model
+from symosc.symbolic import SymbolicModel
 
 #: Velocity (rad/s) below which the Coulomb friction estimate is smoothed.
 COULOMB_SMOOTHING = 0.01
@@ -49,16 +49,28 @@ def build_mrosc(robot: RobotModel) -> ControllerSpec:
     """Generate-ready ``mrosc`` (roles ``outer_loop``, ``inner_loop``, ``opspace``)."""
     if len(robot.tasks) != 1:
         raise InputError(f"robot '{robot.name}': mrosc controls exactly one task, got {len(robot.tasks)}")
-    sym = symbolic_model(robot)
-    ops = opspace(sym)
     prefix = identifier(f"{robot.name}_mrosc")
+
+    def drafts(sym: SymbolicModel) -> list[Draft]:
+        ops = opspace(sym)
+        return [*_loops(robot, sym, ops, prefix), opspace_draft(prefix, ops)]
+
+    config = {"law": "mrosc", "tasks": [t.__dict__ for t in robot.tasks],
+              "inner_dt": robot.control_dt, "outer_dt": DEFAULT_OUTER_MULTIPLE * robot.control_dt,
+              "K": DEFAULT_K, "alpha": DEFAULT_ALPHA}
+    return ControllerSpec(robot=robot, controller="mrosc", prefix=prefix,
+                          functions=make_functions(robot, drafts), config=config)
+
+
+def _loops(robot: RobotModel, sym: SymbolicModel, ops, prefix: str) -> tuple[Draft, Draft]:
+    """The outer-loop (Vuong eqs. 25-27, 31-32) and inner-loop (eqs. 28-30) drafts."""
     nv = robot.nv
     tau_null, posture, posture_defaults = posture_torque(robot, sym)
     task, commands = task_inputs(sym, ops)
     null_in_task = ops.J_Minv(1, tau_null)  # J Â⁻¹ τ_null
     force = ops.Lambda_factor[0].solve(commands[0] - ops.dJdq[0] - null_in_task)
     ddq_d = ops.factor.solve(ca.mtimes(ops.J[0].T, force) + tau_null)
-    outer = make_function(
+    outer = Draft(
         f"{prefix}_outer_loop", "outer_loop", state_inputs(sym) + task + posture,
         [("ddq_d", ddq_d, "desired joint acceleration q̈_d (rad/s²), Vuong eq. 25"),
          ("dq_d0", sym.dq, "q̇ at this outer sample, the start of q̇_d, Vuong eq. 30 (rad/s)"),
@@ -73,7 +85,7 @@ def build_mrosc(robot: RobotModel) -> ControllerSpec:
     u_q = ddq_in + K * (dq_d - sym.dq) + K_I * z
     friction = f_v * sym.dq + f_c * ca.tanh(sym.dq / COULOMB_SMOOTHING)
     tau = ca.mtimes(sym.M, u_q) + sym.h + friction
-    inner = make_function(
+    inner = Draft(
         f"{prefix}_inner_loop", "inner_loop",
         state_inputs(sym) + [
             ("ddq_d", ddq_in, "q̈_d from the outer loop (rad/s²)"),
@@ -91,8 +103,5 @@ def build_mrosc(robot: RobotModel) -> ControllerSpec:
         {"elapsed": [0.0], "z": np.zeros(nv), "K": np.full(nv, DEFAULT_K),
          "K_I": np.full(nv, DEFAULT_ALPHA * DEFAULT_K), "dt": [robot.control_dt],
          "fv_hat": np.zeros(nv), "fc_hat": np.zeros(nv)})
-    config = {"law": "mrosc", "tasks": [t.__dict__ for t in robot.tasks],
-              "inner_dt": robot.control_dt, "outer_dt": DEFAULT_OUTER_MULTIPLE * robot.control_dt,
-              "K": DEFAULT_K, "alpha": DEFAULT_ALPHA}
-    return ControllerSpec(robot=robot, controller="mrosc", prefix=prefix,
-                          functions=(outer, inner, opspace_function(prefix, ops)), config=config)
+    return outer, inner
+

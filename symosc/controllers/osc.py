@@ -21,13 +21,12 @@ import numpy as np
 import pinocchio as pin
 
 from symosc.controllers.spec import (
-    STATUS_DOC, ControllerSpec, identifier, lane_function, make_function, opspace_function, state_inputs,
+    STATUS_DOC, ControllerSpec, Draft, identifier, make_functions, opspace_draft, state_inputs,
 )
 from symosc.errors import InputError
 from symosc.opspace import OpspaceModel, opspace
 from symosc.robot import RobotModel
-from symosc.symbolic import SymbolicModel, symbolic_model
-from symosc.symbolic.lanes import lane_pairs
+from symosc.symbolic import SymbolicModel
 from symosc.symbolic.rotation import orientation_error
 
 
@@ -149,17 +148,6 @@ def task_defaults(robot: RobotModel) -> dict:
     return defaults
 
 
-def _torque(robot: RobotModel, controller: str, lanes: bool):
-    """(ops, inputs, outputs, posture defaults) of the ``tau`` role."""
-    sym = symbolic_model(robot, lanes=lanes)
-    ops = opspace(sym)
-    tau_null, posture, defaults = posture_torque(robot, sym, stiffness=controller == "osc")
-    inputs, commands = task_inputs(sym, ops)
-    tau = osc_torque(sym, ops, commands, tau_null)
-    outputs = [("tau", tau, "joint torque command (N·m or N)"), ("status", ops.status, STATUS_DOC)]
-    return ops, state_inputs(sym) + inputs + posture, outputs, defaults
-
-
 def build_osc(robot: RobotModel, controller: str = "osc") -> ControllerSpec:
     """Generate-ready task-space controller of ``robot`` (roles ``tau`` and ``opspace``).
 
@@ -170,14 +158,17 @@ def build_osc(robot: RobotModel, controller: str = "osc") -> ControllerSpec:
             space is only damped (−K_nd q̇), so redundant robots do not drift.
     """
     prefix = identifier(f"{robot.name}_{controller}")
-    ops, inputs, outputs, defaults = _torque(robot, controller, lanes=False)
-    lanes = None
-    if lane_pairs(robot.model):  # mirrored arms or legs: a lock-step build for 2-lane code
-        lane_ops, lane_inputs, lane_outputs, _ = _torque(robot, controller, lanes=True)
-        lanes = lane_function(lane_ops.sym, lane_inputs, lane_outputs)
-    functions = (
-        make_function(f"{prefix}_tau", "tau", inputs, outputs, {**defaults, **task_defaults(robot)}, lanes),
-        opspace_function(prefix, ops),
-    )
+
+    def drafts(sym: SymbolicModel) -> list[Draft]:
+        ops = opspace(sym)
+        tau_null, posture, defaults = posture_torque(robot, sym, stiffness=controller == "osc")
+        inputs, commands = task_inputs(sym, ops)
+        tau = osc_torque(sym, ops, commands, tau_null)
+        outputs = [("tau", tau, "joint torque command (N·m or N)"), ("status", ops.status, STATUS_DOC)]
+        return [Draft(f"{prefix}_tau", "tau", state_inputs(sym) + inputs + posture, outputs,
+                      {**defaults, **task_defaults(robot)}),
+                opspace_draft(prefix, ops)]
+
+    functions = make_functions(robot, drafts)
     return ControllerSpec(robot=robot, controller=controller, prefix=prefix, functions=functions,
                           config={"law": controller, "tasks": [task.__dict__ for task in robot.tasks]})

@@ -38,8 +38,12 @@ class Port:
 
 
 #: Inputs indexed like q ("q") or like dq ("v"): in 2-lane code (:mod:`symosc.symbolic.lanes`)
-#: the entries of paired joints are corresponding leaves.
-PER_JOINT_INPUTS = {"q": "q", "dq": "v", "q_rest": "q", "kp_null": "v", "kd_null": "v"}
+#: the entries of paired joints are corresponding leaves (if the input has nq or nv rows).
+PER_JOINT_INPUTS = {
+    "q": "q", "dq": "v", "q_rest": "q", "kp_null": "v", "kd_null": "v",  # osc, ct_task (Vuong 31-32)
+    "q_d": "q", "dq_d": "v", "ddq_d": "v", "kp": "v", "kd": "v",  # ct_joint (Vuong eq. 6)
+    "dq_d0": "v", "z": "v", "K": "v", "K_I": "v", "fv_hat": "v", "fc_hat": "v",  # mrosc inner loop
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,9 +140,37 @@ def make_function(name: str, role: str, inputs: list[tuple[str, ca.SX, str]],
     )
 
 
-def lane_function(sym: SymbolicModel, inputs: list, outputs: list) -> LaneFunction | None:
-    """The :class:`LaneFunction` of (name, SX, doc) inputs and outputs built on ``sym``, a
-    model made with ``lanes=True`` (None if it has no mirrored subtrees).
+@dataclass(frozen=True, eq=False)
+class Draft:
+    """A function before CSE: name, role, (name, SX, doc) inputs and outputs, defaults."""
+
+    name: str
+    role: str
+    inputs: list
+    outputs: list
+    defaults: dict = field(default_factory=dict)
+
+
+def make_functions(robot: RobotModel, drafts) -> tuple[FunctionSpec, ...]:
+    """The functions ``drafts(sym)`` (a list of :class:`Draft`) makes from the symbolic
+    model of ``robot``. For a robot with mirrored subtrees (:func:`symosc.symbolic.lanes.lane_pairs`)
+    the drafts are made a second time on the lock-step model, which gives each function
+    its :class:`LaneFunction` (2-lane single-call code)."""
+    from symosc.symbolic import symbolic_model
+    from symosc.symbolic.lanes import lane_pairs
+
+    made = drafts(symbolic_model(robot))
+    if lane_pairs(robot.model):
+        sym = symbolic_model(robot, lanes=True)
+        lanes = [lane_function(sym, d.name, d.inputs, d.outputs) for d in drafts(sym)]
+    else:
+        lanes = [None] * len(made)
+    return tuple(make_function(d.name, d.role, d.inputs, d.outputs, d.defaults, lane) for d, lane in zip(made, lanes))
+
+
+def lane_function(sym: SymbolicModel, name: str, inputs: list, outputs: list) -> LaneFunction | None:
+    """The :class:`LaneFunction` ``<name>_lanes`` of (name, SX, doc) inputs and outputs built
+    on ``sym``, a model made with ``lanes=True`` (None if it has no mirrored subtrees).
 
     Seeds are the model's (q, dq, differing constants) and the per-joint inputs of
     :data:`PER_JOINT_INPUTS`.
@@ -150,13 +182,14 @@ def lane_function(sym: SymbolicModel, inputs: list, outputs: list) -> LaneFuncti
     parameters = ca.vertcat(*[symbol for symbol, _ in lanes.parameters])
     seeds = list(lanes.seeds)
     for name, x, _ in inputs:
-        if name in PER_JOINT_INPUTS and name not in ("q", "dq"):
-            seeds += lanes.joint_vector_seeds(model, x, per=PER_JOINT_INPUTS[name])
+        per = PER_JOINT_INPUTS.get(name)
+        if name not in ("q", "dq") and per is not None and x.shape == ((model.nq if per == "q" else model.nv), 1):
+            seeds += lanes.joint_vector_seeds(model, x, per=per)
     where = {}
     for i, x in enumerate([x for _, x, _ in inputs] + [parameters]):
         for k in range(x.numel()):
             where[x[k].element_hash()] = (i, k)
-    function = _cse_function("lanes",
+    function = _cse_function(f"{name}_lanes",
                              inputs + [("lane_parameters", parameters, "")], outputs)
     return LaneFunction(
         function=function,
@@ -176,7 +209,7 @@ def state_inputs(sym: SymbolicModel) -> list:
     return [("q", sym.q, STATE_DOCS["q"]), ("dq", sym.dq, STATE_DOCS["dq"])]
 
 
-def opspace_function(prefix: str, ops: OpspaceModel) -> FunctionSpec:
+def opspace_draft(prefix: str, ops: OpspaceModel) -> Draft:
     """The ``opspace`` role: q, dq → M, h, g and per task J, J̇q̇, Λ, μ, p, J̄, N (Basso 11-19)."""
     sym = ops.sym
     inputs = state_inputs(sym)
@@ -203,4 +236,4 @@ def opspace_function(prefix: str, ops: OpspaceModel) -> FunctionSpec:
         ("Jstack_inv", stacked_inverse, "[J̄_1 … J̄_k], the inverse of Jstack, Wu eq. 6"),
         ("status", ops.status, STATUS_DOC),
     ]
-    return make_function(f"{prefix}_opspace", "opspace", inputs, outputs)
+    return Draft(f"{prefix}_opspace", "opspace", inputs, outputs)

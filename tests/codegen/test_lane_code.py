@@ -22,7 +22,7 @@ from symosc.symbolic import symbolic_model
 def _lane_function(name="g1_upper"):
     robot = load_robot(name)
     sym = symbolic_model(robot, lanes=True)
-    return robot, lane_function(sym, state_inputs(sym), [("M", sym.M, ""), ("h", sym.h, ""), ("g", sym.g, "")])
+    return robot, lane_function(sym, "dynamics", state_inputs(sym), [("M", sym.M, ""), ("h", sym.h, ""), ("g", sym.g, "")])
 
 
 def _lanes_of(dag, seeds):
@@ -99,7 +99,7 @@ def test_two_lane_code_equals_scalar_code_bit_for_bit_and_casadi(tmp_path, split
 def test_generated_g1_torque_is_two_lane_and_agrees_with_the_plain_build():
     spec = build_controller(load_robot("g1_upper"), "osc")
     tau = spec.functions[0]
-    assert tau.lanes is not None and spec.functions[1].lanes is None
+    assert tau.lanes is not None and spec.functions[1].lanes is not None  # tau and opspace
     code = lane_code(tau.lanes)
     statements = [line for line in code.body[0] + code.body[1] if line.startswith("  const ")]
     assert sum("const symosc_v2" in line for line in statements) > 3000

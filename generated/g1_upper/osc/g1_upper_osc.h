@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: ff54be06a363bcdcfda955d8426b21ce73632f5fa7c5de294eee4a1d2a395ec9
+ * spec sha256: 416443096eea70390f8719f35110fb3f97371cb5431d29f3d3f3a8f253573903
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
