@@ -4,7 +4,8 @@ Run:  python benchmarks/icache.py [ROBOT]   (default g1_upper; ``talos`` is
       symosc.bench.talos_robot)
 
 Generates, for the robot's symbolic model, functions of M alone, h alone, and M and h
-together, plus the full ``osc`` torque; times each from a C loop (library flags; lowest
+together (for a robot with mirrored arms or legs also as 2-lane code,
+``symosc.codegen.lanes``), plus the full ``osc`` torque as generated; times each from a C loop (library flags; lowest
 median of 3 runs of one compiled harness) and reports SX instructions, machine-code
 bytes of the compiled function (``size`` of the object file) and ns per SX instruction.
 The loop calls the same function over and over, so code that fits the L1 instruction
@@ -27,7 +28,7 @@ from symosc.codegen.render import render, write_folder
 from symosc.codegen.timing import time_c_loop
 from symosc.controllers import build_controller
 from symosc.controllers.osc import state_inputs
-from symosc.controllers.spec import ControllerSpec, make_function
+from symosc.controllers.spec import ControllerSpec, lane_function, make_function
 from symosc.symbolic import symbolic_model
 
 
@@ -39,15 +40,25 @@ def text_bytes(c_file: Path, spec_sha256: str, flags: tuple[str, ...]) -> int:
                               check=True).stdout.splitlines()[1].split()[0])
 
 
+def _outputs(sym, label: str) -> list:
+    exprs = {"M": [sym.M], "h": [sym.h], "M and h": [sym.M, sym.h]}[label]
+    return [("y", ca.vertcat(*[ca.vec(e) for e in exprs]), "outputs")]
+
+
 def main(name: str) -> None:
     robot = resolve_robot(name)
     sym = symbolic_model(robot)
+    lock_step = symbolic_model(robot, lanes=True)
     specs = {}
-    for label, exprs in {"M": [sym.M], "h": [sym.h], "M and h": [sym.M, sym.h]}.items():
-        out = ca.vertcat(*[ca.vec(e) for e in exprs])
+    for label in ("M", "h", "M and h"):
         prefix = f"{name}_{label.replace(' ', '_')}"
-        function = make_function(prefix, "tau", state_inputs(sym), [("y", out, "outputs")], {})
+        function = make_function(prefix, "tau", state_inputs(sym), _outputs(sym, label), {})
         specs[label] = ControllerSpec(robot=robot, controller="icache", prefix=prefix, functions=(function,))
+        if lock_step.lanes:  # the same function as 2-lane code (symosc.codegen.lanes)
+            lanes = lane_function(lock_step, prefix + "_2lane", state_inputs(lock_step), _outputs(lock_step, label))
+            function = make_function(prefix + "_2lane", "tau", state_inputs(sym), _outputs(sym, label), {}, lanes)
+            specs[label + ", 2-lane"] = ControllerSpec(robot=robot, controller="icache", prefix=prefix + "_2lane",
+                                                       functions=(function,))
     full = build_controller(robot, "osc")
     specs["osc tau"] = ControllerSpec(robot=robot, controller="icache", prefix=full.prefix, functions=full.functions[:1])
     print(f"| {name} function | SX instr | code kB | ns/call | ns per SX instr |")

@@ -46,6 +46,7 @@ VECTOR_C = r"""#ifndef SYMOSC_V2_DEFINED
 #error "symosc 2-lane code needs GCC or clang vector extensions"
 #endif
 typedef double symosc_v2 __attribute__((vector_size(16)));
+#define SYMOSC_NOINLINE __attribute__((noinline))
 #endif
 """
 
@@ -289,7 +290,7 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
         body.append(f"  casadi_real m[{count['m'] + 1}];")
         body.append(f"  symosc_v2 mv[{count['mv'] + 1}];")
         for k, chunk in enumerate(parts.chunks):
-            helpers.append(f"static void {part}{k}({ins}, {outs}, casadi_real* m, symosc_v2* mv) {{")
+            helpers.append(f"static SYMOSC_NOINLINE void {part}{k}({ins}, {outs}, casadi_real* m, symosc_v2* mv) {{")
             helpers.append("  (void)m; (void)mv;")
             helpers += statements(chunk, k)
             helpers.append("}")

@@ -104,4 +104,4 @@ def test_generated_g1_torque_is_two_lane_and_agrees_with_the_plain_build():
     statements = [line for line in code.body[0] + code.body[1] if line.startswith("  const ")]
     assert sum("const symosc_v2" in line for line in statements) > 3000
     assert len(statements) < 0.65 * tau.function.n_instructions()
-    assert any(line.startswith("static void symosc_") for line in code.body[0])  # split into parts
+    assert any(line.startswith("static SYMOSC_NOINLINE void symosc_") for line in code.body[0])  # in parts

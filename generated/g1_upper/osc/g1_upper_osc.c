@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 416443096eea70390f8719f35110fb3f97371cb5431d29f3d3f3a8f253573903
+ * spec sha256: a6751f4af70b2cede2d8783ed84c7b29e172a5538b3a1b1df505b8bfa6af5421
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -138,9 +138,10 @@ static inline void symosc_sincos(double x, double* s, double* c) {
 #error "symosc 2-lane code needs GCC or clang vector extensions"
 #endif
 typedef double symosc_v2 __attribute__((vector_size(16)));
+#define SYMOSC_NOINLINE __attribute__((noinline))
 #endif
 
-static void symosc_kd_null_lanes_part0(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part0(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   casadi_real sc2[2]; symosc_sincos(x0[0], sc2, sc2 + 1);
   const casadi_real t2 = sc2[1];
@@ -531,7 +532,7 @@ static void symosc_kd_null_lanes_part0(const casadi_real* x0, const casadi_real*
   const casadi_real t354 = t349+t353;
   m[1] = t354;
 }
-static void symosc_kd_null_lanes_part1(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part1(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t355 = m[0]+m[1];
   m[130] = t355;
@@ -907,7 +908,7 @@ static void symosc_kd_null_lanes_part1(const casadi_real* x0, const casadi_real*
   const symosc_v2 v654 = v652-v653;
   mv[20] = v654;
 }
-static void symosc_kd_null_lanes_part2(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part2(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v655 = mv[12]*mv[20];
   const symosc_v2 v656 = mv[21]+v655;
@@ -1280,7 +1281,7 @@ static void symosc_kd_null_lanes_part2(const casadi_real* x0, const casadi_real*
   const symosc_v2 v976 = mv[3]*v970;
   mv[38] = v976;
 }
-static void symosc_kd_null_lanes_part3(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part3(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v977 = mv[5]*mv[37];
   const symosc_v2 v978 = mv[38]+v977;
@@ -1618,7 +1619,7 @@ static void symosc_kd_null_lanes_part3(const casadi_real* x0, const casadi_real*
   const symosc_v2 v1328 = v1320+v1327;
   mv[53] = v1328;
 }
-static void symosc_kd_null_lanes_part4(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part4(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v1329 = mv[53]*mv[14];
   const symosc_v2 v1330 = mv[14]*mv[54];
@@ -1964,7 +1965,7 @@ static void symosc_kd_null_lanes_part4(const casadi_real* x0, const casadi_real*
   const symosc_v2 v1690 = mv[4]*v1677;
   mv[73] = v1690;
 }
-static void symosc_kd_null_lanes_part5(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part5(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v1691 = mv[6]*mv[72];
   const symosc_v2 v1692 = mv[73]+v1691;
@@ -2303,7 +2304,7 @@ static void symosc_kd_null_lanes_part5(const casadi_real* x0, const casadi_real*
   const symosc_v2 v2056 = v2054-v2055;
   mv[106] = v2056;
 }
-static void symosc_kd_null_lanes_part6(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part6(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v2057 = ((symosc_v2){3.1218869518e-05, (-3.1218869518e-05)})+mv[106];
   const symosc_v2 v2058 = mv[11]*v2057;
@@ -2644,7 +2645,7 @@ static void symosc_kd_null_lanes_part6(const casadi_real* x0, const casadi_real*
   const symosc_v2 v2413 = v2412*mv[68];
   mv[133] = v2413;
 }
-static void symosc_kd_null_lanes_part7(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part7(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v2414 = mv[133]*mv[69];
   const symosc_v2 v2415 = mv[134]-v2414;
@@ -2988,7 +2989,7 @@ static void symosc_kd_null_lanes_part7(const casadi_real* x0, const casadi_real*
   const casadi_real t4409 = m[8]*t4408;
   m[33] = t4409;
 }
-static void symosc_kd_null_lanes_part8(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part8(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v4423 = mv[168]*mv[7];
   const symosc_v2 v4424 = mv[160]*((symosc_v2){0.00019931412428081187, (-0.00019931412428081187)});
@@ -3325,7 +3326,7 @@ static void symosc_kd_null_lanes_part8(const casadi_real* x0, const casadi_real*
   const casadi_real t4870 = t4866+t4869;
   m[56] = t4870;
 }
-static void symosc_kd_null_lanes_part9(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part9(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t4871 = 0.00033972674939235*m[46];
   const casadi_real t4872 = 0.002031334463349111*m[44];
@@ -3675,7 +3676,7 @@ static void symosc_kd_null_lanes_part9(const casadi_real* x0, const casadi_real*
   const symosc_v2 v6516 = v6512+v6515;
   mv[247] = v6516;
 }
-static void symosc_kd_null_lanes_part10(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part10(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v6517 = mv[229]*((symosc_v2){0.0005375909399999997, (-0.0005375909399999997)});
   const symosc_v2 v6518 = 0.01713944777999999*mv[239];
@@ -4011,7 +4012,7 @@ static void symosc_kd_null_lanes_part10(const casadi_real* x0, const casadi_real
   const symosc_v2 v6816 = mv[232]*v6815;
   mv[281] = v6816;
 }
-static void symosc_kd_null_lanes_part11(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part11(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v6817 = mv[280]-mv[281];
   const symosc_v2 v6818 = mv[282]+v6817;
@@ -4334,7 +4335,7 @@ static void symosc_kd_null_lanes_part11(const casadi_real* x0, const casadi_real
   const symosc_v2 v7116 = v7114-v7115;
   mv[340] = v7116;
 }
-static void symosc_kd_null_lanes_part12(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part12(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v7117 = mv[339]+mv[340];
   const symosc_v2 v7118 = 0.007907382*mv[323];
@@ -4672,7 +4673,7 @@ static void symosc_kd_null_lanes_part12(const casadi_real* x0, const casadi_real
   const symosc_v2 v7609 = mv[146]*v7494;
   mv[388] = v7609;
 }
-static void symosc_kd_null_lanes_part13(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part13(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v7610 = mv[387]-mv[388];
   const symosc_v2 v7611 = mv[133]*mv[389];
@@ -5016,7 +5017,7 @@ static void symosc_kd_null_lanes_part13(const casadi_real* x0, const casadi_real
   const casadi_real t7934 = m[100]*t7933;
   m[135] = t7934;
 }
-static void symosc_kd_null_lanes_part14(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part14(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t7935 = m[134]*m[101];
   m[234] = t7935;
@@ -5381,7 +5382,7 @@ static void symosc_kd_null_lanes_part14(const casadi_real* x0, const casadi_real
   const casadi_real t8235 = mv[405][0]*t8175;
   m[172] = t8235;
 }
-static void symosc_kd_null_lanes_part15(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part15(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t8236 = m[171]-m[172];
   const casadi_real t8237 = mv[406][0]*m[173];
@@ -5732,7 +5733,7 @@ static void symosc_kd_null_lanes_part15(const casadi_real* x0, const casadi_real
   const casadi_real t8538 = t8536+t8537;
   m[192] = t8538;
 }
-static void symosc_kd_null_lanes_part16(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part16(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t8539 = m[143]*x1[9];
   const casadi_real t8540 = m[192]+t8539;
@@ -6069,7 +6070,7 @@ static void symosc_kd_null_lanes_part16(const casadi_real* x0, const casadi_real
   const casadi_real t8860 = t8858+t8859;
   m[267] = t8860;
 }
-static void symosc_kd_null_lanes_part17(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part17(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t8861 = x3[6]*m[109];
   const casadi_real t8862 = m[267]+t8861;
@@ -6386,7 +6387,7 @@ static void symosc_kd_null_lanes_part17(const casadi_real* x0, const casadi_real
   const casadi_real t9167 = m[306]*m[204];
   m[318] = t9167;
 }
-static void symosc_kd_null_lanes_part18(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part18(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t9168 = m[317]+m[318];
   const casadi_real t9169 = m[308]*m[205];
@@ -6701,7 +6702,7 @@ static void symosc_kd_null_lanes_part18(const casadi_real* x0, const casadi_real
   const casadi_real t9471 = t9469+t9470;
   m[357] = t9471;
 }
-static void symosc_kd_null_lanes_part19(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_kd_null_lanes_part19(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t9472 = m[166]*m[356];
   const casadi_real t9473 = m[357]+t9472;
@@ -6940,7 +6941,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_tau_work_bytes(casadi_int *sz_arg, casadi_
 }
 
 /* g1_upper_osc_opspace:(q[17],dq[17])->(M[17x17],h[17],g[17],J1[6x17],dJdq1[6],Lambda1[6x6],mu1[6],p1[6],Jbar1[17x6],N1[17x17],N2[17x17],Jstack[6x17],Jstack_inv[17x6],status) */
-static void symosc_dq_lanes_part0(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part0(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   casadi_real sc2[2]; symosc_sincos(x0[1], sc2, sc2 + 1);
   const casadi_real t2 = sc2[0];
@@ -7336,7 +7337,7 @@ static void symosc_dq_lanes_part0(const casadi_real* x0, const casadi_real* x1, 
   const symosc_v2 v1227 = v820*v1130;
   mv[1] = v1227;
 }
-static void symosc_dq_lanes_part1(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part1(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v1228 = mv[0]+mv[1];
   const symosc_v2 v1229 = v1228*mv[2];
@@ -7693,7 +7694,7 @@ static void symosc_dq_lanes_part1(const casadi_real* x0, const casadi_real* x1, 
   const symosc_v2 v1669 = v1668-5.50815892696211e-05;
   mv[35] = v1669;
 }
-static void symosc_dq_lanes_part2(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part2(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v1670 = mv[35]+mv[36];
   const symosc_v2 v1671 = v1670+((symosc_v2){0.2514539138302122, 0.25144686055618687});
@@ -8075,7 +8076,7 @@ static void symosc_dq_lanes_part2(const casadi_real* x0, const casadi_real* x1, 
   const symosc_v2 v1987 = ((symosc_v2){0.2756924541616272, (-0.2756924541616272)})*v1949;
   mv[69] = v1987;
 }
-static void symosc_dq_lanes_part3(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part3(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v1988 = mv[68]+mv[69];
   const symosc_v2 v1989 = mv[45]*mv[70];
@@ -8458,7 +8459,7 @@ static void symosc_dq_lanes_part3(const casadi_real* x0, const casadi_real* x1, 
   const symosc_v2 v2291 = m[1]*v2250;
   mv[98] = v2291;
 }
-static void symosc_dq_lanes_part4(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part4(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v2292 = mv[97]-mv[98];
   const symosc_v2 v2293 = m[0]*v2292;
@@ -8875,7 +8876,7 @@ static void symosc_dq_lanes_part4(const casadi_real* x0, const casadi_real* x1, 
   const casadi_real t3344 = t3286+t3343;
   m[32] = t3344;
 }
-static void symosc_dq_lanes_part5(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part5(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v4708 = mv[40]*m[16];
   const symosc_v2 v4709 = mv[26]*m[17];
@@ -9229,7 +9230,7 @@ static void symosc_dq_lanes_part5(const casadi_real* x0, const casadi_real* x1, 
   const symosc_v2 v4992 = v4890-v4991;
   mv[120] = v4992;
 }
-static void symosc_dq_lanes_part6(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part6(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v4993 = mv[2]*mv[120];
   const symosc_v2 v4994 = (-0.1032)*mv[121];
@@ -9586,7 +9587,7 @@ static void symosc_dq_lanes_part6(const casadi_real* x0, const casadi_real* x1, 
   const symosc_v2 v5295 = 0.01713944777999999*v5209;
   mv[146] = v5295;
 }
-static void symosc_dq_lanes_part7(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part7(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v5296 = 4.886399999999997e-07*mv[145];
   const symosc_v2 v5297 = mv[146]-v5296;
@@ -9933,7 +9934,7 @@ static void symosc_dq_lanes_part7(const casadi_real* x0, const casadi_real* x1, 
   const symosc_v2 v5597 = v5595-v5596;
   mv[169] = v5597;
 }
-static void symosc_dq_lanes_part8(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part8(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v5598 = mv[168]+mv[169];
   const symosc_v2 v5599 = 0.48404956*v5598;
@@ -10268,7 +10269,7 @@ static void symosc_dq_lanes_part8(const casadi_real* x0, const casadi_real* x1, 
   const symosc_v2 v5897 = v5895+v5896;
   mv[242] = v5897;
 }
-static void symosc_dq_lanes_part9(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part9(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v5898 = mv[241]+mv[242];
   const symosc_v2 v5899 = (-0.008348903999999999)*v5898;
@@ -10619,7 +10620,7 @@ static void symosc_dq_lanes_part9(const casadi_real* x0, const casadi_real* x1, 
   const casadi_real t6241 = 0.0039563*t6240;
   m[53] = t6241;
 }
-static void symosc_dq_lanes_part10(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part10(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t6242 = m[52]*m[4];
   m[158] = t6242;
@@ -11049,7 +11050,7 @@ static void symosc_dq_lanes_part10(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t6544 = t6274-t6326;
   m[58] = t6544;
 }
-static void symosc_dq_lanes_part11(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part11(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t6545 = m[58]*m[59];
   const casadi_real t6546 = m[60]-m[61];
@@ -11466,7 +11467,7 @@ static void symosc_dq_lanes_part11(const casadi_real* x0, const casadi_real* x1,
   const symosc_v2 v7090 = v6928*mv[314];
   mv[318] = v7090;
 }
-static void symosc_dq_lanes_part12(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part12(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v7091 = mv[317]-mv[318];
   const symosc_v2 v7092 = mv[319]*mv[320];
@@ -11803,7 +11804,7 @@ static void symosc_dq_lanes_part12(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t7460 = t7457+t7459;
   m[112] = t7460;
 }
-static void symosc_dq_lanes_part13(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part13(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const symosc_v2 v7461 = mv[350]*mv[334];
   mv[393] = v7461;
@@ -12161,7 +12162,7 @@ static void symosc_dq_lanes_part13(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t7775 = t7772+t7774;
   m[147] = t7775;
 }
-static void symosc_dq_lanes_part14(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part14(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t7776 = m[146]*mv[361][0];
   m[228] = t7776;
@@ -12516,7 +12517,7 @@ static void symosc_dq_lanes_part14(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t8075 = mv[395][0]*t8074;
   m[163] = t8075;
 }
-static void symosc_dq_lanes_part15(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part15(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t8076 = m[162]-m[163];
   const casadi_real t8077 = mv[385][0]*m[159];
@@ -12861,7 +12862,7 @@ static void symosc_dq_lanes_part15(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t8375 = m[155]*m[229];
   m[241] = t8375;
 }
-static void symosc_dq_lanes_part16(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part16(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t8376 = m[240]+m[241];
   const casadi_real t8377 = m[242]*m[243];
@@ -13203,7 +13204,7 @@ static void symosc_dq_lanes_part16(const casadi_real* x0, const casadi_real* x1,
   if (r5) r5[9] = t8675;
   if (r5) r5[19] = t8675;
 }
-static void symosc_dq_lanes_part17(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part17(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t8676 = m[289]*m[290];
   const casadi_real t8677 = t8676*m[291];
@@ -13570,7 +13571,7 @@ static void symosc_dq_lanes_part17(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t8982 = t8980-t8981;
   m[309] = t8982;
 }
-static void symosc_dq_lanes_part18(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part18(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t8983 = mv[388][0]*m[308];
   const casadi_real t8984 = m[309]+t8983;
@@ -13901,7 +13902,7 @@ static void symosc_dq_lanes_part18(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t9282 = t9280+t9281;
   m[321] = t9282;
 }
-static void symosc_dq_lanes_part19(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part19(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t9283 = mv[372][1]*m[320];
   const casadi_real t9284 = m[321]+t9283;
@@ -14234,7 +14235,7 @@ static void symosc_dq_lanes_part19(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t9582 = mv[393][0]*m[278];
   m[334] = t9582;
 }
-static void symosc_dq_lanes_part20(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part20(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t9583 = m[333]+m[334];
   m[436] = t9583;
@@ -14565,7 +14566,7 @@ static void symosc_dq_lanes_part20(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t9882 = t9881*mv[416][1];
   m[354] = t9882;
 }
-static void symosc_dq_lanes_part21(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part21(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t9883 = m[353]+m[354];
   const casadi_real t9884 = mv[372][1]*m[355];
@@ -14885,7 +14886,7 @@ static void symosc_dq_lanes_part21(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t10182 = t10180+t10181;
   m[454] = t10182;
 }
-static void symosc_dq_lanes_part22(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part22(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t10183 = m[453]*mv[407][0];
   const casadi_real t10184 = m[454]+t10183;
@@ -15255,7 +15256,7 @@ static void symosc_dq_lanes_part22(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t10482 = t10480+t10481;
   m[466] = t10482;
 }
-static void symosc_dq_lanes_part23(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part23(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t10483 = m[422]*m[368];
   const casadi_real t10484 = m[466]+t10483;
@@ -15641,7 +15642,7 @@ static void symosc_dq_lanes_part23(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t10782 = m[444]*m[375];
   m[468] = t10782;
 }
-static void symosc_dq_lanes_part24(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part24(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t10783 = m[467]+m[468];
   const casadi_real t10784 = m[456]*m[376];
@@ -16028,7 +16029,7 @@ static void symosc_dq_lanes_part24(const casadi_real* x0, const casadi_real* x1,
   if (r8) r8[74] = t11082;
   if (r12) r12[74] = t11082;
 }
-static void symosc_dq_lanes_part25(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part25(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t11083 = m[388]*m[341];
   const casadi_real t11084 = m[399]*m[370];
@@ -16413,7 +16414,7 @@ static void symosc_dq_lanes_part25(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t11382 = t11380-t11381;
   m[471] = t11382;
 }
-static void symosc_dq_lanes_part26(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part26(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t11383 = m[471]+m[472];
   const casadi_real t11384 = 1.0-t11383;
@@ -16745,7 +16746,7 @@ static void symosc_dq_lanes_part26(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t11682 = m[77]*m[486];
   m[489] = t11682;
 }
-static void symosc_dq_lanes_part27(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part27(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t11683 = m[488]+m[489];
   const casadi_real t11684 = m[76]*m[487];
@@ -17076,7 +17077,7 @@ static void symosc_dq_lanes_part27(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t11982 = t11980+t11981;
   m[508] = t11982;
 }
-static void symosc_dq_lanes_part28(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part28(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t11983 = m[160]*m[504];
   const casadi_real t11984 = m[508]+t11983;
@@ -17407,7 +17408,7 @@ static void symosc_dq_lanes_part28(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t12282 = -t12281;
   if (r10) r10[137] = t12282;
 }
-static void symosc_dq_lanes_part29(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part29(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t12283 = m[110]*m[522];
   const casadi_real t12284 = m[134]*m[521];
@@ -17738,7 +17739,7 @@ static void symosc_dq_lanes_part29(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t12582 = m[83]*m[537];
   m[540] = t12582;
 }
-static void symosc_dq_lanes_part30(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part30(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t12583 = m[539]+m[540];
   const casadi_real t12584 = m[82]*m[538];
@@ -18069,7 +18070,7 @@ static void symosc_dq_lanes_part30(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t12882 = t12880+t12881;
   m[559] = t12882;
 }
-static void symosc_dq_lanes_part31(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part31(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t12883 = m[59]*m[555];
   const casadi_real t12884 = m[559]+t12883;
@@ -18400,7 +18401,7 @@ static void symosc_dq_lanes_part31(const casadi_real* x0, const casadi_real* x1,
   const casadi_real t13182 = -t13181;
   if (r10) r10[274] = t13182;
 }
-static void symosc_dq_lanes_part32(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_dq_lanes_part32(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)m; (void)mv;
   const casadi_real t13183 = m[109]*m[573];
   const casadi_real t13184 = m[133]*m[572];
@@ -19275,7 +19276,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_opspace_work_bytes(casadi_int *sz_arg, cas
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) {
-  return "416443096eea70390f8719f35110fb3f97371cb5431d29f3d3f3a8f253573903";
+  return "a6751f4af70b2cede2d8783ed84c7b29e172a5538b3a1b1df505b8bfa6af5421";
 }
 
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_symosc_version(void) {
@@ -19370,7 +19371,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "416443096eea70390f8719f35110fb3f97371cb5431d29f3d3f3a8f253573903"; }
+CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "a6751f4af70b2cede2d8783ed84c7b29e172a5538b3a1b1df505b8bfa6af5421"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_sqrt, sqrt(a))
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {

@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 416443096eea70390f8719f35110fb3f97371cb5431d29f3d3f3a8f253573903
+ * spec sha256: a6751f4af70b2cede2d8783ed84c7b29e172a5538b3a1b1df505b8bfa6af5421
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
