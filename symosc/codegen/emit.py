@@ -215,6 +215,51 @@ class Parts:
         return [write(target, ref(index, -1)) for index, targets in sorted(self.targets.items()) for target in targets]
 
 
+def scalar_statement(index: int, node: Node, operands: list[str], trig: dict) -> list[str]:
+    """C lines computing ``const casadi_real t<index>`` from its operands' C text; sin and
+    cos share one :data:`SINCOS_C` call per argument node (cached in ``trig``, per part)."""
+    lines = []
+    if node.op in (ca.OP_SIN, ca.OP_COS):
+        pair = trig.get(node.args[0])
+        if pair is None:
+            pair = trig[node.args[0]] = f"sc{index}"
+            lines.append(f"  casadi_real {pair}[2]; symosc_sincos({operands[0]}, {pair}, {pair} + 1);")
+        expression = f"{pair}[{int(node.op == ca.OP_COS)}]"
+    else:
+        expression = _SCALAR[node.op].format(a=operands[0], b=operands[-1])
+    return lines + [f"  const casadi_real t{index} = {expression};"]
+
+
+def body_frame(name: str, nnz_in: list[int], n_out: int, statements, chunks: list, stacks: list,
+               qualifier: str = "static") -> tuple[list[str], list[str]]:
+    """(helper functions, body lines) around the statements of a ``casadi_fK`` body.
+
+    The body points ``x<i>`` at each input (a zero array when absent) and ``r<j>`` at each
+    output, then holds ``statements(chunk, 0)`` of a single chunk, or calls one part
+    function ``symosc_<name>_part<k>`` per chunk (``qualifier`` void, with the stack
+    arrays ``stacks``, (C type, name, size) triples, shared between the parts). The
+    caller appends the remaining stores and ``return 0;``.
+    """
+    n_in = len(nnz_in)
+    body = [f"  static const casadi_real zero[{max(list(nnz_in) + [1])}] = {{0}};"]
+    body += [f"  const casadi_real* x{i} = arg[{i}] ? arg[{i}] : zero;" for i in range(n_in)]
+    body += [f"  casadi_real* r{j} = res[{j}];" for j in range(n_out)]
+    body.append("  (void)iw; (void)w; (void)mem;")
+    helpers: list[str] = []
+    if len(chunks) == 1 and not stacks:
+        return helpers, body + statements(chunks[0], 0)
+    parameters = ", ".join([f"const casadi_real* x{i}" for i in range(n_in)] + [f"casadi_real* r{j}" for j in range(n_out)]
+                           + [f"{kind}* {array}" for kind, array, _ in stacks])
+    arguments = ", ".join([f"x{i}" for i in range(n_in)] + [f"r{j}" for j in range(n_out)] + [a for _, a, _ in stacks])
+    body += [f"  {kind} {array}[{size + 1}];" for kind, array, size in stacks]
+    for k, chunk in enumerate(chunks):
+        helpers.append(f"{qualifier} void symosc_{name}_part{k}({parameters}) {{")
+        helpers += statements(chunk, k)
+        helpers.append("}")
+        body.append(f"  symosc_{name}_part{k}({arguments});")
+    return helpers, body
+
+
 def scalar_body(function: ca.Function, dag: Dag) -> tuple[list[str], list[str]]:
     """(helper functions, body lines) of CasADi's ``casadi_fK`` for ``function``.
 
@@ -245,39 +290,14 @@ def scalar_body(function: ca.Function, dag: Dag) -> tuple[list[str], list[str]]:
         trig: dict[int, str] = {}  # argument node -> name of its sincos pair in this part
         for index in indices:
             node = nodes[index]
-            operands = [ref(a, here) for a in node.args]
-            if node.op in (ca.OP_SIN, ca.OP_COS):
-                pair = trig.get(node.args[0])
-                if pair is None:
-                    pair = trig[node.args[0]] = f"sc{index}"
-                    lines.append(f"  casadi_real {pair}[2]; symosc_sincos({operands[0]}, {pair}, {pair} + 1);")
-                expression = f"{pair}[{int(node.op == ca.OP_COS)}]"
-            else:
-                expression = _SCALAR[node.op].format(a=operands[0], b=operands[-1])
-            lines.append(f"  const casadi_real t{index} = {expression};")
+            lines += scalar_statement(index, node, [ref(a, here) for a in node.args], trig)
             lines += parts.stores(index, write)
         return lines
 
-    n_in, n_out = function.n_in(), function.n_out()
-    largest = max([function.nnz_in(i) for i in range(n_in)] + [1])
-    body = [f"  static const casadi_real zero[{largest}] = {{0}};"]
-    body += [f"  const casadi_real* x{i} = arg[{i}] ? arg[{i}] : zero;" for i in range(n_in)]
-    body += [f"  casadi_real* r{j} = res[{j}];" for j in range(n_out)]
-    body.append("  (void)iw; (void)w; (void)mem;")
-    helpers = []
-    if not split:
-        body += statements(order, 0)
-    else:
-        ins = ", ".join(f"const casadi_real* x{i}" for i in range(n_in))
-        outs = ", ".join(f"casadi_real* r{j}" for j in range(n_out))
-        name = f"symosc_{function.name()}_part"
-        body.append(f"  casadi_real m[{len(parts.crossing) + 1}];")
-        for k, chunk in enumerate(parts.chunks):
-            helpers.append(f"static void {name}{k}({ins}, {outs}, casadi_real* m) {{")
-            helpers += statements(chunk, k)
-            helpers.append("}")
-            args = ", ".join([f"x{i}" for i in range(n_in)] + [f"r{j}" for j in range(n_out)] + ["m"])
-            body.append(f"  {name}{k}({args});")
+    n_in = function.n_in()
+    helpers, body = body_frame(function.name(), [function.nnz_in(i) for i in range(n_in)], function.n_out(),
+                               statements, parts.chunks if split else [order],
+                               [("casadi_real", "m", len(parts.crossing))] if split else [])
     body += parts.leftover_stores(ref, write)  # outputs that are inputs or constants
     body.append("  return 0;")
     return helpers, body

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from symosc.codegen.emit import _SCALAR, Dag, Node, Parts, _literal, build_dag
+from symosc.codegen.emit import Dag, Node, Parts, _literal, body_frame, build_dag, scalar_statement
 
 #: Operations a pair is computed with, as C on ``symosc_v2`` (sin and cos: per lane).
 _VECTOR = {
@@ -256,16 +256,7 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
                 lines.append(f"  const symosc_v2 v{u} = {expression};")
                 members = ((u, f"v{u}[0]"), (first[u], f"v{u}[1]"))
             else:
-                operands = [scalar(a, here) for a in node.args]
-                if node.op in _TRIG:
-                    cached = trig.get(node.args[0])
-                    if cached is None:
-                        cached = trig[node.args[0]] = f"sc{u}"
-                        lines.append(f"  casadi_real {cached}[2]; symosc_sincos({operands[0]}, {cached}, {cached} + 1);")
-                    expression = f"{cached}[{int(node.op == ca.OP_COS)}]"
-                else:
-                    expression = _SCALAR[node.op].format(a=operands[0], b=operands[-1])
-                lines.append(f"  const casadi_real t{u} = {expression};")
+                lines += scalar_statement(u, node, [scalar(a, here) for a in node.args], trig)
                 members = ((u, f"t{u}"),)
             if u in slots:
                 lines.append(f"  {slots[u]} = {'v' if u in first else 't'}{u};")
@@ -274,28 +265,10 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
                     lines.append(f"  if (r{out}) r{out}[{nz}] = {value};")
         return lines
 
-    n_in, n_out = function.n_in() - 1, function.n_out()
-    largest = max([function.nnz_in(i) for i in range(n_in)] + [1])
-    body = [f"  static const casadi_real zero[{largest}] = {{0}};"]
-    body += [f"  const casadi_real* x{i} = arg[{i}] ? arg[{i}] : zero;" for i in range(n_in)]
-    body += [f"  casadi_real* r{j} = res[{j}];" for j in range(n_out)]
-    body.append("  (void)iw; (void)w; (void)mem;")
-    helpers = []
-    if not split:
-        body += statements(order, 0)
-    else:
-        ins = ", ".join(f"const casadi_real* x{i}" for i in range(n_in))
-        outs = ", ".join(f"casadi_real* r{j}" for j in range(n_out))
-        part = f"symosc_{function.name()}_part"
-        body.append(f"  casadi_real m[{count['m'] + 1}];")
-        body.append(f"  symosc_v2 mv[{count['mv'] + 1}];")
-        for k, chunk in enumerate(parts.chunks):
-            helpers.append(f"static SYMOSC_NOINLINE void {part}{k}({ins}, {outs}, casadi_real* m, symosc_v2* mv) {{")
-            helpers.append("  (void)m; (void)mv;")
-            helpers += statements(chunk, k)
-            helpers.append("}")
-            args = ", ".join([f"x{i}" for i in range(n_in)] + [f"r{j}" for j in range(n_out)] + ["m", "mv"])
-            body.append(f"  {part}{k}({args});")
+    n_in = function.n_in() - 1  # the lane parameters are literals
+    stacks = [("casadi_real", "m", count["m"]), ("symosc_v2", "mv", count["mv"])] if split else []
+    helpers, body = body_frame(function.name(), [function.nnz_in(i) for i in range(n_in)], function.n_out(),
+                               statements, parts.chunks if split else [order], stacks, "static SYMOSC_NOINLINE")
     for index, where in sorted(targets.items()):  # outputs that are inputs or constants
         for out, nz in where:
             body.append(f"  if (r{out}) r{out}[{nz}] = {scalar(index, -1)};")

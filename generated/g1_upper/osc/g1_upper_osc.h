@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: a6751f4af70b2cede2d8783ed84c7b29e172a5538b3a1b1df505b8bfa6af5421
+ * spec sha256: ec7a50b087c5c2cc1f2c50da153c84a7d1a2dffa0b54e4a303cfaeaa1c972a2f
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
