@@ -35,11 +35,11 @@ class Lanes:
     seeds: tuple[tuple[ca.SX, ca.SX], ...]
     parameters: tuple[tuple[ca.SX, float], ...]
 
-    def joint_vector_seeds(self, model, lane0: ca.SX, lane1: ca.SX | None = None, per: str = "v") -> list:
-        """Seed pairs of a per-joint input vector (indexed like q if ``per='q'``, else dq)."""
-        lane1 = lane0 if lane1 is None else lane1
+    def joint_vector_seeds(self, model, x: ca.SX, per: str = "v") -> list:
+        """Seed pairs of the entries of paired joints in a per-joint vector ``x`` (indexed
+        like q if ``per='q'``, else like dq)."""
         index, size = (model.idx_qs, model.nqs) if per == "q" else (model.idx_vs, model.nvs)
-        return [(lane0[index[a] + k], lane1[index[b] + k]) for a, b in self.joints for k in range(size[a])]
+        return [(x[index[a] + k], x[index[b] + k]) for a, b in self.joints for k in range(size[a])]
 
 
 def _signature(model, joint: int):
