@@ -1,11 +1,12 @@
-"""Why the 17-DOF torque runs at half the Panda's instructions per cycle: code size.
+"""Code size against speed: the dynamics and torque of a robot, plain and as 2-lane code.
 
 Run:  python benchmarks/icache.py [ROBOT]   (default g1_upper; ``talos`` is
       symosc.bench.talos_robot)
 
 Generates, for the robot's symbolic model, functions of M alone, h alone, and M and h
 together (for a robot with mirrored arms or legs also as 2-lane code,
-``symosc.codegen.lanes``), plus the full ``osc`` torque as generated; times each from a C loop (library flags; lowest
+``symosc.codegen.lanes``), plus the full ``osc`` torque as generated; times each from a C
+loop (all with the flags of the robot's generated library; lowest
 median of 3 runs of one compiled harness) and reports SX instructions, machine-code
 bytes of the compiled function (``size`` of the object file) and ns per SX instruction.
 The loop calls the same function over and over, so code that fits the L1 instruction
@@ -61,6 +62,8 @@ def main(name: str) -> None:
                                                        functions=(function,))
     full = build_controller(robot, "osc")
     specs["osc tau"] = ControllerSpec(robot=robot, controller="icache", prefix=full.prefix, functions=full.functions[:1])
+    # Every row with the flags of the robot's generated library (-Os above 1.2 MB of C).
+    flags = default_flags(len(render(full)[f"{full.prefix}.c"].encode()))
     print(f"| {name} function | SX instr | code kB | ns/call | ns per SX instr |")
     print("|---|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory(prefix="symosc-icache-") as tmp:
@@ -70,9 +73,8 @@ def main(name: str) -> None:
             meta = json.loads(files["meta.json"])
             entry = meta["functions"][0]
             c_file = folder / f"{spec.prefix}.c"
-            flags = default_flags(c_file.stat().st_size)
             inputs = bench_states(robot, entry)
-            result = time_c_loop(folder, meta, entry, inputs, repeats=9, keep=folder)
+            result = time_c_loop(folder, meta, entry, inputs, repeats=9, flags=flags, keep=folder)
             ns = min([result["median_ns"]] + [result["rerun"]()[0] for _ in range(2)])
             count = spec.functions[0].function.n_instructions()
             code = text_bytes(c_file, meta["spec_sha256"], flags)

@@ -120,13 +120,19 @@ static inline void symosc_sincos(double x, double* s, double* c) {
 """
 
 
+def compute_count(dag: Dag) -> int:
+    """Number of compute nodes (not inputs or constants) of a :func:`build_dag` DAG."""
+    return sum(1 for node in dag[0] if node.op not in (ca.OP_INPUT, ca.OP_CONST))
+
+
 def supported(nodes: list[Node]) -> bool:
     """True when every instruction (the nodes of :func:`build_dag`) has a scalar form here."""
     known = set(_SCALAR) | {ca.OP_INPUT, ca.OP_CONST}
     return all(node.op in known for node in nodes)
 
 
-def _literal(value: float) -> str:
+def literal(value: float) -> str:
+    """A double as C text (parenthesised when negative; NaN and ±inf as expressions)."""
     if math.isnan(value):
         return "(0./0.)"
     if math.isinf(value):
@@ -177,7 +183,7 @@ PART_SIZE = 150
 class Parts:
     """Compute nodes emitted as consecutive parts (C functions) of ``size`` nodes; values
     used by a later part cross through a stack array ``m[]``. Shared by the single-call
-    bodies and the batch kernels.
+    bodies, the batch kernels and the 2-lane bodies (whose nodes are units, by id).
 
     Attributes:
         chunks: the node ids of each part, in order.
@@ -187,7 +193,8 @@ class Parts:
             nz) triples; :meth:`stores` pops them as they are written.
     """
 
-    def __init__(self, nodes: list[Node], order: list[int], size: int, outputs: list[tuple[int, int, int]]):
+    def __init__(self, nodes: list[Node] | dict[int, Node], order: list[int], size: int,
+                 outputs: list[tuple[int, int, int]]):
         self.chunks = [order[k * size:(k + 1) * size] for k in range((len(order) + size - 1) // size)]
         self.part = {index: k // size for k, index in enumerate(order)}
         self.crossing: dict[int, int] = {}
@@ -278,7 +285,7 @@ def scalar_body(function: ca.Function, dag: Dag) -> tuple[list[str], list[str]]:
         if node.op == ca.OP_INPUT:
             return f"x{node.leaf[0]}[{node.leaf[1]}]"
         if node.op == ca.OP_CONST:
-            return _literal(node.leaf)
+            return literal(node.leaf)
         return parts.local(index, here)
 
     def write(target: tuple, value: str) -> str:

@@ -16,12 +16,11 @@ batch kernels are generated from the same folded DAG (:func:`lane_code`).
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 
 import casadi as ca
 
-from symosc.codegen.emit import Dag, Node, Parts, _literal, body_frame, build_dag, scalar_statement
+from symosc.codegen.emit import Dag, Node, Parts, body_frame, build_dag, literal, scalar_statement, supported
 
 #: Operations a pair is computed with, as C on ``symosc_v2`` (sin and cos: per lane).
 _VECTOR = {
@@ -50,7 +49,8 @@ typedef double symosc_v2 __attribute__((vector_size(16)));
 #endif
 """
 
-NEUTRAL, LANE0, LANE1, MIXED = 0, 1, 2, 3
+#: Lane of a node: its leaves' lanes or-ed (3: depends on both lanes, never paired).
+NEUTRAL, LANE0, LANE1 = 0, 1, 2
 
 #: 2-lane bodies above this many units (pairs and single nodes) are emitted as a chain of
 #: parts of LANE_PART_SIZE units. Measured (C loop, lowest median of 6 interleaved
@@ -82,10 +82,17 @@ class Pairing:
 def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int) -> Pairing:
     """Match the lane-0 and lane-1 subgraphs of ``dag`` (see the module docstring).
 
+    Only nodes of the same operation pair, and each lane keeps its own operands, so
+    wrong or missing seeds can only lose pairs, never change a value.
+
     Args:
         dag: :func:`~symosc.codegen.emit.build_dag` of the lane function.
         seeds: ((input, nz), (input, nz)) pairs of corresponding leaves.
-        values: the lane parameters' values (input ``parameter_input``).
+        values: the lane parameters' values.
+        parameter_input: index of the input holding the lane parameters (the last).
+
+    Returns:
+        The :class:`Pairing`.
     """
     nodes, _ = dag
     leaf = {node.leaf: i for i, node in enumerate(nodes) if node.op == ca.OP_INPUT}
@@ -190,6 +197,16 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
     crossing parts go through stack arrays ``m[]`` and ``mv[]``), as
     :func:`~symosc.codegen.emit.scalar_body` does. The last input (lane parameters) is
     not read: its values are literals.
+
+    Args:
+        function: the lane function (:class:`~symosc.controllers.spec.LaneFunction`).
+        dag: its DAG; every operation must have a scalar form (``emit.supported``).
+        pairing: :func:`pair_nodes` of ``dag``.
+        split_above: split into parts above this many units.
+        part_size: units per part.
+
+    Returns:
+        (helper functions, body lines).
     """
     nodes, outputs = dag
     first, folded, partner = pairing.first, pairing.folded, pairing.partner
@@ -213,7 +230,7 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
     def scalar(i: int, here: int) -> str:
         node = nodes[i]
         if i in folded:
-            return _literal(folded[i])
+            return literal(folded[i])
         if node.op == ca.OP_INPUT:
             return f"x{node.leaf[0]}[{node.leaf[1]}]"
         if i in first:
@@ -291,11 +308,26 @@ class LaneCode:
     dag: Dag
 
 
-def lane_code(lanes) -> LaneCode:
-    """Pair, emit and constant-fold a :class:`~symosc.controllers.spec.LaneFunction`."""
+def lane_code(lanes, plain_instructions: int) -> LaneCode | None:
+    """Pair, emit and constant-fold a :class:`~symosc.controllers.spec.LaneFunction`.
+
+    Args:
+        lanes: the lock-step build.
+        plain_instructions: compute instructions of the plain build of the function.
+
+    Returns:
+        The :class:`LaneCode`, or None (plain code then) when an operation has no scalar
+        C form here or when pairing does not leave fewer units than the plain build has
+        instructions (subtrees of the same shape but unrelated constants, which lose
+        CasADi's folding of exact 0/±1).
+    """
     dag = build_dag(lanes.function)
-    pairing = pair_nodes(dag, lanes.seeds, lanes.values, lanes.function.n_in() - 1)
     nodes, outputs = dag
+    if not supported(nodes):
+        return None
+    pairing = pair_nodes(dag, lanes.seeds, lanes.values, lanes.function.n_in() - 1)
+    if len(_units(nodes, pairing, outputs)[0]) >= plain_instructions:
+        return None
     folded_nodes = [Node(ca.OP_CONST, (), pairing.folded[i]) if i in pairing.folded else node
                     for i, node in enumerate(nodes)]
     return LaneCode(body=lane_body(lanes.function, dag, pairing), dag=(folded_nodes, outputs))

@@ -20,7 +20,7 @@ import jinja2
 
 from symosc import __version__
 from symosc._paths import templates_dir
-from symosc.codegen.emit import Dag, build_dag, replace_bodies
+from symosc.codegen.emit import Dag, build_dag, compute_count, replace_bodies
 from symosc.codegen.lanes import lane_code
 from symosc.controllers.spec import ControllerSpec, FunctionSpec, Port
 
@@ -103,8 +103,13 @@ def render(spec: ControllerSpec) -> dict[str, str]:
     # One DAG per function, shared by the single-call and batch code; functions with a
     # lock-step build (mirrored arms or legs) get 2-lane single-call code, and batch
     # kernels from the same DAG, so the two agree bit for bit.
-    lanes = {f.name: lane_code(f.lanes) for f in spec.functions if f.lanes is not None}
-    dags = [lanes[f.name].dag if f.name in lanes else build_dag(f.function) for f in spec.functions]
+    plain = [build_dag(f.function) for f in spec.functions]
+    lanes = {}
+    for f, dag in zip(spec.functions, plain):
+        code = lane_code(f.lanes, compute_count(dag)) if f.lanes is not None else None
+        if code is not None:
+            lanes[f.name] = code
+    dags = [lanes[f.name].dag if f.name in lanes else dag for f, dag in zip(spec.functions, plain)]
     body, header = _casadi_sources(spec, dags, {name: code.body for name, code in lanes.items()})
     digest = spec_digest(spec, body)
     robot = spec.robot

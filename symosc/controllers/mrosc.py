@@ -104,4 +104,3 @@ def _loops(robot: RobotModel, sym: SymbolicModel, ops, prefix: str) -> tuple[Dra
          "K_I": np.full(nv, DEFAULT_ALPHA * DEFAULT_K), "dt": [robot.control_dt],
          "fv_hat": np.zeros(nv), "fc_hat": np.zeros(nv)})
     return outer, inner
-

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from dataclasses import dataclass, field
 
@@ -142,7 +143,15 @@ def make_function(name: str, role: str, inputs: list[tuple[str, ca.SX, str]],
 
 @dataclass(frozen=True, eq=False)
 class Draft:
-    """A function before CSE: name, role, (name, SX, doc) inputs and outputs, defaults."""
+    """A function before CSE.
+
+    Attributes:
+        name: C name of the function.
+        role: its role (``tau``, ``opspace``, ...).
+        inputs: (name, SX, doc) triples.
+        outputs: (name, SX, doc) triples.
+        defaults: default values of inputs, by name.
+    """
 
     name: str
     role: str
@@ -152,20 +161,44 @@ class Draft:
 
 
 def make_functions(robot: RobotModel, drafts) -> tuple[FunctionSpec, ...]:
-    """The functions ``drafts(sym)`` (a list of :class:`Draft`) makes from the symbolic
-    model of ``robot``. For a robot with mirrored subtrees (:func:`symosc.symbolic.lanes.lane_pairs`)
-    the drafts are made a second time on the lock-step model, which gives each function
-    its :class:`LaneFunction` (2-lane single-call code)."""
+    """The functions a controller's drafts make from the symbolic model of ``robot``.
+
+    For a robot with mirrored subtrees (:func:`symosc.symbolic.lanes.lane_pairs`) the
+    drafts are made a second time on the lock-step model, which gives each function its
+    :class:`LaneFunction` (2-lane single-call code).
+
+    Args:
+        robot: the robot.
+        drafts: callable, :class:`~symosc.symbolic.SymbolicModel` → list of :class:`Draft`.
+
+    Returns:
+        One :class:`FunctionSpec` per draft, in order.
+
+    Raises:
+        RuntimeError: the two builds disagree on a function's name or ports (a bug).
+    """
     from symosc.symbolic import symbolic_model
     from symosc.symbolic.lanes import lane_pairs
 
-    made = drafts(symbolic_model(robot))
-    if lane_pairs(robot.model):
-        sym = symbolic_model(robot, lanes=True)
-        lanes = [lane_function(sym, d.name, d.inputs, d.outputs) for d in drafts(sym)]
-    else:
-        lanes = [None] * len(made)
-    return tuple(make_function(d.name, d.role, d.inputs, d.outputs, d.defaults, lane) for d, lane in zip(made, lanes))
+    made = [make_function(d.name, d.role, d.inputs, d.outputs, d.defaults) for d in drafts(symbolic_model(robot))]
+    if not lane_pairs(robot.model):
+        return tuple(made)
+    sym = symbolic_model(robot, lanes=True)
+    twins = drafts(sym)
+    if [d.name for d in twins] != [f.name for f in made]:
+        raise RuntimeError(f"lock-step build of {robot.name}: functions {[d.name for d in twins]} "
+                           f"differ from {[f.name for f in made]}")
+    specs = []
+    for function, twin in zip(made, twins):
+        lanes = lane_function(sym, twin.name, twin.inputs, twin.outputs)
+        plain, lane = function.function, lanes.function
+        same = (plain.n_in() == lane.n_in() - 1 and plain.n_out() == lane.n_out()
+                and all(plain.sparsity_in(i) == lane.sparsity_in(i) for i in range(plain.n_in()))
+                and all(plain.sparsity_out(j) == lane.sparsity_out(j) for j in range(plain.n_out())))
+        if not same:
+            raise RuntimeError(f"lock-step build of {function.name}: its ports differ from the plain build's")
+        specs.append(dataclasses.replace(function, lanes=lanes))
+    return tuple(specs)
 
 
 def lane_function(sym: SymbolicModel, name: str, inputs: list, outputs: list) -> LaneFunction | None:

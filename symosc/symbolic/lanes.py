@@ -8,6 +8,10 @@ entry equal in both bodies stays a numeric constant (CasADi folds it, identicall
 both), an entry that differs becomes a pair of symbols, one per lane, with their values.
 CasADi then builds two isomorphic expression graphs, which code generation
 (:mod:`symosc.codegen.lanes`) emits once, as 2-lane vector operations.
+
+Values equal the plain build's to rounding, with one difference at non-finite inputs: a
+constant that is 0 in one lane only is multiplied at run time instead of folded away, so
+c·x gives NaN (not 0) for an infinite x and may give −0.0 where the plain build gives 0.
 """
 
 from __future__ import annotations
@@ -36,8 +40,16 @@ class Lanes:
     parameters: tuple[tuple[ca.SX, float], ...]
 
     def joint_vector_seeds(self, model, x: ca.SX, per: str = "v") -> list:
-        """Seed pairs of the entries of paired joints in a per-joint vector ``x`` (indexed
-        like q if ``per='q'``, else like dq)."""
+        """Seed pairs of the entries of paired joints in a per-joint vector.
+
+        Args:
+            model: the Pinocchio model.
+            x: SX vector indexed like q (``per='q'``) or like dq (``per='v'``).
+            per: ``"q"`` or ``"v"``.
+
+        Returns:
+            (lane-0 entry, lane-1 entry) pairs.
+        """
         index, size = (model.idx_qs, model.nqs) if per == "q" else (model.idx_vs, model.nvs)
         return [(x[index[a] + k], x[index[b] + k]) for a, b in self.joints for k in range(size[a])]
 
@@ -86,6 +98,7 @@ def lane_pairs(model) -> tuple[tuple[int, int], ...]:
 
 
 def _same_axes(model, a: int, b: int) -> bool:
+    """True unless joints ``a`` and ``b`` are unaligned joints with different axes."""
     kind = model.joints[a].shortname()
     if "Unaligned" not in kind:
         return True
@@ -142,5 +155,7 @@ class LaneConstants:
 
 
 def _snapped(value) -> np.ndarray:
+    """``value`` (scalar, vector or matrix) as a 2-D array (vectors as columns), entries
+    within 1e-12 of -1, 0, 1 snapped to them."""
     array = np.atleast_2d(np.asarray(value, dtype=float).T).T if np.ndim(value) else np.array([[float(value)]])
     return np.vectorize(snap)(array) if array.size else array

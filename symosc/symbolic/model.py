@@ -126,7 +126,7 @@ def _support(model, joint: int) -> list[int]:
     return chain[::-1]
 
 
-def _moved_inertia(R: ca.SX, rotational: ca.SX, Rh: ca.SX, p: ca.SX, mass: float) -> ca.SX:
+def _moved_inertia(R: ca.SX, rotational: ca.SX, Rh: ca.SX, p: ca.SX, mass: ca.SX) -> ca.SX:
     """R I Rᵀ − [Rh]×[p]× − [p]×[Rh]× − m [p]×², symmetric, from its six distinct entries.
 
     With [a]×[b]× = b aᵀ − (a·b) I the skew products are rank-one terms; only the lower
@@ -148,7 +148,7 @@ def _moved_inertia(R: ca.SX, rotational: ca.SX, Rh: ca.SX, p: ca.SX, mass: float
     return moved
 
 
-def _newton_euler(mass: float, c: ca.SX, I_c: ca.SX, v: ca.SX, omega: ca.SX, a: ca.SX, alpha: ca.SX):
+def _newton_euler(mass: ca.SX, c: ca.SX, I_c: ca.SX, v: ca.SX, omega: ca.SX, a: ca.SX, alpha: ca.SX):
     """Body force at the joint origin, I a + v ×* I v (RBDA eq. 5.9), in centre-of-mass form.
 
     With v, ω the spatial velocity and a, α the spatial acceleration (gravity included)

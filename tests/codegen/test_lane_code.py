@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import subprocess
 
 import casadi as ca
@@ -63,9 +64,10 @@ def _compile(tmp_path, lines, helpers, name):
 
 
 def _call(entry, inputs, sizes):
+    """Call with ``inputs`` and a NULL last argument (the lane parameters, never read)."""
     pointer = ctypes.POINTER(ctypes.c_double)
     buffers = [np.zeros(n) for n in sizes]
-    arg = (pointer * len(inputs))(*[x.ctypes.data_as(pointer) for x in inputs])
+    arg = (pointer * (len(inputs) + 1))(*[x.ctypes.data_as(pointer) for x in inputs], pointer())
     res = (pointer * len(sizes))(*[b.ctypes.data_as(pointer) for b in buffers])
     entry(arg, res, None, None, 0)
     return buffers
@@ -77,7 +79,7 @@ def test_two_lane_code_equals_scalar_code_bit_for_bit_and_casadi(tmp_path, split
     constant-folded DAG give the same bits; both match CasADi's evaluation of the
     lock-step function to rounding."""
     robot, lanes = _lane_function()
-    code = lane_code(lanes)
+    code = lane_code(lanes, lanes.function.n_instructions())
     dag = build_dag(lanes.function)
     pairing = pair_nodes(dag, lanes.seeds, lanes.values, lanes.function.n_in() - 1)
     helpers, lines = lane_body(lanes.function, dag, pairing, split_above=split_above)
@@ -100,8 +102,20 @@ def test_generated_g1_torque_is_two_lane_and_agrees_with_the_plain_build():
     spec = build_controller(load_robot("g1_upper"), "osc")
     tau = spec.functions[0]
     assert tau.lanes is not None and spec.functions[1].lanes is not None  # tau and opspace
-    code = lane_code(tau.lanes)
+    code = lane_code(tau.lanes, tau.function.n_instructions())
     statements = [line for line in code.body[0] + code.body[1] if line.startswith("  const ")]
     assert sum("const symosc_v2" in line for line in statements) > 3000
     assert len(statements) < 0.65 * tau.function.n_instructions()
     assert any(line.startswith("static SYMOSC_NOINLINE void symosc_") for line in code.body[0])  # in parts
+
+
+def test_lane_code_falls_back_to_plain_code_when_it_cannot_or_does_not_help():
+    """An operation without a scalar C form (erfinv), or pairing that leaves as many units
+    as the plain build has instructions, gives no 2-lane code (None: the plain body)."""
+    _, lanes = _lane_function()
+    assert lane_code(lanes, 10) is None  # no fewer units than a 10-instruction plain build
+    function = lanes.function
+    symbols = [ca.SX.sym(function.name_in(i), function.sparsity_in(i)) for i in range(function.n_in())]
+    outputs = function(*symbols)
+    odd = ca.Function("odd", symbols, [outputs[0], ca.erfinv(outputs[1])])
+    assert lane_code(dataclasses.replace(lanes, function=odd), 10**9) is None
