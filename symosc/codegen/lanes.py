@@ -20,13 +20,15 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from symosc.codegen.emit import Dag, Node, Parts, body_frame, build_dag, literal, scalar_statement, supported
+from symosc.codegen.emit import _SCALAR, Dag, Node, Parts, body_frame, build_dag, literal, scalar_statement, supported
 
-#: Operations a pair is computed with, as C on ``symosc_v2`` (sin and cos: per lane).
+#: Operations a pair is computed with, as C on ``symosc_v2`` (sin and cos: per lane),
+#: through the macros of :data:`VECTOR_C`.
 _VECTOR = {
-    ca.OP_ASSIGN: "{a}", ca.OP_ADD: "{a}+{b}", ca.OP_SUB: "{a}-{b}", ca.OP_MUL: "{a}*{b}",
-    ca.OP_DIV: "{a}/{b}", ca.OP_NEG: "-{a}", ca.OP_SQ: "{a}*{a}", ca.OP_TWICE: "2.*{a}",
-    ca.OP_INV: "1./{a}",
+    ca.OP_ASSIGN: "{a}", ca.OP_ADD: "SYMOSC_V2_ADD({a}, {b})", ca.OP_SUB: "SYMOSC_V2_SUB({a}, {b})",
+    ca.OP_MUL: "SYMOSC_V2_MUL({a}, {b})", ca.OP_DIV: "SYMOSC_V2_DIV({a}, {b})", ca.OP_NEG: "SYMOSC_V2_NEG({a})",
+    ca.OP_SQ: "SYMOSC_V2_MUL({a}, {a})", ca.OP_TWICE: "SYMOSC_V2_MUL(SYMOSC_V2_ALL(2.), {a})",
+    ca.OP_INV: "SYMOSC_V2_DIV(SYMOSC_V2_ALL(1.), {a})",
 }
 _TRIG = (ca.OP_SIN, ca.OP_COS)
 
@@ -38,14 +40,48 @@ _FOLD = {
     ca.OP_SQRT: lambda a, b: math.sqrt(a),
 }
 
-#: The 2-lane type, defined once per C file.
+#: The 2-lane type and its operations, defined once per C file: a GNU vector (GCC,
+#: clang: one SSE2/NEON instruction per operation), or, for other compilers and with
+#: ``-DSYMOSC_NO_V2``, a struct of two doubles with the same operations lane by lane
+#: (plain C99, same bits).
 VECTOR_C = r"""#ifndef SYMOSC_V2_DEFINED
 #define SYMOSC_V2_DEFINED
-#if !defined(__GNUC__) && !defined(__clang__)
-#error "symosc 2-lane code needs GCC or clang vector extensions"
-#endif
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(SYMOSC_NO_V2)
 typedef double symosc_v2 __attribute__((vector_size(16)));
+#define SYMOSC_V2_SET(a, b) ((symosc_v2){a, b})
+#define SYMOSC_V2_ALL(a) (a)
+#define SYMOSC_V2_LANE(x, k) ((x)[k])
+#define SYMOSC_V2_ADD(a, b) ((a) + (b))
+#define SYMOSC_V2_SUB(a, b) ((a) - (b))
+#define SYMOSC_V2_MUL(a, b) ((a) * (b))
+#define SYMOSC_V2_DIV(a, b) ((a) / (b))
+#define SYMOSC_V2_NEG(a) (-(a))
 #define SYMOSC_NOINLINE __attribute__((noinline))
+#else
+#if defined(_MSC_VER)
+#define SYMOSC_INLINE __inline
+#else
+#define SYMOSC_INLINE inline
+#endif
+typedef struct { double lane[2]; } symosc_v2;
+static SYMOSC_INLINE symosc_v2 symosc_v2_set(double a, double b) { symosc_v2 r; r.lane[0] = a; r.lane[1] = b; return r; }
+#define SYMOSC_V2_OP(name, op) static SYMOSC_INLINE symosc_v2 name(symosc_v2 a, symosc_v2 b) \
+  { return symosc_v2_set(a.lane[0] op b.lane[0], a.lane[1] op b.lane[1]); }
+SYMOSC_V2_OP(symosc_v2_add, +)
+SYMOSC_V2_OP(symosc_v2_sub, -)
+SYMOSC_V2_OP(symosc_v2_mul, *)
+SYMOSC_V2_OP(symosc_v2_div, /)
+static SYMOSC_INLINE symosc_v2 symosc_v2_neg(symosc_v2 a) { return symosc_v2_set(-a.lane[0], -a.lane[1]); }
+#define SYMOSC_V2_SET(a, b) symosc_v2_set(a, b)
+#define SYMOSC_V2_ALL(a) symosc_v2_set(a, a)
+#define SYMOSC_V2_LANE(x, k) ((x).lane[k])
+#define SYMOSC_V2_ADD(a, b) symosc_v2_add(a, b)
+#define SYMOSC_V2_SUB(a, b) symosc_v2_sub(a, b)
+#define SYMOSC_V2_MUL(a, b) symosc_v2_mul(a, b)
+#define SYMOSC_V2_DIV(a, b) symosc_v2_div(a, b)
+#define SYMOSC_V2_NEG(a) symosc_v2_neg(a)
+#define SYMOSC_NOINLINE
+#endif
 #endif
 """
 
@@ -234,20 +270,18 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
         if node.op == ca.OP_INPUT:
             return f"x{node.leaf[0]}[{node.leaf[1]}]"
         if i in first:
-            return f"{name(i, here)}[0]"
+            return f"SYMOSC_V2_LANE({name(i, here)}, 0)"
         if i in partner:
-            return f"{name(partner[i], here)}[1]"
+            return f"SYMOSC_V2_LANE({name(partner[i], here)}, 1)"
         return name(i, here)
 
     def vector(a: int, b: int, here: int) -> tuple[str, bool]:
-        """Operand text for lanes (a, b), and whether it is a vector (else broadcast)."""
-        if a in folded and b in folded and repr(folded[a]) == repr(folded[b]):
-            return scalar(a, here), False
-        if a == b:
-            return scalar(a, here), False  # the same node in both lanes
+        """Operand text for lanes (a, b), and whether it differs between the lanes."""
+        if (a in folded and b in folded and repr(folded[a]) == repr(folded[b])) or a == b:
+            return f"SYMOSC_V2_ALL({scalar(a, here)})", False  # the same value in both lanes
         if a in first and first[a] == b and a not in folded:
             return name(a, here), True
-        return f"((symosc_v2){{{scalar(a, here)}, {scalar(b, here)}}})", True
+        return f"SYMOSC_V2_SET({scalar(a, here)}, {scalar(b, here)})", True
 
     def statements(units: list[int], here: int) -> list[str]:
         lines = []
@@ -264,14 +298,16 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
                         lines.append(f"  casadi_real {cached}[4]; symosc_sincos({scalar(pair[0], here)}, {cached}, "
                                      f"{cached} + 1); symosc_sincos({scalar(pair[1], here)}, {cached} + 2, {cached} + 3);")
                     k = int(node.op == ca.OP_COS)
-                    expression = f"(symosc_v2){{{cached}[{k}], {cached}[{k + 2}]}}"
+                    expression = f"SYMOSC_V2_SET({cached}[{k}], {cached}[{k + 2}])"
                 else:
                     operands = [vector(a, b, here) for a, b in zip(node.args, other.args)]
-                    expression = _VECTOR[node.op].format(a=operands[0][0], b=operands[-1][0])
-                    if not any(is_vector for _, is_vector in operands):
-                        expression = f"(symosc_v2){{{expression}, {expression}}}"  # equal lanes
+                    if any(differs for _, differs in operands):
+                        expression = _VECTOR[node.op].format(a=operands[0][0], b=operands[-1][0])
+                    else:  # equal lanes (constants that coincide): one scalar operation
+                        same = _SCALAR[node.op].format(a=scalar(node.args[0], here), b=scalar(node.args[-1], here))
+                        expression = f"SYMOSC_V2_SET({same}, {same})"
                 lines.append(f"  const symosc_v2 v{u} = {expression};")
-                members = ((u, f"v{u}[0]"), (first[u], f"v{u}[1]"))
+                members = ((u, f"SYMOSC_V2_LANE(v{u}, 0)"), (first[u], f"SYMOSC_V2_LANE(v{u}, 1)"))
             else:
                 lines += scalar_statement(u, node, [scalar(a, here) for a in node.args], trig)
                 members = ((u, f"t{u}"),)

@@ -52,14 +52,14 @@ def test_right_arm_of_the_g1_dynamics_pairs_with_the_left():
         assert dag[0][a].op == dag[0][b].op and lane[a] == 1 and lane[b] == 2
 
 
-def _compile(tmp_path, lines, helpers, name):
+def _compile(tmp_path, lines, helpers, name, flags=()):
     source = tmp_path / f"{name}.c"
     source.write_text("#include <math.h>\ntypedef double casadi_real;\ntypedef long long casadi_int;\n" + SINCOS_C
                       + VECTOR_C + "\n".join(helpers) + "\nint f(const casadi_real** arg, casadi_real** res, "
                       "casadi_int* iw, casadi_real* w, int mem) {\n" + "\n".join(lines) + "\n}\n")
     library = tmp_path / f"lib{name}.so"
-    subprocess.run([find_compiler(), "-O2", "-shared", "-fPIC", "-std=c99", "-o", str(library), str(source), "-lm"],
-                   check=True)
+    subprocess.run([find_compiler(), "-O2", "-shared", "-fPIC", "-std=c99", *flags, "-o", str(library), str(source),
+                    "-lm"], check=True)
     return ctypes.CDLL(str(library)).f
 
 
@@ -73,17 +73,19 @@ def _call(entry, inputs, sizes):
     return buffers
 
 
-@pytest.mark.parametrize("split_above", [0, 10**9], ids=["parts", "whole"])
-def test_two_lane_code_equals_scalar_code_bit_for_bit_and_casadi(tmp_path, split_above):
-    """The 2-lane body (as parts or whole) and the scalar body of the same
-    constant-folded DAG give the same bits; both match CasADi's evaluation of the
-    lock-step function to rounding."""
+@pytest.mark.parametrize("split_above,flags", [(0, ()), (10**9, ()), (0, ("-DSYMOSC_NO_V2",))],
+                         ids=["parts", "whole", "portable-struct"])
+def test_two_lane_code_equals_scalar_code_bit_for_bit_and_casadi(tmp_path, split_above, flags):
+    """The 2-lane body (as parts or whole; GNU vectors or, with -DSYMOSC_NO_V2, the
+    portable struct of two doubles) and the scalar body of the same constant-folded DAG
+    give the same bits; both match CasADi's evaluation of the lock-step function to
+    rounding."""
     robot, lanes = _lane_function()
     code = lane_code(lanes, lanes.function.n_instructions())
     dag = build_dag(lanes.function)
     pairing = pair_nodes(dag, lanes.seeds, lanes.values, lanes.function.n_in() - 1)
     helpers, lines = lane_body(lanes.function, dag, pairing, split_above=split_above)
-    two = _compile(tmp_path, lines, helpers, "two")
+    two = _compile(tmp_path, lines, helpers, "two", flags)
     helpers, lines = scalar_body(lanes.function, code.dag)
     one = _compile(tmp_path, lines, helpers, "one")
     sizes = [lanes.function.nnz_out(j) for j in range(lanes.function.n_out())]
@@ -119,3 +121,28 @@ def test_lane_code_falls_back_to_plain_code_when_it_cannot_or_does_not_help():
     outputs = function(*symbols)
     odd = ca.Function("odd", symbols, [outputs[0], ca.erfinv(outputs[1])])
     assert lane_code(dataclasses.replace(lanes, function=odd), 10**9) is None
+
+
+def test_generated_g1_library_without_vector_extensions_gives_the_same_bits(tmp_path):
+    """The generated file built with -DSYMOSC_NO_V2 (the plain-C99 path other compilers
+    take) computes the same torque bits as the GNU-vector build."""
+    import json
+
+    import symosc
+    from symosc.bench import bench_states
+    from symosc.codegen.build import compile_library
+    from symosc.codegen.load import meta_prefix
+
+    folders = {}
+    for label, extra in (("vector", ()), ("portable", ("-DSYMOSC_NO_V2",))):
+        folder = symosc.generate("g1_upper", out=tmp_path / label, build=False)
+        meta = json.loads((folder / "meta.json").read_text())
+        compile_library(folder / f"{meta_prefix(meta)}.c", folder / meta["library"], meta["spec_sha256"],
+                        ("-O1", "-fPIC", "-shared", "-std=c99", *extra))
+        folders[label] = symosc.load(folder)
+    entry = next(f for f in folders["vector"].meta["functions"] if f["role"] == "tau")
+    values = bench_states(load_robot("g1_upper"), entry, 16, seed=5)
+    for i in range(16):
+        state = {name: value[i] for name, value in values.items()}
+        a, b = folders["vector"].tau(**state), folders["portable"].tau(**state)
+        np.testing.assert_array_equal(a["tau"], b["tau"])

@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: ec7a50b087c5c2cc1f2c50da153c84a7d1a2dffa0b54e4a303cfaeaa1c972a2f
+ * spec sha256: 50e48fbeee644cf5229d79e8ea42cc0d5828967e46bb3b39862faf075cd7afe6
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
