@@ -222,6 +222,13 @@ class Parts:
         return [write(target, ref(index, -1)) for index, targets in sorted(self.targets.items()) for target in targets]
 
 
+def write_output(target: tuple, value: str) -> str:
+    """The line storing ``value`` into output nonzero ``target`` ((slot, output, nz) of
+    :attr:`Parts.targets`) of a single-call body, if the caller asked for that output."""
+    _, out, nz = target
+    return f"  if (r{out}) r{out}[{nz}] = {value};"
+
+
 def scalar_statement(index: int, node: Node, operands: list[str], trig: dict) -> list[str]:
     """C lines computing ``const casadi_real t<index>`` from its operands' C text; sin and
     cos share one :data:`SINCOS_C` call per argument node (cached in ``trig``, per part)."""
@@ -288,23 +295,19 @@ def scalar_body(function: ca.Function, dag: Dag) -> tuple[list[str], list[str]]:
             return literal(node.leaf)
         return parts.local(index, here)
 
-    def write(target: tuple, value: str) -> str:
-        _, out, nz = target
-        return f"  if (r{out}) r{out}[{nz}] = {value};"
-
     def statements(indices: list[int], here: int) -> list[str]:
         lines = []
         trig: dict[int, str] = {}  # argument node -> name of its sincos pair in this part
         for index in indices:
             node = nodes[index]
             lines += scalar_statement(index, node, [ref(a, here) for a in node.args], trig)
-            lines += parts.stores(index, write)
+            lines += parts.stores(index, write_output)
         return lines
 
     n_in = function.n_in()
     helpers, body = body_frame(function.name(), [function.nnz_in(i) for i in range(n_in)], function.n_out(),
                                statements, parts.chunks if split else [order],
                                [("casadi_real", "m", len(parts.crossing))] if split else [])
-    body += parts.leftover_stores(ref, write)  # outputs that are inputs or constants
+    body += parts.leftover_stores(ref, write_output)  # outputs that are inputs or constants
     body.append("  return 0;")
     return helpers, body

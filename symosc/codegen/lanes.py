@@ -20,7 +20,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from symosc.codegen.emit import _SCALAR, Dag, Node, Parts, body_frame, build_dag, literal, scalar_statement, supported
+from symosc.codegen.emit import (
+    _SCALAR, Dag, Node, Parts, body_frame, build_dag, literal, scalar_statement, supported, write_output,
+)
 
 #: Operations a pair is computed with, as C on ``symosc_v2`` (sin and cos: per lane),
 #: through the macros of :data:`VECTOR_C`.
@@ -249,16 +251,12 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
     order, children = _units(nodes, pairing, outputs)
     split = len(order) > split_above
     parts = Parts({u: Node(nodes[u].op, tuple(children[u])) for u in order}, order,
-                  part_size if split else max(len(order), 1), [])
+                  part_size if split else max(len(order), 1), outputs)
     slots, count = {}, {"m": 0, "mv": 0}  # crossing unit -> its slot in m[] (single) or mv[] (pair)
     for u in parts.crossing:
         kind = "mv" if u in first else "m"
         slots[u] = f"{kind}[{count[kind]}]"
         count[kind] += 1
-    targets: dict[int, list] = {}
-    for out, nz, index in outputs:
-        targets.setdefault(index, []).append((out, nz))
-
     def name(u: int, here: int) -> str:
         prefix = "v" if u in first else "t"
         return f"{prefix}{u}" if parts.part[u] == here else slots[u]
@@ -314,17 +312,14 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
             if u in slots:
                 lines.append(f"  {slots[u]} = {'v' if u in first else 't'}{u};")
             for index, value in members:
-                for out, nz in targets.pop(index, []):
-                    lines.append(f"  if (r{out}) r{out}[{nz}] = {value};")
+                lines += [write_output(target, value) for target in parts.targets.pop(index, [])]
         return lines
 
     n_in = function.n_in() - 1  # the lane parameters are literals
     stacks = [("casadi_real", "m", count["m"]), ("symosc_v2", "mv", count["mv"])] if split else []
     helpers, body = body_frame(function.name(), [function.nnz_in(i) for i in range(n_in)], function.n_out(),
                                statements, parts.chunks if split else [order], stacks, "static SYMOSC_NOINLINE")
-    for index, where in sorted(targets.items()):  # outputs that are inputs or constants
-        for out, nz in where:
-            body.append(f"  if (r{out}) r{out}[{nz}] = {scalar(index, -1)};")
+    body += parts.leftover_stores(scalar, write_output)  # outputs that are inputs or constants
     body.append("  return 0;")
     return helpers, body
 

@@ -40,18 +40,25 @@ class Lanes:
     parameters: tuple[tuple[ca.SX, float], ...]
 
     def joint_vector_seeds(self, model, x: ca.SX, per: str = "v") -> list:
-        """Seed pairs of the entries of paired joints in a per-joint vector.
+        """Seed pairs of the entries of paired joints in a per-joint vector ``x``
+        (:func:`joint_seeds` of :attr:`joints`)."""
+        return joint_seeds(model, self.joints, x, per)
 
-        Args:
-            model: the Pinocchio model.
-            x: SX vector indexed like q (``per='q'``) or like dq (``per='v'``).
-            per: ``"q"`` or ``"v"``.
 
-        Returns:
-            (lane-0 entry, lane-1 entry) pairs.
-        """
-        index, size = (model.idx_qs, model.nqs) if per == "q" else (model.idx_vs, model.nvs)
-        return [(x[index[a] + k], x[index[b] + k]) for a, b in self.joints for k in range(size[a])]
+def joint_seeds(model, joints, x: ca.SX, per: str = "v") -> list:
+    """Seed pairs of the entries of paired joints in a per-joint vector.
+
+    Args:
+        model: the Pinocchio model.
+        joints: (lane-0 joint, lane-1 joint) pairs.
+        x: SX vector indexed like q (``per='q'``) or like dq (``per='v'``).
+        per: ``"q"`` or ``"v"``.
+
+    Returns:
+        (lane-0 entry, lane-1 entry) pairs.
+    """
+    index, size = (model.idx_qs, model.nqs) if per == "q" else (model.idx_vs, model.nvs)
+    return [(x[index[a] + k], x[index[b] + k]) for a, b in joints for k in range(size[a])]
 
 
 def _signature(model, joint: int):
@@ -149,8 +156,7 @@ class LaneConstants:
         """The :class:`Lanes` of the built model (``None`` without pairs)."""
         if not self.pairs:
             return None
-        skeleton = Lanes(joints=self.pairs, seeds=(), parameters=())
-        seeds = skeleton.joint_vector_seeds(model, q, per="q") + skeleton.joint_vector_seeds(model, dq)
+        seeds = joint_seeds(model, self.pairs, q, per="q") + joint_seeds(model, self.pairs, dq)
         return Lanes(joints=self.pairs, seeds=tuple(seeds + self.seeds), parameters=tuple(self.parameters))
 
 
