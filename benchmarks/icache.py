@@ -24,7 +24,7 @@ from pathlib import Path
 import casadi as ca
 
 from symosc.bench import bench_states, resolve_robot
-from symosc.codegen.build import compile_object, default_flags
+from symosc.codegen.build import compile_object, default_flags, object_flags
 from symosc.codegen.render import render, write_folder
 from symosc.codegen.timing import time_c_loop
 from symosc.controllers import build_controller
@@ -36,7 +36,7 @@ from symosc.symbolic import symbolic_model
 def text_bytes(c_file: Path, spec_sha256: str, flags: tuple[str, ...]) -> int:
     """Machine-code bytes (.text) of a generated C file compiled with ``flags`` (the
     cached object file the C loop was linked with)."""
-    obj = compile_object(c_file, spec_sha256, tuple(f for f in flags if f not in ("-shared", "-fPIC")))
+    obj = compile_object(c_file, spec_sha256, object_flags(flags))
     return int(subprocess.run(["size", str(obj)], capture_output=True, text=True,
                               check=True).stdout.splitlines()[1].split()[0])
 

@@ -21,7 +21,8 @@ from pathlib import Path
 
 import symosc
 from symosc.bench import bench_states, flat_column_major
-from symosc.codegen.timing import harness_source
+from symosc.codegen.build import find_compiler
+from symosc.codegen.timing import harness_source, run_timed
 
 ROOT = Path(__file__).resolve().parents[1]
 STEPS = [
@@ -73,16 +74,14 @@ def main(robots: list[str]) -> None:
                 flat_column_major(bench_states(robot, entry, 64), entry["inputs"]).tofile(states)
                 binary = folder / "h"
                 level = meta.get("build", {}).get("flags", ["-O3"])[0]
-                subprocess.run(["cc", level, "-std=c99", "-I", str(folder), "-o", str(binary), str(folder / "h.c"),
+                subprocess.run([find_compiler(), level, "-std=c99", "-I", str(folder), "-o", str(binary), str(folder / "h.c"),
                                 str(folder / f"{prefix}.c"), "-lm"], check=True)
                 binaries.append((binary, states))
                 rows.append([label, entry["instructions"], _instructions(binary, states, folder)])
             times = [[] for _ in binaries]
             for _ in range(6):
                 for k, (binary, states) in enumerate(binaries):
-                    out = subprocess.run([str(binary), str(states), str(binary.parent / "o.bin"), "5", "20000"],
-                                         capture_output=True, text=True, check=True).stdout.split()
-                    times[k].append(float(out[0]))
+                    times[k].append(run_timed([str(binary), str(states), str(binary.parent / "o.bin"), "5", "20000"])[0])
             for (label, sx, x86), measured in zip(rows, times):
                 measured.sort()
                 print(f"| {name} | {label} | {sx} | {x86:.0f} | {measured[0]:.0f} | {measured[3]:.0f} |", flush=True)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from symosc.robot import RobotModel, load_robot
+from symosc.robot import DEFAULT_ROBOT, RobotModel, load_robot
 
 #: Random states: q = q_rest ⊕ U(±Q_SPREAD), dq = U(±DQ_SPREAD); references near the pose.
 Q_SPREAD, DQ_SPREAD = 0.4, 1.0
@@ -147,7 +147,7 @@ def resolve_robot(name: str | RobotModel) -> RobotModel:
     return talos_robot() if name == "talos" else load_robot(name)
 
 
-def bench(robot: str | RobotModel = "panda", controller: str = "osc", states: int = 64, repeats: int = 15,
+def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", states: int = 64, repeats: int = 15,
           pinocchio_cpp: bool = True, python: bool = True, batch: bool = True, progress=None,
           rounds: int = 3) -> dict:
     """Run every contender on the same states; returns the result (see :func:`format_table`).

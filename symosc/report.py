@@ -17,6 +17,7 @@ import numpy as np
 
 from symosc.gains import discrete as dsc
 from symosc.gains import lyapunov as lya
+from symosc.plotting import pyplot
 
 IMPLICIT = [
     "K_I = αK: the paper's D term is the minimum eigenvalue of [[1+λ, αλ], [αλ, α²λ]], which is the "
@@ -176,15 +177,11 @@ def _figure_png(fig) -> str:
     buffer = io.BytesIO()
     fig.tight_layout()
     fig.savefig(buffer, format="png", dpi=100)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
+    pyplot().close(fig)
     return base64.b64encode(buffer.getvalue()).decode()
 
 
 def _plot_radius(result) -> str:
-    from symosc.sim.plot import pyplot  # local: the sim modules import MuJoCo
-
     plt = pyplot()
     disc = result.discrete
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -207,8 +204,6 @@ def _plot_radius(result) -> str:
 
 
 def _plot_q(result) -> str:
-    from symosc.sim.plot import pyplot  # local: the sim modules import MuJoCo
-
     plt = pyplot()
     g = result.gains
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))

@@ -25,7 +25,7 @@ import numpy as np
 from symosc.gains.discrete import period_for_limit, pi_k_max, w_max_closed_form
 from symosc.robot import RobotModel, load_robot
 from symosc.sim.metrics import position_angle_norms
-from symosc.sim.plot import pyplot
+from symosc.plotting import pyplot
 from symosc.sim.run import controller_folder, controller_robot, simulate
 from symosc.sim.scenario import load_scenario
 

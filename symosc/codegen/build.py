@@ -37,6 +37,11 @@ def default_flags(source_bytes: int, environment: bool = True) -> tuple[str, ...
     return (*level, *BUILD_FLAGS[1:])
 
 
+def object_flags(flags: tuple[str, ...]) -> tuple[str, ...]:
+    """``flags`` without ``-shared -fPIC``: for an object file or program (timing harnesses)."""
+    return tuple(f for f in flags if f not in ("-shared", "-fPIC"))
+
+
 def tuning_flags() -> list[str]:
     """The ``$SYMOSC_OPT`` flags other than the -O level (e.g. ``-march=native``), which
     the Pinocchio C++ baseline of ``symosc bench`` is built with too, for a fair ratio."""

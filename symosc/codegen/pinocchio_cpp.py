@@ -12,6 +12,7 @@ exactly the same kinematics and inertias.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import subprocess
@@ -162,8 +163,9 @@ def run_baseline(robot: RobotModel, inputs: dict[str, np.ndarray], repeats: int,
     names = [name for name in STATE_ORDER if name in inputs]
     values = {name: np.asarray(inputs[name], dtype=float) for name in names}
     ports = [{"name": name, "shape": [len(values[name][0]), -1]} for name in names]  # (N, rows) or (N, rows, cols)
-    with tempfile.TemporaryDirectory(prefix="symosc-pin-run-", dir=keep) as temporary:
-        work = Path(keep) if keep is not None else Path(temporary)
+    context = tempfile.TemporaryDirectory(prefix="symosc-pin-run-") if keep is None else contextlib.nullcontext(keep)
+    with context as work:
+        work = Path(work)
         model_file, states_file, out_file = (work / n for n in ("model.txt", "states.bin", "tau.bin"))
         model_file.write_text(text)
         flat_column_major(values, ports).tofile(states_file)

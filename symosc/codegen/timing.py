@@ -20,7 +20,7 @@ import numpy as np
 
 from symosc import __version__
 from symosc._paths import templates_dir
-from symosc.codegen.build import compile_object, default_flags, find_compiler
+from symosc.codegen.build import compile_object, default_flags, find_compiler, first_error, object_flags
 from symosc.codegen.load import meta_prefix
 from symosc.errors import InputError
 
@@ -82,7 +82,7 @@ def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndar
     states = flat_column_major(inputs, entry["inputs"])
     count = len(states)
     c_file = Path(folder) / f"{prefix}.c"
-    flags = tuple(f for f in (flags or default_flags(c_file.stat().st_size)) if f not in ("-shared", "-fPIC"))
+    flags = object_flags(flags or default_flags(c_file.stat().st_size))
     iterations = iterations or iterations_for(entry.get("instructions", 5000))
     try:
         compiled = compile_object(c_file, meta["spec_sha256"], flags)
@@ -99,7 +99,7 @@ def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndar
         command = [find_compiler(), *flags, "-I", str(folder), "-o", str(binary), str(harness), str(compiled), "-lm"]
         result = subprocess.run(command, capture_output=True, text=True)
         if result.returncode != 0:
-            raise InputError(f"timing harness of {entry['name']} failed to compile: {result.stderr.strip()[:300]}")
+            raise InputError(f"timing harness of {entry['name']} failed to compile: {first_error(result.stderr)[:300]}")
         command = [str(binary), str(Path(work, "states.bin")), str(Path(work, "out.bin")), str(repeats),
                    str(iterations)]
         median, best = run_timed(command)

@@ -76,6 +76,17 @@ def _sigma(A: np.ndarray, Ahat: np.ndarray, J: np.ndarray) -> np.ndarray:
     return _eig(H @ Ahat @ np.swapaxes(H, -1, -2))[..., -1]
 
 
+#: The Ω constants: name → (index in omega_eigenvalues / :attr:`Samples.omega`, eigenvalue
+#: index); on the samples the eigenvalues are computed once, the optimiser uses DEFINITIONS.
+_FROM_OMEGA = {"omega_q_max": (0, -1), "omega_q_min": (0, 0), "omega_x_max": (1, -1), "omega_x_min": (1, 0)}
+
+
+def _omega(name: str) -> Callable:
+    """f(A, Â, J) of the Ω constant ``name`` (J used only for the task-space Ω_x)."""
+    which, end = _FROM_OMEGA[name]
+    return lambda A, Ah, J: omega_eigenvalues(A, Ah, J if which else None)[which][..., end]
+
+
 #: name → (LaTeX, sense, f(A, Â, J) batched → (N,)); sense +1 = sup, -1 = inf.
 DEFINITIONS: dict[str, tuple[str, int, Callable]] = {
     "lambda_min_Ahat": (r"\underline{\lambda} = \inf_q \lambda_{\min}(\hat A)", -1, lambda A, Ah, J: _eig(Ah)[..., 0]),
@@ -83,17 +94,11 @@ DEFINITIONS: dict[str, tuple[str, int, Callable]] = {
     "lambda_max_Ainv": (r"\sup_q \lambda_{\max}(A^{-1})", +1, lambda A, Ah, J: 1.0 / _eig(A)[..., 0]),
     "k_J": (r"k_J = \sup_q \|J\|_2", +1, lambda A, Ah, J: np.linalg.norm(J, ord=2, axis=(-2, -1))),
     "sigma": (r"\sigma = \sup_q \lambda_{\max}(J A^{-1} \hat A A^{-1} J^T)", +1, _sigma),
-    "omega_q_max": (r"\sup_q \lambda_{\max}(A^{-1}\hat A)", +1, lambda A, Ah, J: omega_eigenvalues(A, Ah)[0][..., -1]),
-    "omega_q_min": (r"\inf_q \lambda_{\min}(A^{-1}\hat A)", -1, lambda A, Ah, J: omega_eigenvalues(A, Ah)[0][..., 0]),
-    "omega_x_max": (r"\sup_q \lambda_{\max}(\Lambda^{-1}\hat\Lambda)", +1,
-                    lambda A, Ah, J: omega_eigenvalues(A, Ah, J)[1][..., -1]),
-    "omega_x_min": (r"\inf_q \lambda_{\min}(\Lambda^{-1}\hat\Lambda)", -1,
-                    lambda A, Ah, J: omega_eigenvalues(A, Ah, J)[1][..., 0]),
+    "omega_q_max": (r"\sup_q \lambda_{\max}(A^{-1}\hat A)", +1, _omega("omega_q_max")),
+    "omega_q_min": (r"\inf_q \lambda_{\min}(A^{-1}\hat A)", -1, _omega("omega_q_min")),
+    "omega_x_max": (r"\sup_q \lambda_{\max}(\Lambda^{-1}\hat\Lambda)", +1, _omega("omega_x_max")),
+    "omega_x_min": (r"\inf_q \lambda_{\min}(\Lambda^{-1}\hat\Lambda)", -1, _omega("omega_x_min")),
 }
-
-#: The Ω constants on the samples: (index in :attr:`Samples.omega`, eigenvalue index), so
-#: that the eigenvalues of all samples are computed once (the optimiser uses DEFINITIONS).
-_FROM_OMEGA = {"omega_q_max": (0, -1), "omega_q_min": (0, 0), "omega_x_max": (1, -1), "omega_x_min": (1, 0)}
 
 
 def robot_constants(robot: RobotModel, samples: Samples, model: RobotModel | None = None,

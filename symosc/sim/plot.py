@@ -1,5 +1,4 @@
-"""PNG of a run: task errors, posture error and torques over time (matplotlib, Agg), and the
-Agg :func:`pyplot` shared by the reports."""
+"""PNG of a run: task errors, posture error and torques over time (matplotlib, Agg)."""
 
 from __future__ import annotations
 
@@ -7,19 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
+from symosc.plotting import pyplot
 from symosc.robot import RobotModel
 from symosc.sim.loop import SimRecord
 from symosc.sim.metrics import position_angle_norms
-
-
-def pyplot():
-    """``matplotlib.pyplot`` on the non-interactive Agg backend (files only, no display)."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def plot_record(robot: RobotModel, record: SimRecord, path: str | Path, title: str = "") -> Path:

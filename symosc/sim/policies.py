@@ -1,7 +1,6 @@
 """Generated controllers as closed-loop policies: ``policy(q=, dq=, **inputs) → {tau, status}``.
 
-- single-rate laws (role ``tau`` fed by task references): the function itself, through one
-  bound call;
+- single-rate laws (role ``tau`` fed by task references): the function itself;
 - ``ct_joint`` (inputs ``q_d, dq_d, ddq_d``): the scenario's task references mapped to
   joint references by inverse kinematics on the controller's model (damped Newton steps
   warm-started at the previous solution; q̇_d = J⁺ẋ_d, q̈_d = J⁺(ẍ_d − J̇q̇_d), with the
@@ -31,44 +30,18 @@ def _filtered(function):
 
 
 class SingleRatePolicy:
-    """A ``tau`` function fed directly by the scenario's references.
-
-    Calls go through one :meth:`~symosc.codegen.load.GeneratedFunction.bind` of the
-    function: every call writes every input (the given value, else the port's default), so
-    nothing of a previous call persists (e.g. the null-space probe's ``kp_null = 0``), and
-    returns copies of the outputs; the same results as calling the function by name.
-    """
+    """A ``tau`` function fed directly by the scenario's references (inputs it lacks are
+    dropped; every call writes every input, the given value or the port's default)."""
 
     stateful = False
 
     def __init__(self, function):
         self.inputs = function.inputs
-        self._name = function.name
-        self._bound = function.bind()
-        # bind() fills the inputs that have a default with it: keep those values.
-        self._defaults = {p["name"]: self._bound.inputs[p["name"]].copy() for p in function.inputs if "default" in p}
-        self._ports = [(p, self._bound.inputs[p["name"]]) for p in function.inputs]
-        self._outputs = [(p, self._bound.outputs[p["name"]]) for p in function.outputs]
+        self._call = _filtered(function)
 
     def __call__(self, **values) -> dict:
-        for port, buffer in self._ports:
-            name = port["name"]
-            value = values[name] if name in values else self._defaults.get(name)
-            if value is None:
-                raise TypeError(f"{self._name}: missing input '{name}' ({port['doc']})")
-            buffer[...] = np.reshape(value, buffer.shape, order="F") if np.ndim(value) != buffer.ndim else value
-        code = self._bound.call()
-        if code != 0:
-            raise RuntimeError(f"{self._name} returned {code}")
-        out = {port["name"]: _copy(port, buffer) for port, buffer in self._outputs}
+        out = self._call(**values)
         return {"tau": out["tau"], "status": out.get("status", np.zeros(1))}
-
-
-def _copy(port: dict, buffer: np.ndarray) -> np.ndarray:
-    """A copy of an output buffer, a column vector as 1-D (as a call by name returns it)."""
-    rows, cols = port["shape"]
-    array = buffer.copy()
-    return array.reshape(rows) if cols == 1 else array
 
 
 class JointReferencePolicy:

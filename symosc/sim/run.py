@@ -18,7 +18,7 @@ import pinocchio as pin
 from symosc.api import generate, load
 from symosc.codegen.build import cache_dir
 from symosc.errors import InputError
-from symosc.robot import RobotModel, load_robot
+from symosc.robot import DEFAULT_ROBOT, RobotModel, load_robot
 from symosc.sim.loop import LoopOptions, SimRecord, run_loop, start_poses
 from symosc.sim.metrics import summarize, summary_text
 from symosc.sim.perturb import MassPerturbation, apply_perturbation, link_factors
@@ -148,7 +148,7 @@ def _gains(robot: RobotModel, gains: dict | None, inputs: list | None = None) ->
     return out
 
 
-def simulate(robot: str | Path | RobotModel = "panda", controller: str = "osc",
+def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "osc",
              scenario: str | Path | Scenario = "line", *, model_error=None, seed: int = 0,
              json_path: str | Path | None = None, plot_path: str | Path | None = None,
              implementation: str = "generated", compare_reference: bool = False,
