@@ -20,6 +20,7 @@ import pinocchio as pin
 
 from symosc._paths import example_robot_data_dir, robots_dir
 from symosc.errors import InputError
+from symosc.mjcf import model_from_mjcf
 
 TASK_KINDS = {"pose": (0, 1, 2, 3, 4, 5), "position": (0, 1, 2), "orientation": (3, 4, 5)}
 DEFAULT_ROBOT = "panda"
@@ -70,7 +71,8 @@ class RobotModel:
         name: robot name.
         source: the description file that was parsed.
         source_sha256: SHA-256 of the description and metadata bytes.
-        model: Pinocchio model, the numeric reference (SI units, gravity -9.81 z).
+        model: Pinocchio model, the numeric reference (SI units; gravity -9.81 z for a
+            URDF, MuJoCo's ``opt.gravity`` for an MJCF; ``armature`` on diag(M)).
         tasks: tasks in priority order; ``tasks[0].frame`` is "the task frame".
         q_rest: preferred configuration (nq), posture reference of Vuong eq. (32).
         q_start: initial configuration of simulations (nq).
@@ -129,10 +131,12 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = Non
             robot folder, replaces the first task's frame.
         floating_base: give a bare URDF a free-flyer root joint (nq = nv + 1); robot
             folders say ``floating_base = true`` in ``[robot]`` instead. MJCF files
-            have a floating base when their root body has a free joint.
+            have a floating base when their robot's root body has a free joint. An MJCF
+            is MuJoCo's compiled model (:mod:`symosc.mjcf`); its trees that carry no
+            task frame are not part of the robot.
         config: a TOML file overriding the metadata: ``[robot]`` fields ``q_rest``,
-            ``q_start``, ``control_dt``, ``effort_limits``; ``[[tasks]]`` (replaces the
-            task list); ``[posture]``. Same schema as ``robots/README.md``.
+            ``q_start``, ``control_dt``, ``effort_limits``, ``armature``; ``[[tasks]]``
+            (replaces the task list); ``[posture]``. Same schema as ``robots/README.md``.
 
     Returns:
         The validated :class:`RobotModel`.
@@ -153,7 +157,8 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = Non
     if path.suffix.lower() in (".urdf", ".xml", ".mjcf"):
         if not path.is_file():
             raise InputError(f"{path}: no such file")
-        model, description_raw = _parse_description(path, floating_base)
+        config_tasks = overrides[0].get("tasks", []) if overrides is not None else []
+        model, description_raw = _parse_description(path, floating_base, _task_names(config_tasks, frame))
         meta = {"robot": {"name": path.stem}}
         return _finish(meta, path, model, frame, description_raw, overrides, locked=[])
     if path.suffix or "/" in text:
@@ -175,7 +180,7 @@ def _read_toml(path: Path) -> tuple[dict, bytes]:
         raise InputError(f"{path}: malformed TOML: {error}") from None
 
 
-CONFIG_ROBOT_FIELDS = {"q_rest", "q_start", "control_dt", "effort_limits"}
+CONFIG_ROBOT_FIELDS = {"q_rest", "q_start", "control_dt", "effort_limits", "armature"}
 
 
 def _read_config(path: Path) -> tuple[dict, bytes, Path]:
@@ -219,33 +224,54 @@ def _load_folder(folder: Path, frame: str | None, overrides: tuple | None = None
         description = folder / source
     if not description.is_file():
         raise InputError(f"{toml_path}: field robot.source: no such file {description}")
-    model, description_raw = _parse_description(description, bool(robot.get("floating_base", False)))
+    tasks = overrides[0].get("tasks", meta.get("tasks", [])) if overrides is not None else meta.get("tasks", [])
+    model, description_raw = _parse_description(description, bool(robot.get("floating_base", False)),
+                                                _task_names(tasks, frame))
     locked = list(robot.get("locked_joints", []))
     model = _lock_joints(model, locked, robot.get("locked_values", {}), toml_path)
     meta = dict(meta, robot=dict(robot, name=robot.get("name", folder.name), _toml=toml_path))
     return _finish(meta, description, model, frame, description_raw + raw, overrides, locked)
 
 
-def _parse_description(path: Path, floating_base: bool = False) -> tuple[pin.Model, bytes]:
-    """Parse a URDF or MJCF file with Pinocchio after validating its inertias.
+def _task_names(tasks: list, frame: str | None) -> tuple[str, ...]:
+    """Frame and joint names the tasks use (they choose the robot's trees in an MJCF)."""
+    names = [frame] if frame is not None else []
+    for task in tasks:
+        if isinstance(task, dict):
+            names += [task.get("frame")] + list(task.get("joints") or [])
+    return tuple(n for n in names if isinstance(n, str))
+
+
+def _parse_description(path: Path, floating_base: bool = False,
+                       keep: tuple[str, ...] = ()) -> tuple[pin.Model, bytes]:
+    """Parse a URDF with Pinocchio, or an MJCF with MuJoCo (:mod:`symosc.mjcf`), and
+    validate its inertias.
+
+    Args:
+        path: the description file.
+        floating_base: give a URDF a free-flyer root joint.
+        keep: for an MJCF, the task frame/joint names whose trees are the robot.
 
     Returns:
-        The model and the file's bytes (read once, for the source hash).
+        The model and the bytes of its source hash (the file's bytes, for an MJCF also
+        the compiled model's arrays).
     """
     raw = path.read_bytes()
     try:
         root = ElementTree.fromstring(raw)
     except ElementTree.ParseError as error:
         raise InputError(f"{path}: malformed XML: {error}") from None
+    if root.tag == "mujoco":
+        model, raw = model_from_mjcf(path, keep)
+        _check_model_inertias(path, model)
+        return model, raw
     if root.tag == "robot":
         _check_urdf_inertials(path, root)
         builder = pin.buildModelFromUrdf
-    elif root.tag == "mujoco":
-        builder = pin.buildModelFromMJCF
     else:
         raise InputError(f"{path}: root element <{root.tag}> is neither <robot> (URDF) nor <mujoco> (MJCF)")
     try:
-        if floating_base and root.tag == "robot":
+        if floating_base:
             model = builder(str(path), pin.JointModelFreeFlyer())
         else:
             model = builder(str(path))
@@ -391,6 +417,11 @@ def _assemble(meta: dict, source: Path, model: pin.Model, tasks: list, frame: st
     effort[(effort <= 0.0) | (effort > 1e10)] = np.inf
     effort = _vector(meta.get("effort_limits"), model.nv, "robot.effort_limits", where, default=effort) \
         if meta.get("effort_limits") is not None else effort
+    if meta.get("armature") is not None:  # rotor inertia added to diag(M) (kg·m² or kg)
+        armature = _vector(meta["armature"], model.nv, "robot.armature", where)
+        if np.any(armature < 0.0):
+            raise InputError(f"{where}: field robot.armature: must be non-negative, got {armature.tolist()}")
+        model.armature = armature
     posture = posture or {}
     control_dt = float(meta.get("control_dt", 1e-3))
     if not (0.0 < control_dt < 1.0):

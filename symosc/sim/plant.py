@@ -29,7 +29,9 @@ Joint kinds and configuration/velocity conventions (Pinocchio -> MuJoCo):
   spatial), so MuJoCo's bias equals ``T rnea(q, v, a0)`` with ``a0[:3] = -ω × v_lin``.
   Free joints get no actuators (the base is unactuated).
 
-Everything else stays off so the dynamics match: armature 0, no joint limits, no
+Armature (rotor inertia on diag(M)) is ``model.armature`` per dof, as in
+``pinocchio.crba``; gravity is ``model.gravity`` unless :class:`PlantOptions` says
+otherwise. Everything else stays off so the dynamics match: no joint limits, no
 springs, no geoms (contacts disabled by default), ``inertiafromgeom = false``, no
 inertia balancing/bounding. Damping and frictionloss (options) are passive or
 constraint forces: they enter neither ``qM`` nor ``qfrc_bias``. A moving body with zero
@@ -77,7 +79,7 @@ class PlantOptions:
             free-flyer entries ignored) or per actuator; sets actuator ctrlrange and
             forcerange to ±limit. A non-finite entry leaves that actuator unlimited.
         contacts: False disables contacts (``opt.disableflags |= mjDSBL_CONTACT``).
-        gravity: Gravity in the world frame [m/s²].
+        gravity: Gravity in the world frame [m/s²]; None: the model's ``gravity``.
     """
 
     timestep: float = 0.001
@@ -86,7 +88,7 @@ class PlantOptions:
     joint_frictionloss: Union[float, Sequence[float]] = 0.0
     effort_limits: Optional[Sequence[float]] = None
     contacts: bool = False
-    gravity: Sequence[float] = (0.0, 0.0, -9.81)
+    gravity: Optional[Sequence[float]] = None
 
 
 @dataclass(frozen=True)
@@ -189,7 +191,8 @@ def build_plant(model: pin.Model, options: PlantOptions = PlantOptions()) -> muj
     comp.fusestatic = False
     spec.option.timestep = float(options.timestep)
     spec.option.integrator = _INTEGRATORS[options.integrator]
-    spec.option.gravity = np.asarray(options.gravity, dtype=float)
+    gravity = model.gravity.linear if options.gravity is None else options.gravity
+    spec.option.gravity = np.asarray(gravity, dtype=float)
     if not options.contacts:
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
 
@@ -237,7 +240,8 @@ def build_plant(model: pin.Model, options: PlantOptions = PlantOptions()) -> muj
         dofs = dof_lists[j]  # MuJoCo damping is [linear, 2 polynomial coefficients]
         joint.damping = [_uniform(damping[dofs], name, "joint_damping"), 0.0, 0.0]
         joint.frictionloss = _uniform(friction[dofs], name, "joint_frictionloss")
-        joint.armature = 0.0
+        armature = np.asarray(model.armature, dtype=float)[dofs]  # kg·m² or kg
+        joint.armature = _uniform(armature, name, "armature (model.armature)")
         joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         if kind == "free_flyer":
             continue

@@ -8,7 +8,8 @@ v_i and velocity-product accelerations a_i (q̈ = 0, no gravity) in body axes. T
 
 - frame placement, frame Jacobian J (LOCAL_WORLD_ALIGNED: frame origin, world axes,
   linear rows first) and J̇q̇ (classical acceleration of the frame origin at q̈ = 0);
-- M by the composite-rigid-body algorithm (RBDA Table 6.2), composites in body frames;
+- M by the composite-rigid-body algorithm (RBDA Table 6.2), composites in body frames,
+  plus the joint armature (rotor inertia, ``model.armature``) on its diagonal;
 - h = C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm (RBDA Table 5.1) with
   gravity as a base acceleration; g by the same pass at q̇ = 0 (composite form);
 - C with Ṁ − 2C skew-symmetric from the Christoffel symbols of M.
@@ -35,7 +36,7 @@ class SymbolicModel:
         robot: the source :class:`RobotModel`.
         q: configuration symbols (nq), Pinocchio's ordering and joint conventions.
         dq: velocity symbols (nv), rad/s or m/s (free-flyer: local frame).
-        M: joint-space inertia matrix (nv×nv), kg·m² (Basso eq. 5).
+        M: joint-space inertia matrix (nv×nv), kg·m² (Basso eq. 5), armature included.
         h: C(q, q̇) q̇ + g(q) (nv), N·m.
         g: gravity torque (nv), N·m.
         placements: per joint (universe first) world rotation oR and position op (m).
@@ -263,6 +264,9 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
             moved = _moved_inertia(R, rotational, Rh, p, mass)
             p_mass, p_first, p_rot = composite[parent]
             composite[parent] = (p_mass + mass, p_first + Rh + mass * p, p_rot + moved)
+    for i, rotor in enumerate(model.armature):  # armature: rotor inertia on diag(M) (kg·m² or kg)
+        if rotor != 0.0:  # zero terms are not added, so models without armature keep their SX graph
+            M[i, i] = M[i, i] + float(rotor)
     return SymbolicModel(
         robot=robot, q=q, dq=dq, M=M, h=h, g=g,
         placements=tuple(world), subspaces=tuple(subspaces),
