@@ -26,6 +26,7 @@ import math
 import casadi as ca
 
 from symosc.codegen.emit import SINCOS_C, Dag, Parts
+from symosc.codegen.guard import batch_guard_lines, status_index
 from symosc.controllers.spec import ControllerSpec
 
 #: Flags of the batch library: host SIMD, both cores, IEEE-exact (no FMA contraction).
@@ -95,6 +96,11 @@ typedef long VI __attribute__((vector_size(8 * SYMOSC_LANES)));
 #define VZERO VSET(0.0)
 #define VSEL(m, x, y) ((V)((((VI)(x)) & (VI)(m)) | (((VI)(y)) & ~(VI)(m))))
 #define VBOOL(m) VSEL(m, VSET(1.0), VZERO)
+#ifndef SYMOSC_EXPONENT
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+#endif
+/* 1 if no lane of the mask m is set. */
+static inline int symosc_vnone(VI m) { long a = 0; for (int l = 0; l < SYMOSC_LANES; ++l) a |= m[l]; return a == 0; }
 @SINCOS@
 static inline double symosc_sin1(double x) { double s, c; symosc_sincos(x, &s, &c); return s; }
 static inline double symosc_cos1(double x) { double s, c; symosc_sincos(x, &s, &c); return c; }
@@ -196,13 +202,15 @@ def _vector_expression(op: int, operands: list[str], helpers: set, name: str) ->
     raise NotImplementedError(f"{name}: CasADi operation {op} has no batch form")
 
 
-def function_block(function: ca.Function, name: str, helpers: set, dag: Dag) -> list[str]:
+def function_block(function: ca.Function, name: str, helpers: set, dag: Dag, status: int) -> list[str]:
     """C lines of ``static void <name>(...)`` (one block of SYMOSC_LANES states) and of
     the part functions it calls.
 
     The block gathers every input entry into ``x[]`` (and sin/cos of joint angles into
     ``trig[]``, one sincos per lane), runs the parts, which leave the outputs in ``y[]``,
-    and scatters ``y[]``. ``dag`` is :func:`~symosc.codegen.emit.build_dag` of ``function``.
+    applies the non-finite guard lane by lane (:func:`~symosc.codegen.guard.batch_guard_lines`,
+    ``status``: the index of the status output) and scatters ``y[]``. ``dag`` is
+    :func:`~symosc.codegen.emit.build_dag` of ``function``.
     """
     nodes, outputs = dag
     n_in = function.n_in()
@@ -259,6 +267,8 @@ def function_block(function: ca.Function, name: str, helpers: set, dag: Dag) -> 
         lines.append(f"  symosc_vsincos(x[{in_offset[i] + nz}], &trig[{2 * k}], &trig[{2 * k + 1}]);")
     lines += [f"  {name}_part{k}(x, trig, m, y);" for k in range(len(parts.chunks))]
     lines += parts.leftover_stores(ref, write)  # outputs that are inputs, constants or trig
+    status_slot = next(slot for slot, (out, nz, _) in enumerate(outputs) if out == status and nz == 0)
+    lines += batch_guard_lines(in_offset[-1], status_slot, len(outputs))
     for j in range(function.n_out()):
         lines.append(f"  {{ double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[{j}] + idx[l] * ot[{3 * j}];")
         lines.append(f"    const long r = ot[{3 * j + 1}], c = ot[{3 * j + 2}];")
@@ -285,7 +295,7 @@ def render_batch(spec: ControllerSpec, spec_sha256: str, header: str, dags: list
         function = spec_function.function
         name = f"symosc_block{index}"
         try:
-            bodies += function_block(function, name, helpers, dag) + [""]
+            bodies += function_block(function, name, helpers, dag, status_index(spec_function)) + [""]
         except NotImplementedError:
             fallback = True
             bodies += _fallback_block(function, spec_function.name, name) + [""]

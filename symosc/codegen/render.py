@@ -21,6 +21,7 @@ import jinja2
 from symosc import __version__
 from symosc._paths import templates_dir
 from symosc.codegen.emit import Dag, build_dag, compute_count, replace_bodies
+from symosc.codegen.guard import guard_wrappers, header_macros, status_meta
 from symosc.codegen.lanes import lane_code
 from symosc.controllers.spec import ControllerSpec, FunctionSpec, Port
 
@@ -56,7 +57,7 @@ def _casadi_sources(spec: ControllerSpec, dags: list[Dag], lane_bodies: dict) ->
         body = replace_bodies(body, [(f.name, f.function, dag) for f, dag in zip(spec.functions, dags)],
                               lane_bodies)
         header = Path(folder, spec.prefix + ".h").read_text()
-    return body, header
+    return guard_wrappers(body, spec), header
 
 
 def _port(port: Port) -> dict:
@@ -130,7 +131,7 @@ def render(spec: ControllerSpec) -> dict[str, str]:
     c_text = (stamp.render(context, file=spec.prefix + ".c") + single
               + "\n#ifdef SYMOSC_BATCH\n" + batch_text + "#endif /* SYMOSC_BATCH */\n")
     h_text = (stamp.render(context, file=spec.prefix + ".h") + header
-              + environment.get_template("api.h.j2").render(context))
+              + environment.get_template("api.h.j2").render(context) + header_macros())
     meta = {
         "symosc_version": __version__,
         "spec_sha256": digest,
@@ -157,6 +158,9 @@ def render(spec: ControllerSpec) -> dict[str, str]:
             "matrices": "column-major",
             "quaternions": "x, y, z, w (Pinocchio order) where a joint uses them",
         },
+        "files": {spec.prefix + ".c": hashlib.sha256(c_text.encode()).hexdigest(),
+                  spec.prefix + ".h": hashlib.sha256(h_text.encode()).hexdigest()},
+        "status_bits": status_meta(),
         "functions": [_function_meta(f) for f in spec.functions],
     }
     meta_text = json.dumps(meta, indent=2, ensure_ascii=False) + "\n"

@@ -12,7 +12,9 @@ import casadi as ca
 import numpy as np
 
 from symosc.controllers.osc import configuration_error
-from symosc.controllers.spec import ControllerSpec, Draft, identifier, make_functions, opspace_draft, state_inputs
+from symosc.controllers.spec import (
+    STATUS_DOC, ControllerSpec, Draft, identifier, make_functions, opspace_draft, state_inputs,
+)
 from symosc.opspace import opspace
 from symosc.robot import RobotModel
 from symosc.symbolic import SymbolicModel
@@ -38,7 +40,8 @@ def build_ct_joint(robot: RobotModel) -> ControllerSpec:
             ("kp", kp, "diagonal stiffness k_pq (1/s²), Vuong eq. 6"),
             ("kd", kd, "diagonal damping k_vq (1/s), Vuong eq. 6"),
         ]
-        return [Draft(f"{prefix}_tau", "tau", inputs, [("tau", tau, "joint torque command (N·m or N)")], defaults),
+        return [Draft(f"{prefix}_tau", "tau", inputs, [("tau", tau, "joint torque command (N·m or N)"),
+                                                           ("status", ca.SX(0), STATUS_DOC)], defaults),
                 opspace_draft(prefix, opspace(sym))]
 
     return ControllerSpec(robot=robot, controller="ct_joint", prefix=prefix, functions=make_functions(robot, drafts),

@@ -66,7 +66,7 @@ def _loops(robot: RobotModel, sym: SymbolicModel, ops, prefix: str) -> tuple[Dra
     """The outer-loop (Vuong eqs. 25-27, 31-32) and inner-loop (eqs. 28-30) drafts."""
     nv = robot.nv
     tau_null, posture, posture_defaults = posture_torque(robot, sym)
-    task, commands = task_inputs(sym, ops)
+    task, commands, rotation_status = task_inputs(sym, ops)
     null_in_task = ops.J_Minv(1, tau_null)  # J Â⁻¹ τ_null
     force = ops.Lambda_factor[0].solve(commands[0] - ops.dJdq[0] - null_in_task)
     ddq_d = ops.factor.solve(ca.mtimes(ops.J[0].T, force) + tau_null)
@@ -74,7 +74,7 @@ def _loops(robot: RobotModel, sym: SymbolicModel, ops, prefix: str) -> tuple[Dra
         f"{prefix}_outer_loop", "outer_loop", state_inputs(sym) + task + posture,
         [("ddq_d", ddq_d, "desired joint acceleration q̈_d (rad/s²), Vuong eq. 25"),
          ("dq_d0", sym.dq, "q̇ at this outer sample, the start of q̇_d, Vuong eq. 30 (rad/s)"),
-         ("status", ops.status, STATUS_DOC)],
+         ("status", ops.status + rotation_status, STATUS_DOC)],
         {**posture_defaults, **task_defaults(robot)})
 
     ddq_in, dq_d0 = ca.SX.sym("ddq_d", nv), ca.SX.sym("dq_d0", nv)
@@ -99,7 +99,8 @@ def _loops(robot: RobotModel, sym: SymbolicModel, ops, prefix: str) -> tuple[Dra
             ("fc_hat", f_c, "Coulomb friction estimate (N·m), Vuong eq. 28"),
         ],
         [("tau", tau, "joint torque command Γ (N·m), Vuong eq. 28"),
-         ("z_next", z + dt * (dq_d - sym.dq), "updated integral of q̇_d − q̇ (rad)")],
+         ("z_next", z + dt * (dq_d - sym.dq), "updated integral of q̇_d − q̇ (rad)"),
+         ("status", ca.SX(0), STATUS_DOC)],
         {"elapsed": [0.0], "z": np.zeros(nv), "K": np.full(nv, DEFAULT_K),
          "K_I": np.full(nv, DEFAULT_ALPHA * DEFAULT_K), "dt": [robot.control_dt],
          "fv_hat": np.zeros(nv), "fc_hat": np.zeros(nv)})

@@ -27,7 +27,7 @@ from symosc.errors import InputError
 from symosc.opspace import OpspaceModel, opspace
 from symosc.robot import RobotModel
 from symosc.symbolic import SymbolicModel
-from symosc.symbolic.rotation import orientation_error
+from symosc.symbolic.rotation import not_rotation, orientation_error
 
 
 def configuration_error(robot: RobotModel, q: ca.SX, q_ref: ca.SX) -> ca.SX:
@@ -47,9 +47,20 @@ def configuration_error(robot: RobotModel, q: ca.SX, q_ref: ca.SX) -> ca.SX:
     return ca.vertcat(*parts)
 
 
+#: Status bit set when a rotation input is not a rotation (see symosc.codegen.guard).
+NOT_ROTATION_BIT = 8
+
+
 def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
-    """Reference/gain inputs and the commanded accelerations u_i (Vuong eq. 26) per task."""
+    """Reference/gain inputs and the commanded accelerations u_i (Vuong eq. 26) per task.
+
+    Returns:
+        ``(inputs, commands, status)``: (name, SX, doc) triples, u_i per task, and the
+        SX status bit :data:`NOT_ROTATION_BIT` (8) if a rotation input ``R<i>_d`` is not a
+        rotation (:func:`~symosc.symbolic.rotation.not_rotation`), else 0.
+    """
     inputs, commands = [], []
+    not_rotations = []
     if any(task.kind == "joints" for task in ops.tasks):
         # Joint coordinates relative to the neutral configuration (angle 0 of a
         # continuous joint is (cos, sin) = (1, 0)).
@@ -75,6 +86,7 @@ def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
             if task.has_orientation:
                 R_d = ca.SX.sym(f"R{i}_d", 3, 3)
                 full[3:6] = orientation_error(R_d, R)
+                not_rotations.append(not_rotation(R_d))
                 inputs.append((f"R{i}_d", R_d, f"task {i}: desired rotation of frame '{task.frame}' (world, column-major)"))
             error = full[list(task.rows)]
         velocity = ca.mtimes(ops.J[i - 1], sym.dq)
@@ -86,7 +98,10 @@ def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
             (f"kd{i}", kd, f"task {i}: diagonal damping K_v (1/s), Vuong eq. 26"),
         ]
         commands.append(a_d + kd * (v_d - velocity) + kp * error)
-    return inputs, commands
+    flag = ca.SX(0)
+    for bad in not_rotations:
+        flag = ca.logic_or(flag, bad)
+    return inputs, commands, NOT_ROTATION_BIT * flag
 
 
 def single_task_torque(sym: SymbolicModel, ops: OpspaceModel, u: ca.SX, tau_null: ca.SX) -> ca.SX:
@@ -162,9 +177,10 @@ def build_osc(robot: RobotModel, controller: str = "osc") -> ControllerSpec:
     def drafts(sym: SymbolicModel) -> list[Draft]:
         ops = opspace(sym)
         tau_null, posture, defaults = posture_torque(robot, sym, stiffness=controller == "osc")
-        inputs, commands = task_inputs(sym, ops)
+        inputs, commands, rotation_status = task_inputs(sym, ops)
         tau = osc_torque(sym, ops, commands, tau_null)
-        outputs = [("tau", tau, "joint torque command (N·m or N)"), ("status", ops.status, STATUS_DOC)]
+        outputs = [("tau", tau, "joint torque command (N·m or N)"),
+                   ("status", ops.status + rotation_status, STATUS_DOC)]
         return [Draft(f"{prefix}_tau", "tau", state_inputs(sym) + inputs + posture, outputs,
                       {**defaults, **task_defaults(robot)}),
                 opspace_draft(prefix, ops)]

@@ -6,6 +6,8 @@ import casadi as ca
 
 #: Below this squared sine-half-angle the series form of log3 is used.
 SMALL_ANGLE = 1e-16
+#: Largest max |RᵀR − I| of a rotation input accepted as orthonormal (:func:`not_rotation`).
+ORTHONORMAL_TOLERANCE = 1e-6
 
 
 def rotation_to_quaternion(R: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -61,3 +63,18 @@ def log3(R: ca.SX) -> ca.SX:
 def orientation_error(R_d: ca.SX, R: ca.SX) -> ca.SX:
     """e_o = log3(R_d Rᵀ) in world axes: the rotation that takes R to R_d (rad)."""
     return log3(ca.mtimes(R_d, R.T))
+
+
+def not_rotation(R: ca.SX) -> ca.SX:
+    """1 if the 3×3 input R is not a rotation, else 0 (SX).
+
+    R is not a rotation when max |RᵀR − I| > :data:`ORTHONORMAL_TOLERANCE` or
+    det R = r₁ · (r₂ × r₃) < 0 (a reflection); NaN entries are left to the C guard.
+    """
+    deviation = ca.SX(0)
+    gram = ca.mtimes(R.T, R)
+    for i in range(3):
+        for j in range(i + 1):
+            deviation = ca.fmax(deviation, ca.fabs(gram[i, j] - (1 if i == j else 0)))
+    determinant = ca.dot(R[:, 0], ca.cross(R[:, 1], R[:, 2]))
+    return ca.logic_or(deviation > ORTHONORMAL_TOLERANCE, determinant < 0)

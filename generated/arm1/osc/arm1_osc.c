@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 967dc0a0101bcbcf3668e4a31ae95d47fab6cbaa78c4d1d7f8858299aa6d86ab
+ * spec sha256: d3d9689ae71700e9e3db7fce910130cf224c44c076b673d11f1c1f8d047360c4
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -169,8 +169,48 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
+#ifndef SYMOSC_GUARD_DEFINED
+#define SYMOSC_GUARD_DEFINED
+#include <string.h>
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+static int symosc_finite(const casadi_real* x, casadi_int n) {
+  unsigned long long bad = 0, u;
+  casadi_int i;
+  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
+  return !bad;
+}
+typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;
+/* Call f unless an input is non-finite; zero every output but status on a non-finite
+   input (status 2) or output (status 4). NULL arguments read as zeros, NULL results are
+   not asked for. */
+static int symosc_guarded(symosc_body f, const symosc_ports* p, const casadi_real** arg, casadi_real** res,
+                          casadi_int* iw, casadi_real* w, int mem) {
+  int i, bits = 0, code = 0;
+  casadi_int k;
+  for (i = 0; i < p->n_in; ++i) if (arg[i] && !symosc_finite(arg[i], p->nnz_in[i])) bits = 2;
+  if (!bits) {
+    code = f(arg, res, iw, w, mem);
+    for (i = 0; i < p->n_out; ++i) if (res[i] && !symosc_finite(res[i], p->nnz_out[i])) bits = 4;
+  }
+  if (bits) {
+    for (i = 0; i < p->n_out; ++i) if (res[i]) for (k = 0; k < p->nnz_out[i]; ++k) res[i][k] = 0.;
+    if (res[p->status]) res[p->status][0] = bits;
+  }
+  return code;
+}
+#endif
+
+static const casadi_int symosc_nnz_in_arm1_osc_tau[] = {1, 1, 3, 1, 1, 1, 1, 1, 1, 1};
+static const casadi_int symosc_nnz_out_arm1_osc_tau[] = {1, 1};
+static const symosc_ports symosc_ports_arm1_osc_tau = {10, 2, 1, symosc_nnz_in_arm1_osc_tau, symosc_nnz_out_arm1_osc_tau};
+static const casadi_int symosc_nnz_in_arm1_osc_opspace[] = {1, 1};
+static const casadi_int symosc_nnz_out_arm1_osc_opspace[] = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1};
+static const symosc_ports symosc_ports_arm1_osc_opspace = {2, 14, 13, symosc_nnz_in_arm1_osc_opspace, symosc_nnz_out_arm1_osc_opspace};
+
 CASADI_SYMBOL_EXPORT int arm1_osc_tau(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f0(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f0, &symosc_ports_arm1_osc_tau, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int arm1_osc_tau_checkout(void) {
@@ -318,7 +358,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int arm1_osc_opspace(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f1(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f1, &symosc_ports_arm1_osc_opspace, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int arm1_osc_opspace_checkout(void) {
@@ -423,7 +463,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) {
-  return "967dc0a0101bcbcf3668e4a31ae95d47fab6cbaa78c4d1d7f8858299aa6d86ab";
+  return "d3d9689ae71700e9e3db7fce910130cf224c44c076b673d11f1c1f8d047360c4";
 }
 
 CASADI_SYMBOL_EXPORT const char* arm1_osc_symosc_version(void) {
@@ -464,6 +504,11 @@ typedef long VI __attribute__((vector_size(8 * SYMOSC_LANES)));
 #define VZERO VSET(0.0)
 #define VSEL(m, x, y) ((V)((((VI)(x)) & (VI)(m)) | (((VI)(y)) & ~(VI)(m))))
 #define VBOOL(m) VSEL(m, VSET(1.0), VZERO)
+#ifndef SYMOSC_EXPONENT
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+#endif
+/* 1 if no lane of the mask m is set. */
+static inline int symosc_vnone(VI m) { long a = 0; for (int l = 0; l < SYMOSC_LANES; ++l) a |= m[l]; return a == 0; }
 #ifndef SYMOSC_SINCOS_DEFINED
 #define SYMOSC_SINCOS_DEFINED
 #define SYMOSC_TRIG_LIMIT 1e5
@@ -518,7 +563,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "967dc0a0101bcbcf3668e4a31ae95d47fab6cbaa78c4d1d7f8858299aa6d86ab"; }
+CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "d3d9689ae71700e9e3db7fce910130cf224c44c076b673d11f1c1f8d047360c4"; }
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
   const V t3 = (VSET(0.5)*trig[1]);
@@ -601,6 +646,17 @@ static void symosc_block0(const double* const* in, const long* st, double* const
   }
   symosc_vsincos(x[0], &trig[0], &trig[1]);
   symosc_block0_part0(x, trig, m, y);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 12; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 2; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 2; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[1] = VSEL(bad, bits, y[1]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);
@@ -657,6 +713,17 @@ static void symosc_block1(const double* const* in, const long* st, double* const
   y[2] = VSET(0.0);
   y[7] = VSET(0.0);
   y[9] = VSET(1.0);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 2; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 14; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 14; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[13] = VSEL(bad, bits, y[13]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);

@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 967dc0a0101bcbcf3668e4a31ae95d47fab6cbaa78c4d1d7f8858299aa6d86ab
+ * spec sha256: d3d9689ae71700e9e3db7fce910130cf224c44c076b673d11f1c1f8d047360c4
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -82,4 +82,11 @@ const char* arm1_osc_spec_sha256(void);
 const char* arm1_osc_symosc_version(void);
 #ifdef __cplusplus
 } /* extern "C" */
+#endif
+/* symosc: bits of every function's status output (see meta.json status_bits). */
+#ifndef SYMOSC_STATUS_CLAMPED
+#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was clamped near a singularity (outputs finite, torque large) */
+#define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
+#define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
+#define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */
 #endif

@@ -3,7 +3,7 @@
  *
  * robot:       exo4 (description sha256 64283cf61475b3b0eaeeef5fd59707ef6c5ad2fc2a0faf0e47674bcb9db1dcb9)
  * controller:  osc
- * spec sha256: 5003e3cfdc58c58a5387fd44e21d3b249fbe827463be6b8d473b30875094eead
+ * spec sha256: f49d62ca01db06c72e7d082e5062333283d6d2bd565a81a0327b2d40e44d16b0
  * regenerate:  symosc generate exo4 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -46,6 +46,7 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
@@ -81,6 +82,15 @@ casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 }
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
+
+casadi_real casadi_fabs(casadi_real x) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>0 ? x : -x;
+#else
+  return fabs(x);
+#endif
+}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void exo4_osc_casadi_version(int* major, int* minor, int* patch) {
@@ -990,12 +1000,117 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   const casadi_real t913 = t880<t783;
   const casadi_real t914 = (t912>t913 || t913!=t913 ? t912 : t913);
   const casadi_real t915 = (0.0>t914 || t914!=t914 ? 0.0 : t914);
-  if (r1) r1[0] = t915;
+  const casadi_real t918 = x2[0]*x2[0];
+  const casadi_real t919 = x2[1]*x2[1];
+  const casadi_real t920 = t918+t919;
+  const casadi_real t921 = x2[2]*x2[2];
+  const casadi_real t922 = t920+t921;
+  const casadi_real t923 = t922-1.0;
+  const casadi_real t924 = fabs(t923);
+  const casadi_real t925 = (0.0>t924 || t924!=t924 ? 0.0 : t924);
+  const casadi_real t926 = x2[3]*x2[0];
+  const casadi_real t927 = x2[4]*x2[1];
+  const casadi_real t928 = t926+t927;
+  const casadi_real t929 = x2[5]*x2[2];
+  const casadi_real t930 = t928+t929;
+  const casadi_real t931 = fabs(t930);
+  const casadi_real t932 = (t925>t931 || t931!=t931 ? t925 : t931);
+  const casadi_real t933 = x2[3]*x2[3];
+  const casadi_real t934 = x2[4]*x2[4];
+  const casadi_real t935 = t933+t934;
+  const casadi_real t936 = x2[5]*x2[5];
+  const casadi_real t937 = t935+t936;
+  const casadi_real t938 = t937-1.0;
+  const casadi_real t939 = fabs(t938);
+  const casadi_real t940 = (t932>t939 || t939!=t939 ? t932 : t939);
+  const casadi_real t941 = x2[6]*x2[0];
+  const casadi_real t942 = x2[7]*x2[1];
+  const casadi_real t943 = t941+t942;
+  const casadi_real t944 = x2[8]*x2[2];
+  const casadi_real t945 = t943+t944;
+  const casadi_real t946 = fabs(t945);
+  const casadi_real t947 = (t940>t946 || t946!=t946 ? t940 : t946);
+  const casadi_real t948 = x2[6]*x2[3];
+  const casadi_real t949 = x2[7]*x2[4];
+  const casadi_real t950 = t948+t949;
+  const casadi_real t951 = x2[8]*x2[5];
+  const casadi_real t952 = t950+t951;
+  const casadi_real t953 = fabs(t952);
+  const casadi_real t954 = (t947>t953 || t953!=t953 ? t947 : t953);
+  const casadi_real t955 = x2[6]*x2[6];
+  const casadi_real t956 = x2[7]*x2[7];
+  const casadi_real t957 = t955+t956;
+  const casadi_real t958 = x2[8]*x2[8];
+  const casadi_real t959 = t957+t958;
+  const casadi_real t960 = t959-1.0;
+  const casadi_real t961 = fabs(t960);
+  const casadi_real t962 = (t954>t961 || t961!=t961 ? t954 : t961);
+  const casadi_real t963 = 1e-06<t962;
+  const casadi_real t964 = x2[4]*x2[8];
+  const casadi_real t965 = x2[5]*x2[7];
+  const casadi_real t966 = t964-t965;
+  const casadi_real t967 = x2[0]*t966;
+  const casadi_real t968 = x2[5]*x2[6];
+  const casadi_real t969 = x2[3]*x2[8];
+  const casadi_real t970 = t968-t969;
+  const casadi_real t971 = x2[1]*t970;
+  const casadi_real t972 = t967+t971;
+  const casadi_real t973 = x2[3]*x2[7];
+  const casadi_real t974 = x2[4]*x2[6];
+  const casadi_real t975 = t973-t974;
+  const casadi_real t976 = x2[2]*t975;
+  const casadi_real t977 = t972+t976;
+  const casadi_real t978 = t977<0.0;
+  const casadi_real t979 = t963||t978;
+  const casadi_real t980 = 0.0||t979;
+  const casadi_real t981 = 8.0*t980;
+  const casadi_real t982 = t915+t981;
+  if (r1) r1[0] = t982;
   return 0;
 }
 
+#ifndef SYMOSC_GUARD_DEFINED
+#define SYMOSC_GUARD_DEFINED
+#include <string.h>
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+static int symosc_finite(const casadi_real* x, casadi_int n) {
+  unsigned long long bad = 0, u;
+  casadi_int i;
+  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
+  return !bad;
+}
+typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;
+/* Call f unless an input is non-finite; zero every output but status on a non-finite
+   input (status 2) or output (status 4). NULL arguments read as zeros, NULL results are
+   not asked for. */
+static int symosc_guarded(symosc_body f, const symosc_ports* p, const casadi_real** arg, casadi_real** res,
+                          casadi_int* iw, casadi_real* w, int mem) {
+  int i, bits = 0, code = 0;
+  casadi_int k;
+  for (i = 0; i < p->n_in; ++i) if (arg[i] && !symosc_finite(arg[i], p->nnz_in[i])) bits = 2;
+  if (!bits) {
+    code = f(arg, res, iw, w, mem);
+    for (i = 0; i < p->n_out; ++i) if (res[i] && !symosc_finite(res[i], p->nnz_out[i])) bits = 4;
+  }
+  if (bits) {
+    for (i = 0; i < p->n_out; ++i) if (res[i]) for (k = 0; k < p->nnz_out[i]; ++k) res[i][k] = 0.;
+    if (res[p->status]) res[p->status][0] = bits;
+  }
+  return code;
+}
+#endif
+
+static const casadi_int symosc_nnz_in_exo4_osc_tau[] = {4, 4, 9, 3, 3, 3, 3, 4, 4, 4};
+static const casadi_int symosc_nnz_out_exo4_osc_tau[] = {4, 1};
+static const symosc_ports symosc_ports_exo4_osc_tau = {10, 2, 1, symosc_nnz_in_exo4_osc_tau, symosc_nnz_out_exo4_osc_tau};
+static const casadi_int symosc_nnz_in_exo4_osc_opspace[] = {4, 4};
+static const casadi_int symosc_nnz_out_exo4_osc_opspace[] = {16, 4, 4, 12, 3, 9, 3, 3, 12, 16, 16, 12, 12, 1};
+static const symosc_ports symosc_ports_exo4_osc_opspace = {2, 14, 13, symosc_nnz_in_exo4_osc_opspace, symosc_nnz_out_exo4_osc_opspace};
+
 CASADI_SYMBOL_EXPORT int exo4_osc_tau(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f0(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f0, &symosc_ports_exo4_osc_tau, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int exo4_osc_tau_checkout(void) {
@@ -2027,7 +2142,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int exo4_osc_opspace(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f1(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f1, &symosc_ports_exo4_osc_opspace, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int exo4_osc_opspace_checkout(void) {
@@ -2132,7 +2247,7 @@ CASADI_SYMBOL_EXPORT int exo4_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* exo4_osc_spec_sha256(void) {
-  return "5003e3cfdc58c58a5387fd44e21d3b249fbe827463be6b8d473b30875094eead";
+  return "f49d62ca01db06c72e7d082e5062333283d6d2bd565a81a0327b2d40e44d16b0";
 }
 
 CASADI_SYMBOL_EXPORT const char* exo4_osc_symosc_version(void) {
@@ -2173,6 +2288,11 @@ typedef long VI __attribute__((vector_size(8 * SYMOSC_LANES)));
 #define VZERO VSET(0.0)
 #define VSEL(m, x, y) ((V)((((VI)(x)) & (VI)(m)) | (((VI)(y)) & ~(VI)(m))))
 #define VBOOL(m) VSEL(m, VSET(1.0), VZERO)
+#ifndef SYMOSC_EXPONENT
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+#endif
+/* 1 if no lane of the mask m is set. */
+static inline int symosc_vnone(VI m) { long a = 0; for (int l = 0; l < SYMOSC_LANES; ++l) a |= m[l]; return a == 0; }
 #ifndef SYMOSC_SINCOS_DEFINED
 #define SYMOSC_SINCOS_DEFINED
 #define SYMOSC_TRIG_LIMIT 1e5
@@ -2227,8 +2347,9 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* exo4_osc_spec_sha256(void) { return "5003e3cfdc58c58a5387fd44e21d3b249fbe827463be6b8d473b30875094eead"; }
+CASADI_SYMBOL_EXPORT const char* exo4_osc_spec_sha256(void) { return "f49d62ca01db06c72e7d082e5062333283d6d2bd565a81a0327b2d40e44d16b0"; }
 LANE2(v_atan2, atan2(a, b))
+LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
@@ -3148,7 +3269,72 @@ static void symosc_block0_part2(const V* x, const V* trig, V* m, V* y) {
   const V t913 = VBOOL((m[74]) < (m[72]));
   const V t914 = VSEL(((t912) > (t913)) | ((t913) != (t913)), t912, t913);
   const V t915 = VSEL(((VSET(0.0)) > (t914)) | ((t914) != (t914)), VSET(0.0), t914);
-  y[4] = t915;
+  const V t918 = (x[8]*x[8]);
+  const V t919 = (x[9]*x[9]);
+  const V t920 = (t918+t919);
+  const V t921 = (x[10]*x[10]);
+  const V t922 = (t920+t921);
+  const V t923 = (t922-VSET(1.0));
+  const V t924 = v_fabs(t923);
+  const V t925 = VSEL(((VSET(0.0)) > (t924)) | ((t924) != (t924)), VSET(0.0), t924);
+  const V t926 = (x[11]*x[8]);
+  const V t927 = (x[12]*x[9]);
+  const V t928 = (t926+t927);
+  const V t929 = (x[13]*x[10]);
+  const V t930 = (t928+t929);
+  const V t931 = v_fabs(t930);
+  const V t932 = VSEL(((t925) > (t931)) | ((t931) != (t931)), t925, t931);
+  const V t933 = (x[11]*x[11]);
+  const V t934 = (x[12]*x[12]);
+  const V t935 = (t933+t934);
+  const V t936 = (x[13]*x[13]);
+  const V t937 = (t935+t936);
+  const V t938 = (t937-VSET(1.0));
+  const V t939 = v_fabs(t938);
+  const V t940 = VSEL(((t932) > (t939)) | ((t939) != (t939)), t932, t939);
+  const V t941 = (x[14]*x[8]);
+  const V t942 = (x[15]*x[9]);
+  const V t943 = (t941+t942);
+  const V t944 = (x[16]*x[10]);
+  const V t945 = (t943+t944);
+  const V t946 = v_fabs(t945);
+  const V t947 = VSEL(((t940) > (t946)) | ((t946) != (t946)), t940, t946);
+  const V t948 = (x[14]*x[11]);
+  const V t949 = (x[15]*x[12]);
+  const V t950 = (t948+t949);
+  const V t951 = (x[16]*x[13]);
+  const V t952 = (t950+t951);
+  const V t953 = v_fabs(t952);
+  const V t954 = VSEL(((t947) > (t953)) | ((t953) != (t953)), t947, t953);
+  const V t955 = (x[14]*x[14]);
+  const V t956 = (x[15]*x[15]);
+  const V t957 = (t955+t956);
+  const V t958 = (x[16]*x[16]);
+  const V t959 = (t957+t958);
+  const V t960 = (t959-VSET(1.0));
+  const V t961 = v_fabs(t960);
+  const V t962 = VSEL(((t954) > (t961)) | ((t961) != (t961)), t954, t961);
+  const V t963 = VBOOL((VSET(1e-06)) < (t962));
+  const V t964 = (x[12]*x[16]);
+  const V t965 = (x[13]*x[15]);
+  const V t966 = (t964-t965);
+  const V t967 = (x[8]*t966);
+  const V t968 = (x[13]*x[14]);
+  const V t969 = (x[11]*x[16]);
+  const V t970 = (t968-t969);
+  const V t971 = (x[9]*t970);
+  const V t972 = (t967+t971);
+  const V t973 = (x[11]*x[15]);
+  const V t974 = (x[12]*x[14]);
+  const V t975 = (t973-t974);
+  const V t976 = (x[10]*t975);
+  const V t977 = (t972+t976);
+  const V t978 = VBOOL((t977) < (VSET(0.0)));
+  const V t979 = VBOOL(((t963) != 0) | ((t978) != 0));
+  const V t980 = VBOOL(((VSET(0.0)) != 0) | ((t979) != 0));
+  const V t981 = (VSET(8.0)*t980);
+  const V t982 = (t915+t981);
+  y[4] = t982;
 }
 static void symosc_block0(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
   V x[42], trig[9], m[76], y[6];
@@ -3230,6 +3416,17 @@ static void symosc_block0(const double* const* in, const long* st, double* const
   symosc_block0_part0(x, trig, m, y);
   symosc_block0_part1(x, trig, m, y);
   symosc_block0_part2(x, trig, m, y);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 41; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 5; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 5; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[4] = VSEL(bad, bits, y[4]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);
@@ -4202,6 +4399,17 @@ static void symosc_block1(const double* const* in, const long* st, double* const
   y[100] = VSET(1.0);
   y[27] = trig[6];
   y[101] = trig[6];
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 8; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 123; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 123; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[122] = VSEL(bad, bits, y[122]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);

@@ -3,7 +3,7 @@
  *
  * robot:       exo4 (description sha256 64283cf61475b3b0eaeeef5fd59707ef6c5ad2fc2a0faf0e47674bcb9db1dcb9)
  * controller:  osc
- * spec sha256: 5003e3cfdc58c58a5387fd44e21d3b249fbe827463be6b8d473b30875094eead
+ * spec sha256: f49d62ca01db06c72e7d082e5062333283d6d2bd565a81a0327b2d40e44d16b0
  * regenerate:  symosc generate exo4 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -82,4 +82,11 @@ const char* exo4_osc_spec_sha256(void);
 const char* exo4_osc_symosc_version(void);
 #ifdef __cplusplus
 } /* extern "C" */
+#endif
+/* symosc: bits of every function's status output (see meta.json status_bits). */
+#ifndef SYMOSC_STATUS_CLAMPED
+#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was clamped near a singularity (outputs finite, torque large) */
+#define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
+#define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
+#define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */
 #endif

@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 50e48fbeee644cf5229d79e8ea42cc0d5828967e46bb3b39862faf075cd7afe6
+ * spec sha256: 984f35edef4ad8b53965a36dc4a5e15f9923fffa5287ddac1f9add2c336a1403
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -46,6 +46,7 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
@@ -83,6 +84,15 @@ casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 }
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
+
+casadi_real casadi_fabs(casadi_real x) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>0 ? x : -x;
+#else
+  return fabs(x);
+#endif
+}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void g1_upper_osc_casadi_version(int* major, int* minor, int* patch) {
@@ -6814,7 +6824,72 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part19(const casadi_real* x0, c
   const casadi_real t9561 = m[367]<m[212];
   const casadi_real t9562 = (t9560>t9561 || t9561!=t9561 ? t9560 : t9561);
   const casadi_real t9563 = (0.0>t9562 || t9562!=t9562 ? 0.0 : t9562);
-  if (r1) r1[0] = t9563;
+  const casadi_real t9566 = x3[0]*x3[0];
+  const casadi_real t9567 = x3[1]*x3[1];
+  const casadi_real t9568 = t9566+t9567;
+  const casadi_real t9569 = x3[2]*x3[2];
+  const casadi_real t9570 = t9568+t9569;
+  const casadi_real t9571 = t9570-1.0;
+  const casadi_real t9572 = fabs(t9571);
+  const casadi_real t9573 = (0.0>t9572 || t9572!=t9572 ? 0.0 : t9572);
+  const casadi_real t9574 = x3[3]*x3[0];
+  const casadi_real t9575 = x3[4]*x3[1];
+  const casadi_real t9576 = t9574+t9575;
+  const casadi_real t9577 = x3[5]*x3[2];
+  const casadi_real t9578 = t9576+t9577;
+  const casadi_real t9579 = fabs(t9578);
+  const casadi_real t9580 = (t9573>t9579 || t9579!=t9579 ? t9573 : t9579);
+  const casadi_real t9581 = x3[3]*x3[3];
+  const casadi_real t9582 = x3[4]*x3[4];
+  const casadi_real t9583 = t9581+t9582;
+  const casadi_real t9584 = x3[5]*x3[5];
+  const casadi_real t9585 = t9583+t9584;
+  const casadi_real t9586 = t9585-1.0;
+  const casadi_real t9587 = fabs(t9586);
+  const casadi_real t9588 = (t9580>t9587 || t9587!=t9587 ? t9580 : t9587);
+  const casadi_real t9589 = x3[6]*x3[0];
+  const casadi_real t9590 = x3[7]*x3[1];
+  const casadi_real t9591 = t9589+t9590;
+  const casadi_real t9592 = x3[8]*x3[2];
+  const casadi_real t9593 = t9591+t9592;
+  const casadi_real t9594 = fabs(t9593);
+  const casadi_real t9595 = (t9588>t9594 || t9594!=t9594 ? t9588 : t9594);
+  const casadi_real t9596 = x3[6]*x3[3];
+  const casadi_real t9597 = x3[7]*x3[4];
+  const casadi_real t9598 = t9596+t9597;
+  const casadi_real t9599 = x3[8]*x3[5];
+  const casadi_real t9600 = t9598+t9599;
+  const casadi_real t9601 = fabs(t9600);
+  const casadi_real t9602 = (t9595>t9601 || t9601!=t9601 ? t9595 : t9601);
+  const casadi_real t9603 = x3[6]*x3[6];
+  const casadi_real t9604 = x3[7]*x3[7];
+  const casadi_real t9605 = t9603+t9604;
+  const casadi_real t9606 = x3[8]*x3[8];
+  const casadi_real t9607 = t9605+t9606;
+  const casadi_real t9608 = t9607-1.0;
+  const casadi_real t9609 = fabs(t9608);
+  const casadi_real t9610 = (t9602>t9609 || t9609!=t9609 ? t9602 : t9609);
+  const casadi_real t9611 = 1e-06<t9610;
+  const casadi_real t9612 = x3[4]*x3[8];
+  const casadi_real t9613 = x3[5]*x3[7];
+  const casadi_real t9614 = t9612-t9613;
+  const casadi_real t9615 = x3[0]*t9614;
+  const casadi_real t9616 = x3[5]*x3[6];
+  const casadi_real t9617 = x3[3]*x3[8];
+  const casadi_real t9618 = t9616-t9617;
+  const casadi_real t9619 = x3[1]*t9618;
+  const casadi_real t9620 = t9615+t9619;
+  const casadi_real t9621 = x3[3]*x3[7];
+  const casadi_real t9622 = x3[4]*x3[6];
+  const casadi_real t9623 = t9621-t9622;
+  const casadi_real t9624 = x3[2]*t9623;
+  const casadi_real t9625 = t9620+t9624;
+  const casadi_real t9626 = t9625<0.0;
+  const casadi_real t9627 = t9611||t9626;
+  const casadi_real t9628 = 0.0||t9627;
+  const casadi_real t9629 = 8.0*t9628;
+  const casadi_real t9630 = t9563+t9629;
+  if (r1) r1[0] = t9630;
 }
 
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -6858,8 +6933,48 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
+#ifndef SYMOSC_GUARD_DEFINED
+#define SYMOSC_GUARD_DEFINED
+#include <string.h>
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+static int symosc_finite(const casadi_real* x, casadi_int n) {
+  unsigned long long bad = 0, u;
+  casadi_int i;
+  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
+  return !bad;
+}
+typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;
+/* Call f unless an input is non-finite; zero every output but status on a non-finite
+   input (status 2) or output (status 4). NULL arguments read as zeros, NULL results are
+   not asked for. */
+static int symosc_guarded(symosc_body f, const symosc_ports* p, const casadi_real** arg, casadi_real** res,
+                          casadi_int* iw, casadi_real* w, int mem) {
+  int i, bits = 0, code = 0;
+  casadi_int k;
+  for (i = 0; i < p->n_in; ++i) if (arg[i] && !symosc_finite(arg[i], p->nnz_in[i])) bits = 2;
+  if (!bits) {
+    code = f(arg, res, iw, w, mem);
+    for (i = 0; i < p->n_out; ++i) if (res[i] && !symosc_finite(res[i], p->nnz_out[i])) bits = 4;
+  }
+  if (bits) {
+    for (i = 0; i < p->n_out; ++i) if (res[i]) for (k = 0; k < p->nnz_out[i]; ++k) res[i][k] = 0.;
+    if (res[p->status]) res[p->status][0] = bits;
+  }
+  return code;
+}
+#endif
+
+static const casadi_int symosc_nnz_in_g1_upper_osc_tau[] = {17, 17, 3, 9, 6, 6, 6, 6, 17, 17, 17};
+static const casadi_int symosc_nnz_out_g1_upper_osc_tau[] = {17, 1};
+static const symosc_ports symosc_ports_g1_upper_osc_tau = {11, 2, 1, symosc_nnz_in_g1_upper_osc_tau, symosc_nnz_out_g1_upper_osc_tau};
+static const casadi_int symosc_nnz_in_g1_upper_osc_opspace[] = {17, 17};
+static const casadi_int symosc_nnz_out_g1_upper_osc_opspace[] = {289, 17, 17, 102, 6, 36, 6, 6, 102, 289, 289, 102, 102, 1};
+static const symosc_ports symosc_ports_g1_upper_osc_opspace = {2, 14, 13, symosc_nnz_in_g1_upper_osc_opspace, symosc_nnz_out_g1_upper_osc_opspace};
+
 CASADI_SYMBOL_EXPORT int g1_upper_osc_tau(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f0(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f0, &symosc_ports_g1_upper_osc_tau, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int g1_upper_osc_tau_checkout(void) {
@@ -19149,7 +19264,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int g1_upper_osc_opspace(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f1(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f1, &symosc_ports_g1_upper_osc_opspace, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int g1_upper_osc_opspace_checkout(void) {
@@ -19254,7 +19369,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_opspace_work_bytes(casadi_int *sz_arg, cas
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) {
-  return "50e48fbeee644cf5229d79e8ea42cc0d5828967e46bb3b39862faf075cd7afe6";
+  return "984f35edef4ad8b53965a36dc4a5e15f9923fffa5287ddac1f9add2c336a1403";
 }
 
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_symosc_version(void) {
@@ -19295,6 +19410,11 @@ typedef long VI __attribute__((vector_size(8 * SYMOSC_LANES)));
 #define VZERO VSET(0.0)
 #define VSEL(m, x, y) ((V)((((VI)(x)) & (VI)(m)) | (((VI)(y)) & ~(VI)(m))))
 #define VBOOL(m) VSEL(m, VSET(1.0), VZERO)
+#ifndef SYMOSC_EXPONENT
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+#endif
+/* 1 if no lane of the mask m is set. */
+static inline int symosc_vnone(VI m) { long a = 0; for (int l = 0; l < SYMOSC_LANES; ++l) a |= m[l]; return a == 0; }
 #ifndef SYMOSC_SINCOS_DEFINED
 #define SYMOSC_SINCOS_DEFINED
 #define SYMOSC_TRIG_LIMIT 1e5
@@ -19349,8 +19469,9 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "50e48fbeee644cf5229d79e8ea42cc0d5828967e46bb3b39862faf075cd7afe6"; }
+CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "984f35edef4ad8b53965a36dc4a5e15f9923fffa5287ddac1f9add2c336a1403"; }
 LANE2(v_atan2, atan2(a, b))
+LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
@@ -29345,7 +29466,72 @@ static void symosc_block0_part22(const V* x, const V* trig, V* m, V* y) {
   const V t9561 = VBOOL((m[1072]) < (m[994]));
   const V t9562 = VSEL(((t9560) > (t9561)) | ((t9561) != (t9561)), t9560, t9561);
   const V t9563 = VSEL(((VSET(0.0)) > (t9562)) | ((t9562) != (t9562)), VSET(0.0), t9562);
-  y[17] = t9563;
+  const V t9566 = (x[37]*x[37]);
+  const V t9567 = (x[38]*x[38]);
+  const V t9568 = (t9566+t9567);
+  const V t9569 = (x[39]*x[39]);
+  const V t9570 = (t9568+t9569);
+  const V t9571 = (t9570-VSET(1.0));
+  const V t9572 = v_fabs(t9571);
+  const V t9573 = VSEL(((VSET(0.0)) > (t9572)) | ((t9572) != (t9572)), VSET(0.0), t9572);
+  const V t9574 = (x[40]*x[37]);
+  const V t9575 = (x[41]*x[38]);
+  const V t9576 = (t9574+t9575);
+  const V t9577 = (x[42]*x[39]);
+  const V t9578 = (t9576+t9577);
+  const V t9579 = v_fabs(t9578);
+  const V t9580 = VSEL(((t9573) > (t9579)) | ((t9579) != (t9579)), t9573, t9579);
+  const V t9581 = (x[40]*x[40]);
+  const V t9582 = (x[41]*x[41]);
+  const V t9583 = (t9581+t9582);
+  const V t9584 = (x[42]*x[42]);
+  const V t9585 = (t9583+t9584);
+  const V t9586 = (t9585-VSET(1.0));
+  const V t9587 = v_fabs(t9586);
+  const V t9588 = VSEL(((t9580) > (t9587)) | ((t9587) != (t9587)), t9580, t9587);
+  const V t9589 = (x[43]*x[37]);
+  const V t9590 = (x[44]*x[38]);
+  const V t9591 = (t9589+t9590);
+  const V t9592 = (x[45]*x[39]);
+  const V t9593 = (t9591+t9592);
+  const V t9594 = v_fabs(t9593);
+  const V t9595 = VSEL(((t9588) > (t9594)) | ((t9594) != (t9594)), t9588, t9594);
+  const V t9596 = (x[43]*x[40]);
+  const V t9597 = (x[44]*x[41]);
+  const V t9598 = (t9596+t9597);
+  const V t9599 = (x[45]*x[42]);
+  const V t9600 = (t9598+t9599);
+  const V t9601 = v_fabs(t9600);
+  const V t9602 = VSEL(((t9595) > (t9601)) | ((t9601) != (t9601)), t9595, t9601);
+  const V t9603 = (x[43]*x[43]);
+  const V t9604 = (x[44]*x[44]);
+  const V t9605 = (t9603+t9604);
+  const V t9606 = (x[45]*x[45]);
+  const V t9607 = (t9605+t9606);
+  const V t9608 = (t9607-VSET(1.0));
+  const V t9609 = v_fabs(t9608);
+  const V t9610 = VSEL(((t9602) > (t9609)) | ((t9609) != (t9609)), t9602, t9609);
+  const V t9611 = VBOOL((VSET(1e-06)) < (t9610));
+  const V t9612 = (x[41]*x[45]);
+  const V t9613 = (x[42]*x[44]);
+  const V t9614 = (t9612-t9613);
+  const V t9615 = (x[37]*t9614);
+  const V t9616 = (x[42]*x[43]);
+  const V t9617 = (x[40]*x[45]);
+  const V t9618 = (t9616-t9617);
+  const V t9619 = (x[38]*t9618);
+  const V t9620 = (t9615+t9619);
+  const V t9621 = (x[40]*x[44]);
+  const V t9622 = (x[41]*x[43]);
+  const V t9623 = (t9621-t9622);
+  const V t9624 = (x[39]*t9623);
+  const V t9625 = (t9620+t9624);
+  const V t9626 = VBOOL((t9625) < (VSET(0.0)));
+  const V t9627 = VBOOL(((t9611) != 0) | ((t9626) != 0));
+  const V t9628 = VBOOL(((VSET(0.0)) != 0) | ((t9627) != 0));
+  const V t9629 = (VSET(8.0)*t9628);
+  const V t9630 = (t9563+t9629);
+  y[17] = t9630;
 }
 static void symosc_block0(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
   V x[122], trig[35], m[1074], y[19];
@@ -29543,6 +29729,17 @@ static void symosc_block0(const double* const* in, const long* st, double* const
   symosc_block0_part20(x, trig, m, y);
   symosc_block0_part21(x, trig, m, y);
   symosc_block0_part22(x, trig, m, y);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 121; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 18; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 18; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[17] = VSEL(bad, bits, y[17]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);
@@ -45084,6 +45281,17 @@ static void symosc_block1(const double* const* in, const long* st, double* const
   y[1140] = VSET(1.0);
   y[1158] = VSET(1.0);
   y[1164] = VSET(1.0);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 34; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 1364; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 1364; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[1363] = VSEL(bad, bits, y[1363]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);

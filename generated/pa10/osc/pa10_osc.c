@@ -3,7 +3,7 @@
  *
  * robot:       pa10 (description sha256 2f14121bad7df7189c6de164ec69942191734a1af916bb2265163feaed7068ff)
  * controller:  osc
- * spec sha256: df43a3f546fee03dca5c741043a1ba24ae3346ed277d1897fcd6579d75253507
+ * spec sha256: a6b223f766d8a2407e4ed24b50de226b6ce533191ec691e62de4f3739e0ae25d
  * regenerate:  symosc generate pa10 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -46,6 +46,7 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
@@ -83,6 +84,15 @@ casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 }
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
+
+casadi_real casadi_fabs(casadi_real x) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>0 ? x : -x;
+#else
+  return fabs(x);
+#endif
+}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void pa10_osc_casadi_version(int* major, int* minor, int* patch) {
@@ -2804,12 +2814,117 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   const casadi_real t2784 = t2664<t1900;
   const casadi_real t2785 = (t2783>t2784 || t2784!=t2784 ? t2783 : t2784);
   const casadi_real t2786 = (0.0>t2785 || t2785!=t2785 ? 0.0 : t2785);
-  if (r1) r1[0] = t2786;
+  const casadi_real t2789 = x3[0]*x3[0];
+  const casadi_real t2790 = x3[1]*x3[1];
+  const casadi_real t2791 = t2789+t2790;
+  const casadi_real t2792 = x3[2]*x3[2];
+  const casadi_real t2793 = t2791+t2792;
+  const casadi_real t2794 = t2793-1.0;
+  const casadi_real t2795 = fabs(t2794);
+  const casadi_real t2796 = (0.0>t2795 || t2795!=t2795 ? 0.0 : t2795);
+  const casadi_real t2797 = x3[3]*x3[0];
+  const casadi_real t2798 = x3[4]*x3[1];
+  const casadi_real t2799 = t2797+t2798;
+  const casadi_real t2800 = x3[5]*x3[2];
+  const casadi_real t2801 = t2799+t2800;
+  const casadi_real t2802 = fabs(t2801);
+  const casadi_real t2803 = (t2796>t2802 || t2802!=t2802 ? t2796 : t2802);
+  const casadi_real t2804 = x3[3]*x3[3];
+  const casadi_real t2805 = x3[4]*x3[4];
+  const casadi_real t2806 = t2804+t2805;
+  const casadi_real t2807 = x3[5]*x3[5];
+  const casadi_real t2808 = t2806+t2807;
+  const casadi_real t2809 = t2808-1.0;
+  const casadi_real t2810 = fabs(t2809);
+  const casadi_real t2811 = (t2803>t2810 || t2810!=t2810 ? t2803 : t2810);
+  const casadi_real t2812 = x3[6]*x3[0];
+  const casadi_real t2813 = x3[7]*x3[1];
+  const casadi_real t2814 = t2812+t2813;
+  const casadi_real t2815 = x3[8]*x3[2];
+  const casadi_real t2816 = t2814+t2815;
+  const casadi_real t2817 = fabs(t2816);
+  const casadi_real t2818 = (t2811>t2817 || t2817!=t2817 ? t2811 : t2817);
+  const casadi_real t2819 = x3[6]*x3[3];
+  const casadi_real t2820 = x3[7]*x3[4];
+  const casadi_real t2821 = t2819+t2820;
+  const casadi_real t2822 = x3[8]*x3[5];
+  const casadi_real t2823 = t2821+t2822;
+  const casadi_real t2824 = fabs(t2823);
+  const casadi_real t2825 = (t2818>t2824 || t2824!=t2824 ? t2818 : t2824);
+  const casadi_real t2826 = x3[6]*x3[6];
+  const casadi_real t2827 = x3[7]*x3[7];
+  const casadi_real t2828 = t2826+t2827;
+  const casadi_real t2829 = x3[8]*x3[8];
+  const casadi_real t2830 = t2828+t2829;
+  const casadi_real t2831 = t2830-1.0;
+  const casadi_real t2832 = fabs(t2831);
+  const casadi_real t2833 = (t2825>t2832 || t2832!=t2832 ? t2825 : t2832);
+  const casadi_real t2834 = 1e-06<t2833;
+  const casadi_real t2835 = x3[4]*x3[8];
+  const casadi_real t2836 = x3[5]*x3[7];
+  const casadi_real t2837 = t2835-t2836;
+  const casadi_real t2838 = x3[0]*t2837;
+  const casadi_real t2839 = x3[5]*x3[6];
+  const casadi_real t2840 = x3[3]*x3[8];
+  const casadi_real t2841 = t2839-t2840;
+  const casadi_real t2842 = x3[1]*t2841;
+  const casadi_real t2843 = t2838+t2842;
+  const casadi_real t2844 = x3[3]*x3[7];
+  const casadi_real t2845 = x3[4]*x3[6];
+  const casadi_real t2846 = t2844-t2845;
+  const casadi_real t2847 = x3[2]*t2846;
+  const casadi_real t2848 = t2843+t2847;
+  const casadi_real t2849 = t2848<0.0;
+  const casadi_real t2850 = t2834||t2849;
+  const casadi_real t2851 = 0.0||t2850;
+  const casadi_real t2852 = 8.0*t2851;
+  const casadi_real t2853 = t2786+t2852;
+  if (r1) r1[0] = t2853;
   return 0;
 }
 
+#ifndef SYMOSC_GUARD_DEFINED
+#define SYMOSC_GUARD_DEFINED
+#include <string.h>
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+static int symosc_finite(const casadi_real* x, casadi_int n) {
+  unsigned long long bad = 0, u;
+  casadi_int i;
+  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
+  return !bad;
+}
+typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;
+/* Call f unless an input is non-finite; zero every output but status on a non-finite
+   input (status 2) or output (status 4). NULL arguments read as zeros, NULL results are
+   not asked for. */
+static int symosc_guarded(symosc_body f, const symosc_ports* p, const casadi_real** arg, casadi_real** res,
+                          casadi_int* iw, casadi_real* w, int mem) {
+  int i, bits = 0, code = 0;
+  casadi_int k;
+  for (i = 0; i < p->n_in; ++i) if (arg[i] && !symosc_finite(arg[i], p->nnz_in[i])) bits = 2;
+  if (!bits) {
+    code = f(arg, res, iw, w, mem);
+    for (i = 0; i < p->n_out; ++i) if (res[i] && !symosc_finite(res[i], p->nnz_out[i])) bits = 4;
+  }
+  if (bits) {
+    for (i = 0; i < p->n_out; ++i) if (res[i]) for (k = 0; k < p->nnz_out[i]; ++k) res[i][k] = 0.;
+    if (res[p->status]) res[p->status][0] = bits;
+  }
+  return code;
+}
+#endif
+
+static const casadi_int symosc_nnz_in_pa10_osc_tau[] = {7, 7, 3, 9, 6, 6, 6, 6, 7, 7, 7};
+static const casadi_int symosc_nnz_out_pa10_osc_tau[] = {7, 1};
+static const symosc_ports symosc_ports_pa10_osc_tau = {11, 2, 1, symosc_nnz_in_pa10_osc_tau, symosc_nnz_out_pa10_osc_tau};
+static const casadi_int symosc_nnz_in_pa10_osc_opspace[] = {7, 7};
+static const casadi_int symosc_nnz_out_pa10_osc_opspace[] = {49, 7, 7, 42, 6, 36, 6, 6, 42, 49, 49, 42, 42, 1};
+static const symosc_ports symosc_ports_pa10_osc_opspace = {2, 14, 13, symosc_nnz_in_pa10_osc_opspace, symosc_nnz_out_pa10_osc_opspace};
+
 CASADI_SYMBOL_EXPORT int pa10_osc_tau(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f0(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f0, &symosc_ports_pa10_osc_tau, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int pa10_osc_tau_checkout(void) {
@@ -7033,7 +7148,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int pa10_osc_opspace(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f1(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f1, &symosc_ports_pa10_osc_opspace, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int pa10_osc_opspace_checkout(void) {
@@ -7138,7 +7253,7 @@ CASADI_SYMBOL_EXPORT int pa10_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* pa10_osc_spec_sha256(void) {
-  return "df43a3f546fee03dca5c741043a1ba24ae3346ed277d1897fcd6579d75253507";
+  return "a6b223f766d8a2407e4ed24b50de226b6ce533191ec691e62de4f3739e0ae25d";
 }
 
 CASADI_SYMBOL_EXPORT const char* pa10_osc_symosc_version(void) {
@@ -7179,6 +7294,11 @@ typedef long VI __attribute__((vector_size(8 * SYMOSC_LANES)));
 #define VZERO VSET(0.0)
 #define VSEL(m, x, y) ((V)((((VI)(x)) & (VI)(m)) | (((VI)(y)) & ~(VI)(m))))
 #define VBOOL(m) VSEL(m, VSET(1.0), VZERO)
+#ifndef SYMOSC_EXPONENT
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+#endif
+/* 1 if no lane of the mask m is set. */
+static inline int symosc_vnone(VI m) { long a = 0; for (int l = 0; l < SYMOSC_LANES; ++l) a |= m[l]; return a == 0; }
 #ifndef SYMOSC_SINCOS_DEFINED
 #define SYMOSC_SINCOS_DEFINED
 #define SYMOSC_TRIG_LIMIT 1e5
@@ -7233,8 +7353,9 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* pa10_osc_spec_sha256(void) { return "df43a3f546fee03dca5c741043a1ba24ae3346ed277d1897fcd6579d75253507"; }
+CASADI_SYMBOL_EXPORT const char* pa10_osc_spec_sha256(void) { return "a6b223f766d8a2407e4ed24b50de226b6ce533191ec691e62de4f3739e0ae25d"; }
 LANE2(v_atan2, atan2(a, b))
+LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
@@ -10238,7 +10359,72 @@ static void symosc_block0_part6(const V* x, const V* trig, V* m, V* y) {
   const V t2784 = VBOOL((t2664) < (m[281]));
   const V t2785 = VSEL(((t2783) > (t2784)) | ((t2784) != (t2784)), t2783, t2784);
   const V t2786 = VSEL(((VSET(0.0)) > (t2785)) | ((t2785) != (t2785)), VSET(0.0), t2785);
-  y[7] = t2786;
+  const V t2789 = (x[17]*x[17]);
+  const V t2790 = (x[18]*x[18]);
+  const V t2791 = (t2789+t2790);
+  const V t2792 = (x[19]*x[19]);
+  const V t2793 = (t2791+t2792);
+  const V t2794 = (t2793-VSET(1.0));
+  const V t2795 = v_fabs(t2794);
+  const V t2796 = VSEL(((VSET(0.0)) > (t2795)) | ((t2795) != (t2795)), VSET(0.0), t2795);
+  const V t2797 = (x[20]*x[17]);
+  const V t2798 = (x[21]*x[18]);
+  const V t2799 = (t2797+t2798);
+  const V t2800 = (x[22]*x[19]);
+  const V t2801 = (t2799+t2800);
+  const V t2802 = v_fabs(t2801);
+  const V t2803 = VSEL(((t2796) > (t2802)) | ((t2802) != (t2802)), t2796, t2802);
+  const V t2804 = (x[20]*x[20]);
+  const V t2805 = (x[21]*x[21]);
+  const V t2806 = (t2804+t2805);
+  const V t2807 = (x[22]*x[22]);
+  const V t2808 = (t2806+t2807);
+  const V t2809 = (t2808-VSET(1.0));
+  const V t2810 = v_fabs(t2809);
+  const V t2811 = VSEL(((t2803) > (t2810)) | ((t2810) != (t2810)), t2803, t2810);
+  const V t2812 = (x[23]*x[17]);
+  const V t2813 = (x[24]*x[18]);
+  const V t2814 = (t2812+t2813);
+  const V t2815 = (x[25]*x[19]);
+  const V t2816 = (t2814+t2815);
+  const V t2817 = v_fabs(t2816);
+  const V t2818 = VSEL(((t2811) > (t2817)) | ((t2817) != (t2817)), t2811, t2817);
+  const V t2819 = (x[23]*x[20]);
+  const V t2820 = (x[24]*x[21]);
+  const V t2821 = (t2819+t2820);
+  const V t2822 = (x[25]*x[22]);
+  const V t2823 = (t2821+t2822);
+  const V t2824 = v_fabs(t2823);
+  const V t2825 = VSEL(((t2818) > (t2824)) | ((t2824) != (t2824)), t2818, t2824);
+  const V t2826 = (x[23]*x[23]);
+  const V t2827 = (x[24]*x[24]);
+  const V t2828 = (t2826+t2827);
+  const V t2829 = (x[25]*x[25]);
+  const V t2830 = (t2828+t2829);
+  const V t2831 = (t2830-VSET(1.0));
+  const V t2832 = v_fabs(t2831);
+  const V t2833 = VSEL(((t2825) > (t2832)) | ((t2832) != (t2832)), t2825, t2832);
+  const V t2834 = VBOOL((VSET(1e-06)) < (t2833));
+  const V t2835 = (x[21]*x[25]);
+  const V t2836 = (x[22]*x[24]);
+  const V t2837 = (t2835-t2836);
+  const V t2838 = (x[17]*t2837);
+  const V t2839 = (x[22]*x[23]);
+  const V t2840 = (x[20]*x[25]);
+  const V t2841 = (t2839-t2840);
+  const V t2842 = (x[18]*t2841);
+  const V t2843 = (t2838+t2842);
+  const V t2844 = (x[20]*x[24]);
+  const V t2845 = (x[21]*x[23]);
+  const V t2846 = (t2844-t2845);
+  const V t2847 = (x[19]*t2846);
+  const V t2848 = (t2843+t2847);
+  const V t2849 = VBOOL((t2848) < (VSET(0.0)));
+  const V t2850 = VBOOL(((t2834) != 0) | ((t2849) != 0));
+  const V t2851 = VBOOL(((VSET(0.0)) != 0) | ((t2850) != 0));
+  const V t2852 = (VSET(8.0)*t2851);
+  const V t2853 = (t2786+t2852);
+  y[7] = t2853;
 }
 static void symosc_block0(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
   V x[72], trig[15], m[348], y[9];
@@ -10360,6 +10546,17 @@ static void symosc_block0(const double* const* in, const long* st, double* const
   symosc_block0_part4(x, trig, m, y);
   symosc_block0_part5(x, trig, m, y);
   symosc_block0_part6(x, trig, m, y);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 71; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 8; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 8; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[7] = VSEL(bad, bits, y[7]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);
@@ -14947,6 +15144,17 @@ static void symosc_block1(const double* const* in, const long* st, double* const
   y[241] = VSET(1.0);
   y[249] = VSET(1.0);
   y[304] = VSET(1.0);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 14; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 384; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 384; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[383] = VSEL(bad, bits, y[383]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);

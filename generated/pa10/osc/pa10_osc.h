@@ -3,7 +3,7 @@
  *
  * robot:       pa10 (description sha256 2f14121bad7df7189c6de164ec69942191734a1af916bb2265163feaed7068ff)
  * controller:  osc
- * spec sha256: df43a3f546fee03dca5c741043a1ba24ae3346ed277d1897fcd6579d75253507
+ * spec sha256: a6b223f766d8a2407e4ed24b50de226b6ce533191ec691e62de4f3739e0ae25d
  * regenerate:  symosc generate pa10 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -82,4 +82,11 @@ const char* pa10_osc_spec_sha256(void);
 const char* pa10_osc_symosc_version(void);
 #ifdef __cplusplus
 } /* extern "C" */
+#endif
+/* symosc: bits of every function's status output (see meta.json status_bits). */
+#ifndef SYMOSC_STATUS_CLAMPED
+#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was clamped near a singularity (outputs finite, torque large) */
+#define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
+#define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
+#define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */
 #endif

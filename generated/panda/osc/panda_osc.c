@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: 83f2c4c79a02f23db00e2dc0230aeac7a81bc4ff2ca7f770c45c5fd15cb28845
+ * spec sha256: d10d020cd77a62967ee05899c4679ae95f34c43ccfdf620ab3b5b708b9e9545f
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -46,6 +46,7 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
@@ -83,6 +84,15 @@ casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 }
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
+
+casadi_real casadi_fabs(casadi_real x) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>0 ? x : -x;
+#else
+  return fabs(x);
+#endif
+}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void panda_osc_casadi_version(int* major, int* minor, int* patch) {
@@ -3319,12 +3329,117 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   const casadi_real t3390 = t3270<t2491;
   const casadi_real t3391 = (t3389>t3390 || t3390!=t3390 ? t3389 : t3390);
   const casadi_real t3392 = (0.0>t3391 || t3391!=t3391 ? 0.0 : t3391);
-  if (r1) r1[0] = t3392;
+  const casadi_real t3395 = x3[0]*x3[0];
+  const casadi_real t3396 = x3[1]*x3[1];
+  const casadi_real t3397 = t3395+t3396;
+  const casadi_real t3398 = x3[2]*x3[2];
+  const casadi_real t3399 = t3397+t3398;
+  const casadi_real t3400 = t3399-1.0;
+  const casadi_real t3401 = fabs(t3400);
+  const casadi_real t3402 = (0.0>t3401 || t3401!=t3401 ? 0.0 : t3401);
+  const casadi_real t3403 = x3[3]*x3[0];
+  const casadi_real t3404 = x3[4]*x3[1];
+  const casadi_real t3405 = t3403+t3404;
+  const casadi_real t3406 = x3[5]*x3[2];
+  const casadi_real t3407 = t3405+t3406;
+  const casadi_real t3408 = fabs(t3407);
+  const casadi_real t3409 = (t3402>t3408 || t3408!=t3408 ? t3402 : t3408);
+  const casadi_real t3410 = x3[3]*x3[3];
+  const casadi_real t3411 = x3[4]*x3[4];
+  const casadi_real t3412 = t3410+t3411;
+  const casadi_real t3413 = x3[5]*x3[5];
+  const casadi_real t3414 = t3412+t3413;
+  const casadi_real t3415 = t3414-1.0;
+  const casadi_real t3416 = fabs(t3415);
+  const casadi_real t3417 = (t3409>t3416 || t3416!=t3416 ? t3409 : t3416);
+  const casadi_real t3418 = x3[6]*x3[0];
+  const casadi_real t3419 = x3[7]*x3[1];
+  const casadi_real t3420 = t3418+t3419;
+  const casadi_real t3421 = x3[8]*x3[2];
+  const casadi_real t3422 = t3420+t3421;
+  const casadi_real t3423 = fabs(t3422);
+  const casadi_real t3424 = (t3417>t3423 || t3423!=t3423 ? t3417 : t3423);
+  const casadi_real t3425 = x3[6]*x3[3];
+  const casadi_real t3426 = x3[7]*x3[4];
+  const casadi_real t3427 = t3425+t3426;
+  const casadi_real t3428 = x3[8]*x3[5];
+  const casadi_real t3429 = t3427+t3428;
+  const casadi_real t3430 = fabs(t3429);
+  const casadi_real t3431 = (t3424>t3430 || t3430!=t3430 ? t3424 : t3430);
+  const casadi_real t3432 = x3[6]*x3[6];
+  const casadi_real t3433 = x3[7]*x3[7];
+  const casadi_real t3434 = t3432+t3433;
+  const casadi_real t3435 = x3[8]*x3[8];
+  const casadi_real t3436 = t3434+t3435;
+  const casadi_real t3437 = t3436-1.0;
+  const casadi_real t3438 = fabs(t3437);
+  const casadi_real t3439 = (t3431>t3438 || t3438!=t3438 ? t3431 : t3438);
+  const casadi_real t3440 = 1e-06<t3439;
+  const casadi_real t3441 = x3[4]*x3[8];
+  const casadi_real t3442 = x3[5]*x3[7];
+  const casadi_real t3443 = t3441-t3442;
+  const casadi_real t3444 = x3[0]*t3443;
+  const casadi_real t3445 = x3[5]*x3[6];
+  const casadi_real t3446 = x3[3]*x3[8];
+  const casadi_real t3447 = t3445-t3446;
+  const casadi_real t3448 = x3[1]*t3447;
+  const casadi_real t3449 = t3444+t3448;
+  const casadi_real t3450 = x3[3]*x3[7];
+  const casadi_real t3451 = x3[4]*x3[6];
+  const casadi_real t3452 = t3450-t3451;
+  const casadi_real t3453 = x3[2]*t3452;
+  const casadi_real t3454 = t3449+t3453;
+  const casadi_real t3455 = t3454<0.0;
+  const casadi_real t3456 = t3440||t3455;
+  const casadi_real t3457 = 0.0||t3456;
+  const casadi_real t3458 = 8.0*t3457;
+  const casadi_real t3459 = t3392+t3458;
+  if (r1) r1[0] = t3459;
   return 0;
 }
 
+#ifndef SYMOSC_GUARD_DEFINED
+#define SYMOSC_GUARD_DEFINED
+#include <string.h>
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+static int symosc_finite(const casadi_real* x, casadi_int n) {
+  unsigned long long bad = 0, u;
+  casadi_int i;
+  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
+  return !bad;
+}
+typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;
+/* Call f unless an input is non-finite; zero every output but status on a non-finite
+   input (status 2) or output (status 4). NULL arguments read as zeros, NULL results are
+   not asked for. */
+static int symosc_guarded(symosc_body f, const symosc_ports* p, const casadi_real** arg, casadi_real** res,
+                          casadi_int* iw, casadi_real* w, int mem) {
+  int i, bits = 0, code = 0;
+  casadi_int k;
+  for (i = 0; i < p->n_in; ++i) if (arg[i] && !symosc_finite(arg[i], p->nnz_in[i])) bits = 2;
+  if (!bits) {
+    code = f(arg, res, iw, w, mem);
+    for (i = 0; i < p->n_out; ++i) if (res[i] && !symosc_finite(res[i], p->nnz_out[i])) bits = 4;
+  }
+  if (bits) {
+    for (i = 0; i < p->n_out; ++i) if (res[i]) for (k = 0; k < p->nnz_out[i]; ++k) res[i][k] = 0.;
+    if (res[p->status]) res[p->status][0] = bits;
+  }
+  return code;
+}
+#endif
+
+static const casadi_int symosc_nnz_in_panda_osc_tau[] = {7, 7, 3, 9, 6, 6, 6, 6, 7, 7, 7};
+static const casadi_int symosc_nnz_out_panda_osc_tau[] = {7, 1};
+static const symosc_ports symosc_ports_panda_osc_tau = {11, 2, 1, symosc_nnz_in_panda_osc_tau, symosc_nnz_out_panda_osc_tau};
+static const casadi_int symosc_nnz_in_panda_osc_opspace[] = {7, 7};
+static const casadi_int symosc_nnz_out_panda_osc_opspace[] = {49, 7, 7, 42, 6, 36, 6, 6, 42, 49, 49, 42, 42, 1};
+static const symosc_ports symosc_ports_panda_osc_opspace = {2, 14, 13, symosc_nnz_in_panda_osc_opspace, symosc_nnz_out_panda_osc_opspace};
+
 CASADI_SYMBOL_EXPORT int panda_osc_tau(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f0(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f0, &symosc_ports_panda_osc_tau, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int panda_osc_tau_checkout(void) {
@@ -8070,7 +8185,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int panda_osc_opspace(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f1(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f1, &symosc_ports_panda_osc_opspace, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int panda_osc_opspace_checkout(void) {
@@ -8175,7 +8290,7 @@ CASADI_SYMBOL_EXPORT int panda_osc_opspace_work_bytes(casadi_int *sz_arg, casadi
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) {
-  return "83f2c4c79a02f23db00e2dc0230aeac7a81bc4ff2ca7f770c45c5fd15cb28845";
+  return "d10d020cd77a62967ee05899c4679ae95f34c43ccfdf620ab3b5b708b9e9545f";
 }
 
 CASADI_SYMBOL_EXPORT const char* panda_osc_symosc_version(void) {
@@ -8216,6 +8331,11 @@ typedef long VI __attribute__((vector_size(8 * SYMOSC_LANES)));
 #define VZERO VSET(0.0)
 #define VSEL(m, x, y) ((V)((((VI)(x)) & (VI)(m)) | (((VI)(y)) & ~(VI)(m))))
 #define VBOOL(m) VSEL(m, VSET(1.0), VZERO)
+#ifndef SYMOSC_EXPONENT
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+#endif
+/* 1 if no lane of the mask m is set. */
+static inline int symosc_vnone(VI m) { long a = 0; for (int l = 0; l < SYMOSC_LANES; ++l) a |= m[l]; return a == 0; }
 #ifndef SYMOSC_SINCOS_DEFINED
 #define SYMOSC_SINCOS_DEFINED
 #define SYMOSC_TRIG_LIMIT 1e5
@@ -8270,8 +8390,9 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) { return "83f2c4c79a02f23db00e2dc0230aeac7a81bc4ff2ca7f770c45c5fd15cb28845"; }
+CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) { return "d10d020cd77a62967ee05899c4679ae95f34c43ccfdf620ab3b5b708b9e9545f"; }
 LANE2(v_atan2, atan2(a, b))
+LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
@@ -11845,10 +11966,83 @@ static void symosc_block0_part7(const V* x, const V* trig, V* m, V* y) {
   const V t3390 = VBOOL((t3270) < (m[309]));
   const V t3391 = VSEL(((t3389) > (t3390)) | ((t3390) != (t3390)), t3389, t3390);
   const V t3392 = VSEL(((VSET(0.0)) > (t3391)) | ((t3391) != (t3391)), VSET(0.0), t3391);
-  y[7] = t3392;
+  m[403] = t3392;
+  const V t3395 = (x[17]*x[17]);
+  const V t3396 = (x[18]*x[18]);
+  const V t3397 = (t3395+t3396);
+  const V t3398 = (x[19]*x[19]);
+  const V t3399 = (t3397+t3398);
+  const V t3400 = (t3399-VSET(1.0));
+  const V t3401 = v_fabs(t3400);
+  const V t3402 = VSEL(((VSET(0.0)) > (t3401)) | ((t3401) != (t3401)), VSET(0.0), t3401);
+  const V t3403 = (x[20]*x[17]);
+  const V t3404 = (x[21]*x[18]);
+  const V t3405 = (t3403+t3404);
+  const V t3406 = (x[22]*x[19]);
+  const V t3407 = (t3405+t3406);
+  const V t3408 = v_fabs(t3407);
+  const V t3409 = VSEL(((t3402) > (t3408)) | ((t3408) != (t3408)), t3402, t3408);
+  const V t3410 = (x[20]*x[20]);
+  const V t3411 = (x[21]*x[21]);
+  const V t3412 = (t3410+t3411);
+  const V t3413 = (x[22]*x[22]);
+  const V t3414 = (t3412+t3413);
+  const V t3415 = (t3414-VSET(1.0));
+  const V t3416 = v_fabs(t3415);
+  const V t3417 = VSEL(((t3409) > (t3416)) | ((t3416) != (t3416)), t3409, t3416);
+  const V t3418 = (x[23]*x[17]);
+  const V t3419 = (x[24]*x[18]);
+  const V t3420 = (t3418+t3419);
+  const V t3421 = (x[25]*x[19]);
+  const V t3422 = (t3420+t3421);
+  const V t3423 = v_fabs(t3422);
+  const V t3424 = VSEL(((t3417) > (t3423)) | ((t3423) != (t3423)), t3417, t3423);
+  const V t3425 = (x[23]*x[20]);
+  const V t3426 = (x[24]*x[21]);
+  const V t3427 = (t3425+t3426);
+  const V t3428 = (x[25]*x[22]);
+  const V t3429 = (t3427+t3428);
+  const V t3430 = v_fabs(t3429);
+  const V t3431 = VSEL(((t3424) > (t3430)) | ((t3430) != (t3430)), t3424, t3430);
+  const V t3432 = (x[23]*x[23]);
+  const V t3433 = (x[24]*x[24]);
+  const V t3434 = (t3432+t3433);
+  const V t3435 = (x[25]*x[25]);
+  const V t3436 = (t3434+t3435);
+  const V t3437 = (t3436-VSET(1.0));
+  const V t3438 = v_fabs(t3437);
+  const V t3439 = VSEL(((t3431) > (t3438)) | ((t3438) != (t3438)), t3431, t3438);
+  const V t3440 = VBOOL((VSET(1e-06)) < (t3439));
+  m[402] = t3440;
+  const V t3441 = (x[21]*x[25]);
+  const V t3442 = (x[22]*x[24]);
+  const V t3443 = (t3441-t3442);
+  const V t3444 = (x[17]*t3443);
+  const V t3445 = (x[22]*x[23]);
+  const V t3446 = (x[20]*x[25]);
+  const V t3447 = (t3445-t3446);
+  const V t3448 = (x[18]*t3447);
+  const V t3449 = (t3444+t3448);
+  m[401] = t3449;
+  const V t3450 = (x[20]*x[24]);
+  m[399] = t3450;
+  const V t3451 = (x[21]*x[23]);
+  m[400] = t3451;
+}
+static void symosc_block0_part8(const V* x, const V* trig, V* m, V* y) {
+  (void)x; (void)trig; (void)m; (void)y;
+  const V t3452 = (m[399]-m[400]);
+  const V t3453 = (x[19]*t3452);
+  const V t3454 = (m[401]+t3453);
+  const V t3455 = VBOOL((t3454) < (VSET(0.0)));
+  const V t3456 = VBOOL(((m[402]) != 0) | ((t3455) != 0));
+  const V t3457 = VBOOL(((VSET(0.0)) != 0) | ((t3456) != 0));
+  const V t3458 = (VSET(8.0)*t3457);
+  const V t3459 = (m[403]+t3458);
+  y[7] = t3459;
 }
 static void symosc_block0(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
-  V x[72], trig[15], m[400], y[9];
+  V x[72], trig[15], m[405], y[9];
   { const double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = in[0] + idx[l] * st[0];
     const long r = st[1], c = st[2];
     x[0] = VLD(p, 0*r + 0*c);
@@ -11968,6 +12162,18 @@ static void symosc_block0(const double* const* in, const long* st, double* const
   symosc_block0_part5(x, trig, m, y);
   symosc_block0_part6(x, trig, m, y);
   symosc_block0_part7(x, trig, m, y);
+  symosc_block0_part8(x, trig, m, y);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 71; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 8; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 8; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[7] = VSEL(bad, bits, y[7]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);
@@ -17131,6 +17337,17 @@ static void symosc_block1(const double* const* in, const long* st, double* const
   y[241] = VSET(1.0);
   y[249] = VSET(1.0);
   y[304] = VSET(1.0);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 14; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 384; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 384; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[383] = VSEL(bad, bits, y[383]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);

@@ -3,7 +3,7 @@
  *
  * robot:       pantilt (description sha256 6667d0d36773870314949b37ee5d5712604d05485699757dc6f3fb8a846c0360)
  * controller:  osc
- * spec sha256: 05f788f69a42f4928a3eca23f79f39db28da8b90d2893cb5e9ed2ecdc1ecd535
+ * spec sha256: 5d82f56d2ba00626af3dddc8843ead62a750a04a75c4b3ee25344bf6397dd87e
  * regenerate:  symosc generate pantilt --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -46,6 +46,7 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
@@ -78,6 +79,15 @@ casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 }
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
+
+casadi_real casadi_fabs(casadi_real x) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>0 ? x : -x;
+#else
+  return fabs(x);
+#endif
+}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void pantilt_osc_casadi_version(int* major, int* minor, int* patch) {
@@ -425,12 +435,117 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   const casadi_real t328 = t268<t276;
   const casadi_real t329 = (t327>t328 || t328!=t328 ? t327 : t328);
   const casadi_real t330 = (0.0>t329 || t329!=t329 ? 0.0 : t329);
-  if (r1) r1[0] = t330;
+  const casadi_real t333 = x2[0]*x2[0];
+  const casadi_real t334 = x2[1]*x2[1];
+  const casadi_real t335 = t333+t334;
+  const casadi_real t336 = x2[2]*x2[2];
+  const casadi_real t337 = t335+t336;
+  const casadi_real t338 = t337-1.0;
+  const casadi_real t339 = fabs(t338);
+  const casadi_real t340 = (0.0>t339 || t339!=t339 ? 0.0 : t339);
+  const casadi_real t341 = x2[3]*x2[0];
+  const casadi_real t342 = x2[4]*x2[1];
+  const casadi_real t343 = t341+t342;
+  const casadi_real t344 = x2[5]*x2[2];
+  const casadi_real t345 = t343+t344;
+  const casadi_real t346 = fabs(t345);
+  const casadi_real t347 = (t340>t346 || t346!=t346 ? t340 : t346);
+  const casadi_real t348 = x2[3]*x2[3];
+  const casadi_real t349 = x2[4]*x2[4];
+  const casadi_real t350 = t348+t349;
+  const casadi_real t351 = x2[5]*x2[5];
+  const casadi_real t352 = t350+t351;
+  const casadi_real t353 = t352-1.0;
+  const casadi_real t354 = fabs(t353);
+  const casadi_real t355 = (t347>t354 || t354!=t354 ? t347 : t354);
+  const casadi_real t356 = x2[6]*x2[0];
+  const casadi_real t357 = x2[7]*x2[1];
+  const casadi_real t358 = t356+t357;
+  const casadi_real t359 = x2[8]*x2[2];
+  const casadi_real t360 = t358+t359;
+  const casadi_real t361 = fabs(t360);
+  const casadi_real t362 = (t355>t361 || t361!=t361 ? t355 : t361);
+  const casadi_real t363 = x2[6]*x2[3];
+  const casadi_real t364 = x2[7]*x2[4];
+  const casadi_real t365 = t363+t364;
+  const casadi_real t366 = x2[8]*x2[5];
+  const casadi_real t367 = t365+t366;
+  const casadi_real t368 = fabs(t367);
+  const casadi_real t369 = (t362>t368 || t368!=t368 ? t362 : t368);
+  const casadi_real t370 = x2[6]*x2[6];
+  const casadi_real t371 = x2[7]*x2[7];
+  const casadi_real t372 = t370+t371;
+  const casadi_real t373 = x2[8]*x2[8];
+  const casadi_real t374 = t372+t373;
+  const casadi_real t375 = t374-1.0;
+  const casadi_real t376 = fabs(t375);
+  const casadi_real t377 = (t369>t376 || t376!=t376 ? t369 : t376);
+  const casadi_real t378 = 1e-06<t377;
+  const casadi_real t379 = x2[4]*x2[8];
+  const casadi_real t380 = x2[5]*x2[7];
+  const casadi_real t381 = t379-t380;
+  const casadi_real t382 = x2[0]*t381;
+  const casadi_real t383 = x2[5]*x2[6];
+  const casadi_real t384 = x2[3]*x2[8];
+  const casadi_real t385 = t383-t384;
+  const casadi_real t386 = x2[1]*t385;
+  const casadi_real t387 = t382+t386;
+  const casadi_real t388 = x2[3]*x2[7];
+  const casadi_real t389 = x2[4]*x2[6];
+  const casadi_real t390 = t388-t389;
+  const casadi_real t391 = x2[2]*t390;
+  const casadi_real t392 = t387+t391;
+  const casadi_real t393 = t392<0.0;
+  const casadi_real t394 = t378||t393;
+  const casadi_real t395 = 0.0||t394;
+  const casadi_real t396 = 8.0*t395;
+  const casadi_real t397 = t330+t396;
+  if (r1) r1[0] = t397;
   return 0;
 }
 
+#ifndef SYMOSC_GUARD_DEFINED
+#define SYMOSC_GUARD_DEFINED
+#include <string.h>
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+static int symosc_finite(const casadi_real* x, casadi_int n) {
+  unsigned long long bad = 0, u;
+  casadi_int i;
+  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
+  return !bad;
+}
+typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;
+/* Call f unless an input is non-finite; zero every output but status on a non-finite
+   input (status 2) or output (status 4). NULL arguments read as zeros, NULL results are
+   not asked for. */
+static int symosc_guarded(symosc_body f, const symosc_ports* p, const casadi_real** arg, casadi_real** res,
+                          casadi_int* iw, casadi_real* w, int mem) {
+  int i, bits = 0, code = 0;
+  casadi_int k;
+  for (i = 0; i < p->n_in; ++i) if (arg[i] && !symosc_finite(arg[i], p->nnz_in[i])) bits = 2;
+  if (!bits) {
+    code = f(arg, res, iw, w, mem);
+    for (i = 0; i < p->n_out; ++i) if (res[i] && !symosc_finite(res[i], p->nnz_out[i])) bits = 4;
+  }
+  if (bits) {
+    for (i = 0; i < p->n_out; ++i) if (res[i]) for (k = 0; k < p->nnz_out[i]; ++k) res[i][k] = 0.;
+    if (res[p->status]) res[p->status][0] = bits;
+  }
+  return code;
+}
+#endif
+
+static const casadi_int symosc_nnz_in_pantilt_osc_tau[] = {2, 2, 9, 2, 2, 2, 2, 2, 2, 2};
+static const casadi_int symosc_nnz_out_pantilt_osc_tau[] = {2, 1};
+static const symosc_ports symosc_ports_pantilt_osc_tau = {10, 2, 1, symosc_nnz_in_pantilt_osc_tau, symosc_nnz_out_pantilt_osc_tau};
+static const casadi_int symosc_nnz_in_pantilt_osc_opspace[] = {2, 2};
+static const casadi_int symosc_nnz_out_pantilt_osc_opspace[] = {4, 2, 2, 4, 2, 4, 2, 2, 4, 4, 4, 4, 4, 1};
+static const symosc_ports symosc_ports_pantilt_osc_opspace = {2, 14, 13, symosc_nnz_in_pantilt_osc_opspace, symosc_nnz_out_pantilt_osc_opspace};
+
 CASADI_SYMBOL_EXPORT int pantilt_osc_tau(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f0(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f0, &symosc_ports_pantilt_osc_tau, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int pantilt_osc_tau_checkout(void) {
@@ -681,7 +796,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int pantilt_osc_opspace(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f1(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f1, &symosc_ports_pantilt_osc_opspace, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int pantilt_osc_opspace_checkout(void) {
@@ -786,7 +901,7 @@ CASADI_SYMBOL_EXPORT int pantilt_osc_opspace_work_bytes(casadi_int *sz_arg, casa
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* pantilt_osc_spec_sha256(void) {
-  return "05f788f69a42f4928a3eca23f79f39db28da8b90d2893cb5e9ed2ecdc1ecd535";
+  return "5d82f56d2ba00626af3dddc8843ead62a750a04a75c4b3ee25344bf6397dd87e";
 }
 
 CASADI_SYMBOL_EXPORT const char* pantilt_osc_symosc_version(void) {
@@ -827,6 +942,11 @@ typedef long VI __attribute__((vector_size(8 * SYMOSC_LANES)));
 #define VZERO VSET(0.0)
 #define VSEL(m, x, y) ((V)((((VI)(x)) & (VI)(m)) | (((VI)(y)) & ~(VI)(m))))
 #define VBOOL(m) VSEL(m, VSET(1.0), VZERO)
+#ifndef SYMOSC_EXPONENT
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+#endif
+/* 1 if no lane of the mask m is set. */
+static inline int symosc_vnone(VI m) { long a = 0; for (int l = 0; l < SYMOSC_LANES; ++l) a |= m[l]; return a == 0; }
 #ifndef SYMOSC_SINCOS_DEFINED
 #define SYMOSC_SINCOS_DEFINED
 #define SYMOSC_TRIG_LIMIT 1e5
@@ -881,8 +1001,9 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* pantilt_osc_spec_sha256(void) { return "05f788f69a42f4928a3eca23f79f39db28da8b90d2893cb5e9ed2ecdc1ecd535"; }
+CASADI_SYMBOL_EXPORT const char* pantilt_osc_spec_sha256(void) { return "5d82f56d2ba00626af3dddc8843ead62a750a04a75c4b3ee25344bf6397dd87e"; }
 LANE2(v_atan2, atan2(a, b))
+LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
@@ -1168,7 +1289,72 @@ static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   const V t328 = VBOOL((t268) < (t276));
   const V t329 = VSEL(((t327) > (t328)) | ((t328) != (t328)), t327, t328);
   const V t330 = VSEL(((VSET(0.0)) > (t329)) | ((t329) != (t329)), VSET(0.0), t329);
-  y[2] = t330;
+  const V t333 = (x[4]*x[4]);
+  const V t334 = (x[5]*x[5]);
+  const V t335 = (t333+t334);
+  const V t336 = (x[6]*x[6]);
+  const V t337 = (t335+t336);
+  const V t338 = (t337-VSET(1.0));
+  const V t339 = v_fabs(t338);
+  const V t340 = VSEL(((VSET(0.0)) > (t339)) | ((t339) != (t339)), VSET(0.0), t339);
+  const V t341 = (x[7]*x[4]);
+  const V t342 = (x[8]*x[5]);
+  const V t343 = (t341+t342);
+  const V t344 = (x[9]*x[6]);
+  const V t345 = (t343+t344);
+  const V t346 = v_fabs(t345);
+  const V t347 = VSEL(((t340) > (t346)) | ((t346) != (t346)), t340, t346);
+  const V t348 = (x[7]*x[7]);
+  const V t349 = (x[8]*x[8]);
+  const V t350 = (t348+t349);
+  const V t351 = (x[9]*x[9]);
+  const V t352 = (t350+t351);
+  const V t353 = (t352-VSET(1.0));
+  const V t354 = v_fabs(t353);
+  const V t355 = VSEL(((t347) > (t354)) | ((t354) != (t354)), t347, t354);
+  const V t356 = (x[10]*x[4]);
+  const V t357 = (x[11]*x[5]);
+  const V t358 = (t356+t357);
+  const V t359 = (x[12]*x[6]);
+  const V t360 = (t358+t359);
+  const V t361 = v_fabs(t360);
+  const V t362 = VSEL(((t355) > (t361)) | ((t361) != (t361)), t355, t361);
+  const V t363 = (x[10]*x[7]);
+  const V t364 = (x[11]*x[8]);
+  const V t365 = (t363+t364);
+  const V t366 = (x[12]*x[9]);
+  const V t367 = (t365+t366);
+  const V t368 = v_fabs(t367);
+  const V t369 = VSEL(((t362) > (t368)) | ((t368) != (t368)), t362, t368);
+  const V t370 = (x[10]*x[10]);
+  const V t371 = (x[11]*x[11]);
+  const V t372 = (t370+t371);
+  const V t373 = (x[12]*x[12]);
+  const V t374 = (t372+t373);
+  const V t375 = (t374-VSET(1.0));
+  const V t376 = v_fabs(t375);
+  const V t377 = VSEL(((t369) > (t376)) | ((t376) != (t376)), t369, t376);
+  const V t378 = VBOOL((VSET(1e-06)) < (t377));
+  const V t379 = (x[8]*x[12]);
+  const V t380 = (x[9]*x[11]);
+  const V t381 = (t379-t380);
+  const V t382 = (x[4]*t381);
+  const V t383 = (x[9]*x[10]);
+  const V t384 = (x[7]*x[12]);
+  const V t385 = (t383-t384);
+  const V t386 = (x[5]*t385);
+  const V t387 = (t382+t386);
+  const V t388 = (x[7]*x[11]);
+  const V t389 = (x[8]*x[10]);
+  const V t390 = (t388-t389);
+  const V t391 = (x[6]*t390);
+  const V t392 = (t387+t391);
+  const V t393 = VBOOL((t392) < (VSET(0.0)));
+  const V t394 = VBOOL(((t378) != 0) | ((t393) != 0));
+  const V t395 = VBOOL(((VSET(0.0)) != 0) | ((t394) != 0));
+  const V t396 = (VSET(8.0)*t395);
+  const V t397 = (t330+t396);
+  y[2] = t397;
 }
 static void symosc_block0(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
   V x[28], trig[5], m[1], y[4];
@@ -1232,6 +1418,17 @@ static void symosc_block0(const double* const* in, const long* st, double* const
   symosc_vsincos(x[0], &trig[0], &trig[1]);
   symosc_vsincos(x[1], &trig[2], &trig[3]);
   symosc_block0_part0(x, trig, m, y);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 27; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 3; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 3; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[2] = VSEL(bad, bits, y[2]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);
@@ -1392,6 +1589,17 @@ static void symosc_block1(const double* const* in, const long* st, double* const
   y[26] = VSET(1.0);
   y[29] = VSET(1.0);
   y[35] = VSET(1.0);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 4; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 43; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 43; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[42] = VSEL(bad, bits, y[42]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);

@@ -3,7 +3,7 @@
  *
  * robot:       pantilt (description sha256 6667d0d36773870314949b37ee5d5712604d05485699757dc6f3fb8a846c0360)
  * controller:  osc
- * spec sha256: 05f788f69a42f4928a3eca23f79f39db28da8b90d2893cb5e9ed2ecdc1ecd535
+ * spec sha256: 5d82f56d2ba00626af3dddc8843ead62a750a04a75c4b3ee25344bf6397dd87e
  * regenerate:  symosc generate pantilt --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -82,4 +82,11 @@ const char* pantilt_osc_spec_sha256(void);
 const char* pantilt_osc_symosc_version(void);
 #ifdef __cplusplus
 } /* extern "C" */
+#endif
+/* symosc: bits of every function's status output (see meta.json status_bits). */
+#ifndef SYMOSC_STATUS_CLAMPED
+#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was clamped near a singularity (outputs finite, torque large) */
+#define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
+#define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
+#define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */
 #endif

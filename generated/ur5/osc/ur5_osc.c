@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: 5d1befe0f5836953cf4d939568d37d2b96bbf14fb1b441a8065c0727e516312d
+ * spec sha256: d7e3b6cdec939dce6f5d33680d7cec5e545597e61cded1f2ba5b7a5abd61e73c
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -46,6 +46,7 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
@@ -79,6 +80,15 @@ casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 }
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
+
+casadi_real casadi_fabs(casadi_real x) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>0 ? x : -x;
+#else
+  return fabs(x);
+#endif
+}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void ur5_osc_casadi_version(int* major, int* minor, int* patch) {
@@ -2251,12 +2261,117 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   const casadi_real t2223 = t2123<t1401;
   const casadi_real t2224 = (t2222>t2223 || t2223!=t2223 ? t2222 : t2223);
   const casadi_real t2225 = (0.0>t2224 || t2224!=t2224 ? 0.0 : t2224);
-  if (r1) r1[0] = t2225;
+  const casadi_real t2228 = x3[0]*x3[0];
+  const casadi_real t2229 = x3[1]*x3[1];
+  const casadi_real t2230 = t2228+t2229;
+  const casadi_real t2231 = x3[2]*x3[2];
+  const casadi_real t2232 = t2230+t2231;
+  const casadi_real t2233 = t2232-1.0;
+  const casadi_real t2234 = fabs(t2233);
+  const casadi_real t2235 = (0.0>t2234 || t2234!=t2234 ? 0.0 : t2234);
+  const casadi_real t2236 = x3[3]*x3[0];
+  const casadi_real t2237 = x3[4]*x3[1];
+  const casadi_real t2238 = t2236+t2237;
+  const casadi_real t2239 = x3[5]*x3[2];
+  const casadi_real t2240 = t2238+t2239;
+  const casadi_real t2241 = fabs(t2240);
+  const casadi_real t2242 = (t2235>t2241 || t2241!=t2241 ? t2235 : t2241);
+  const casadi_real t2243 = x3[3]*x3[3];
+  const casadi_real t2244 = x3[4]*x3[4];
+  const casadi_real t2245 = t2243+t2244;
+  const casadi_real t2246 = x3[5]*x3[5];
+  const casadi_real t2247 = t2245+t2246;
+  const casadi_real t2248 = t2247-1.0;
+  const casadi_real t2249 = fabs(t2248);
+  const casadi_real t2250 = (t2242>t2249 || t2249!=t2249 ? t2242 : t2249);
+  const casadi_real t2251 = x3[6]*x3[0];
+  const casadi_real t2252 = x3[7]*x3[1];
+  const casadi_real t2253 = t2251+t2252;
+  const casadi_real t2254 = x3[8]*x3[2];
+  const casadi_real t2255 = t2253+t2254;
+  const casadi_real t2256 = fabs(t2255);
+  const casadi_real t2257 = (t2250>t2256 || t2256!=t2256 ? t2250 : t2256);
+  const casadi_real t2258 = x3[6]*x3[3];
+  const casadi_real t2259 = x3[7]*x3[4];
+  const casadi_real t2260 = t2258+t2259;
+  const casadi_real t2261 = x3[8]*x3[5];
+  const casadi_real t2262 = t2260+t2261;
+  const casadi_real t2263 = fabs(t2262);
+  const casadi_real t2264 = (t2257>t2263 || t2263!=t2263 ? t2257 : t2263);
+  const casadi_real t2265 = x3[6]*x3[6];
+  const casadi_real t2266 = x3[7]*x3[7];
+  const casadi_real t2267 = t2265+t2266;
+  const casadi_real t2268 = x3[8]*x3[8];
+  const casadi_real t2269 = t2267+t2268;
+  const casadi_real t2270 = t2269-1.0;
+  const casadi_real t2271 = fabs(t2270);
+  const casadi_real t2272 = (t2264>t2271 || t2271!=t2271 ? t2264 : t2271);
+  const casadi_real t2273 = 1e-06<t2272;
+  const casadi_real t2274 = x3[4]*x3[8];
+  const casadi_real t2275 = x3[5]*x3[7];
+  const casadi_real t2276 = t2274-t2275;
+  const casadi_real t2277 = x3[0]*t2276;
+  const casadi_real t2278 = x3[5]*x3[6];
+  const casadi_real t2279 = x3[3]*x3[8];
+  const casadi_real t2280 = t2278-t2279;
+  const casadi_real t2281 = x3[1]*t2280;
+  const casadi_real t2282 = t2277+t2281;
+  const casadi_real t2283 = x3[3]*x3[7];
+  const casadi_real t2284 = x3[4]*x3[6];
+  const casadi_real t2285 = t2283-t2284;
+  const casadi_real t2286 = x3[2]*t2285;
+  const casadi_real t2287 = t2282+t2286;
+  const casadi_real t2288 = t2287<0.0;
+  const casadi_real t2289 = t2273||t2288;
+  const casadi_real t2290 = 0.0||t2289;
+  const casadi_real t2291 = 8.0*t2290;
+  const casadi_real t2292 = t2225+t2291;
+  if (r1) r1[0] = t2292;
   return 0;
 }
 
+#ifndef SYMOSC_GUARD_DEFINED
+#define SYMOSC_GUARD_DEFINED
+#include <string.h>
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+static int symosc_finite(const casadi_real* x, casadi_int n) {
+  unsigned long long bad = 0, u;
+  casadi_int i;
+  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
+  return !bad;
+}
+typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;
+/* Call f unless an input is non-finite; zero every output but status on a non-finite
+   input (status 2) or output (status 4). NULL arguments read as zeros, NULL results are
+   not asked for. */
+static int symosc_guarded(symosc_body f, const symosc_ports* p, const casadi_real** arg, casadi_real** res,
+                          casadi_int* iw, casadi_real* w, int mem) {
+  int i, bits = 0, code = 0;
+  casadi_int k;
+  for (i = 0; i < p->n_in; ++i) if (arg[i] && !symosc_finite(arg[i], p->nnz_in[i])) bits = 2;
+  if (!bits) {
+    code = f(arg, res, iw, w, mem);
+    for (i = 0; i < p->n_out; ++i) if (res[i] && !symosc_finite(res[i], p->nnz_out[i])) bits = 4;
+  }
+  if (bits) {
+    for (i = 0; i < p->n_out; ++i) if (res[i]) for (k = 0; k < p->nnz_out[i]; ++k) res[i][k] = 0.;
+    if (res[p->status]) res[p->status][0] = bits;
+  }
+  return code;
+}
+#endif
+
+static const casadi_int symosc_nnz_in_ur5_osc_tau[] = {6, 6, 3, 9, 6, 6, 6, 6, 6, 6, 6};
+static const casadi_int symosc_nnz_out_ur5_osc_tau[] = {6, 1};
+static const symosc_ports symosc_ports_ur5_osc_tau = {11, 2, 1, symosc_nnz_in_ur5_osc_tau, symosc_nnz_out_ur5_osc_tau};
+static const casadi_int symosc_nnz_in_ur5_osc_opspace[] = {6, 6};
+static const casadi_int symosc_nnz_out_ur5_osc_opspace[] = {36, 6, 6, 36, 6, 36, 6, 6, 36, 36, 36, 36, 36, 1};
+static const symosc_ports symosc_ports_ur5_osc_opspace = {2, 14, 13, symosc_nnz_in_ur5_osc_opspace, symosc_nnz_out_ur5_osc_opspace};
+
 CASADI_SYMBOL_EXPORT int ur5_osc_tau(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f0(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f0, &symosc_ports_ur5_osc_tau, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_osc_tau_checkout(void) {
@@ -5558,7 +5673,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int ur5_osc_opspace(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f1(arg, res, iw, w, mem);
+  return symosc_guarded(casadi_f1, &symosc_ports_ur5_osc_opspace, arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_osc_opspace_checkout(void) {
@@ -5663,7 +5778,7 @@ CASADI_SYMBOL_EXPORT int ur5_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_i
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) {
-  return "5d1befe0f5836953cf4d939568d37d2b96bbf14fb1b441a8065c0727e516312d";
+  return "d7e3b6cdec939dce6f5d33680d7cec5e545597e61cded1f2ba5b7a5abd61e73c";
 }
 
 CASADI_SYMBOL_EXPORT const char* ur5_osc_symosc_version(void) {
@@ -5704,6 +5819,11 @@ typedef long VI __attribute__((vector_size(8 * SYMOSC_LANES)));
 #define VZERO VSET(0.0)
 #define VSEL(m, x, y) ((V)((((VI)(x)) & (VI)(m)) | (((VI)(y)) & ~(VI)(m))))
 #define VBOOL(m) VSEL(m, VSET(1.0), VZERO)
+#ifndef SYMOSC_EXPONENT
+#define SYMOSC_EXPONENT 0x7ff0000000000000ULL
+#endif
+/* 1 if no lane of the mask m is set. */
+static inline int symosc_vnone(VI m) { long a = 0; for (int l = 0; l < SYMOSC_LANES; ++l) a |= m[l]; return a == 0; }
 #ifndef SYMOSC_SINCOS_DEFINED
 #define SYMOSC_SINCOS_DEFINED
 #define SYMOSC_TRIG_LIMIT 1e5
@@ -5758,8 +5878,9 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) { return "5d1befe0f5836953cf4d939568d37d2b96bbf14fb1b441a8065c0727e516312d"; }
+CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) { return "d7e3b6cdec939dce6f5d33680d7cec5e545597e61cded1f2ba5b7a5abd61e73c"; }
 LANE2(v_atan2, atan2(a, b))
+LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
@@ -8179,7 +8300,72 @@ static void symosc_block0_part5(const V* x, const V* trig, V* m, V* y) {
   const V t2223 = VBOOL((m[307]) < (m[256]));
   const V t2224 = VSEL(((t2222) > (t2223)) | ((t2223) != (t2223)), t2222, t2223);
   const V t2225 = VSEL(((VSET(0.0)) > (t2224)) | ((t2224) != (t2224)), VSET(0.0), t2224);
-  y[6] = t2225;
+  const V t2228 = (x[15]*x[15]);
+  const V t2229 = (x[16]*x[16]);
+  const V t2230 = (t2228+t2229);
+  const V t2231 = (x[17]*x[17]);
+  const V t2232 = (t2230+t2231);
+  const V t2233 = (t2232-VSET(1.0));
+  const V t2234 = v_fabs(t2233);
+  const V t2235 = VSEL(((VSET(0.0)) > (t2234)) | ((t2234) != (t2234)), VSET(0.0), t2234);
+  const V t2236 = (x[18]*x[15]);
+  const V t2237 = (x[19]*x[16]);
+  const V t2238 = (t2236+t2237);
+  const V t2239 = (x[20]*x[17]);
+  const V t2240 = (t2238+t2239);
+  const V t2241 = v_fabs(t2240);
+  const V t2242 = VSEL(((t2235) > (t2241)) | ((t2241) != (t2241)), t2235, t2241);
+  const V t2243 = (x[18]*x[18]);
+  const V t2244 = (x[19]*x[19]);
+  const V t2245 = (t2243+t2244);
+  const V t2246 = (x[20]*x[20]);
+  const V t2247 = (t2245+t2246);
+  const V t2248 = (t2247-VSET(1.0));
+  const V t2249 = v_fabs(t2248);
+  const V t2250 = VSEL(((t2242) > (t2249)) | ((t2249) != (t2249)), t2242, t2249);
+  const V t2251 = (x[21]*x[15]);
+  const V t2252 = (x[22]*x[16]);
+  const V t2253 = (t2251+t2252);
+  const V t2254 = (x[23]*x[17]);
+  const V t2255 = (t2253+t2254);
+  const V t2256 = v_fabs(t2255);
+  const V t2257 = VSEL(((t2250) > (t2256)) | ((t2256) != (t2256)), t2250, t2256);
+  const V t2258 = (x[21]*x[18]);
+  const V t2259 = (x[22]*x[19]);
+  const V t2260 = (t2258+t2259);
+  const V t2261 = (x[23]*x[20]);
+  const V t2262 = (t2260+t2261);
+  const V t2263 = v_fabs(t2262);
+  const V t2264 = VSEL(((t2257) > (t2263)) | ((t2263) != (t2263)), t2257, t2263);
+  const V t2265 = (x[21]*x[21]);
+  const V t2266 = (x[22]*x[22]);
+  const V t2267 = (t2265+t2266);
+  const V t2268 = (x[23]*x[23]);
+  const V t2269 = (t2267+t2268);
+  const V t2270 = (t2269-VSET(1.0));
+  const V t2271 = v_fabs(t2270);
+  const V t2272 = VSEL(((t2264) > (t2271)) | ((t2271) != (t2271)), t2264, t2271);
+  const V t2273 = VBOOL((VSET(1e-06)) < (t2272));
+  const V t2274 = (x[19]*x[23]);
+  const V t2275 = (x[20]*x[22]);
+  const V t2276 = (t2274-t2275);
+  const V t2277 = (x[15]*t2276);
+  const V t2278 = (x[20]*x[21]);
+  const V t2279 = (x[18]*x[23]);
+  const V t2280 = (t2278-t2279);
+  const V t2281 = (x[16]*t2280);
+  const V t2282 = (t2277+t2281);
+  const V t2283 = (x[18]*x[22]);
+  const V t2284 = (x[19]*x[21]);
+  const V t2285 = (t2283-t2284);
+  const V t2286 = (x[17]*t2285);
+  const V t2287 = (t2282+t2286);
+  const V t2288 = VBOOL((t2287) < (VSET(0.0)));
+  const V t2289 = VBOOL(((t2273) != 0) | ((t2288) != 0));
+  const V t2290 = VBOOL(((VSET(0.0)) != 0) | ((t2289) != 0));
+  const V t2291 = (VSET(8.0)*t2290);
+  const V t2292 = (t2225+t2291);
+  y[6] = t2292;
 }
 static void symosc_block0(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
   V x[67], trig[13], m[309], y[8];
@@ -8294,6 +8480,17 @@ static void symosc_block0(const double* const* in, const long* st, double* const
   symosc_block0_part3(x, trig, m, y);
   symosc_block0_part4(x, trig, m, y);
   symosc_block0_part5(x, trig, m, y);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 66; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 7; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 7; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[6] = VSEL(bad, bits, y[6]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);
@@ -11859,6 +12056,17 @@ static void symosc_block1(const double* const* in, const long* st, double* const
   y[202] = VSET(1.0);
   y[209] = VSET(1.0);
   y[251] = VSET(1.0);
+  { VI bad_in = (VI){0}, bad_out = (VI){0};
+    const VI e = ((VI){0}) + (long)SYMOSC_EXPONENT;
+    for (int k = 0; k < 12; ++k) bad_in |= (((VI)x[k]) & e) == e;
+    for (int k = 0; k < 319; ++k) bad_out |= (((VI)y[k]) & e) == e;
+    const VI bad = bad_in | bad_out;
+    if (!symosc_vnone(bad)) {
+      const V bits = VSEL(bad_in, VSET(2.0), VSET(4.0));
+      for (int k = 0; k < 319; ++k) y[k] = VSEL(bad, VZERO, y[k]);
+      y[318] = VSEL(bad, bits, y[318]);
+    }
+  }
   { double* p[SYMOSC_LANES]; for (int l = 0; l < SYMOSC_LANES; ++l) p[l] = out[0] + idx[l] * ot[0];
     const long r = ot[1], c = ot[2];
     VST(p, 0*r + 0*c, y[0]);

@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: 5d1befe0f5836953cf4d939568d37d2b96bbf14fb1b441a8065c0727e516312d
+ * spec sha256: d7e3b6cdec939dce6f5d33680d7cec5e545597e61cded1f2ba5b7a5abd61e73c
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -82,4 +82,11 @@ const char* ur5_osc_spec_sha256(void);
 const char* ur5_osc_symosc_version(void);
 #ifdef __cplusplus
 } /* extern "C" */
+#endif
+/* symosc: bits of every function's status output (see meta.json status_bits). */
+#ifndef SYMOSC_STATUS_CLAMPED
+#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was clamped near a singularity (outputs finite, torque large) */
+#define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
+#define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
+#define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */
 #endif
