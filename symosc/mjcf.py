@@ -221,7 +221,7 @@ def _effort_limits(mj: mujoco.MjModel) -> dict[int, float]:
     """MuJoCo joint id → |τ| limit (N·m or N) where one motor drives a hinge or slide."""
     actuators: dict[int, list[int]] = {}
     for a in range(mj.nu):
-        if mj.actuator_trntype[a] in (mujoco.mjtTrn.mjTRN_JOINT, mujoco.mjtTrn.mjTRN_JOINTINPARENT):
+        if int(mj.actuator_trntype[a]) in (int(mujoco.mjtTrn.mjTRN_JOINT), int(mujoco.mjtTrn.mjTRN_JOINTINPARENT)):
             actuators.setdefault(int(mj.actuator_trnid[a, 0]), []).append(a)
     limits = {}
     for j, ids in actuators.items():

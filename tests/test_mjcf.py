@@ -1,0 +1,206 @@
+"""MJCF files are MuJoCo's model: symosc.mjcf against MuJoCo's compiled model.
+
+Third-party files nobody here wrote (gymnasium's MuJoCo assets, dm_control suite files in
+tests/data/third_party) and symosc's own feature files (tests/data/mjcf): M, h, g, frame
+Jacobians and frame poses of the symbolic model and of Pinocchio on the built model agree
+with MuJoCo (mj_fullM, qfrc_bias, mj_jacBody/mj_jacSite, xpos/xmat) at 50 random states.
+Before symosc.mjcf (Pinocchio's MJCF parser) pusher's M was 88 % off, reacher's 99.9 %,
+acrobot's masses 8× too heavy, finger's gravity on where the file disables it, and a
+body sharing a joint's name crashed the frame lookup.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from conftest import DATA
+from mjcf_oracle import QUANTITIES, mujoco_errors
+from symosc.errors import InputError
+from symosc.mjcf import compile_mjcf, mujoco_frames
+from symosc.robot import load_robot
+
+TOLERANCE = 1e-10  # relative (Frobenius), the acceptance bound of issue 10
+STATES = 50
+GYM = Path(importlib.util.find_spec("gymnasium").submodule_search_locations[0]) / "envs" / "mujoco" / "assets"
+DM = DATA / "third_party" / "dm_control"
+OWN = DATA / "mjcf"
+FILES = {
+    # armature, inertiafromgeom with a default-class density, gravity 0, slide-jointed objects
+    "gym/pusher": GYM / "pusher.xml",
+    "gym/reacher": GYM / "reacher.xml",  # armature 1, slide-jointed target
+    "gym/inverted_double_pendulum": GYM / "inverted_double_pendulum.xml",  # gravity with an x part
+    "gym/half_cheetah": GYM / "half_cheetah.xml",  # three joints in the root body, armature
+    "gym/humanoid": GYM / "humanoid.xml",  # free joint, several joints per body, armature
+    "dm/acrobot": DM / "acrobot.xml",  # masses from geom mass in a default class, <include>
+    "dm/reacher": DM / "reacher.xml",
+    "dm/finger": DM / "finger.xml",  # ref = -90°, gravity disabled by flag, a second tree
+    "dm/manipulator": DM / "manipulator.xml",  # joints named like bodies, props with 3 joints
+    "own/features_arm": OWN / "features_arm.xml",
+    "own/floating": OWN / "floating.xml",  # free base, ball joint, free object
+}
+
+
+@pytest.mark.parametrize("name", sorted(FILES))
+def test_mjcf_matches_mujoco(name):
+    robot = load_robot(FILES[name])
+    errors = mujoco_errors(robot, states=STATES, seed=7)
+    print(f"\n{name}: nq={robot.nq} nv={robot.nv} " + " ".join(
+        f"{source}:{key}={errors[source][key]:.1e}" for source in errors for key in QUANTITIES))
+    for source in errors:
+        for key in QUANTITIES:
+            assert errors[source][key] <= TOLERANCE, (source, key, errors[source][key])
+
+
+def test_the_robot_is_the_largest_articulated_tree():
+    """Free objects and slide-jointed targets are dropped; the default frame is the robot's."""
+    pusher = load_robot(GYM / "pusher.xml")
+    assert pusher.joint_names == tuple(f"r_{j}_joint" for j in (
+        "shoulder_pan", "shoulder_lift", "upper_arm_roll", "elbow_flex", "forearm_roll", "wrist_flex", "wrist_roll"))
+    assert pusher.tasks[0].frame == "tips_arm"
+    arm = load_robot(OWN / "features_arm.xml")
+    assert arm.joint_names == ("shoulder", "elbow_pitch", "elbow_roll", "elbow_slide", "wrist")
+    assert arm.tasks[0].frame == "tool" and not arm.floating_base
+    assert not arm.model.existFrame("ball") and not arm.model.existFrame("target")
+    floating = load_robot(OWN / "floating.xml")  # the free box has more dofs than nothing else
+    assert floating.joint_names == ("root", "neck", "arm", "hand") and floating.floating_base
+    assert (floating.nq, floating.nv) == (13, 11) and floating.tasks[0].frame == "palm"
+
+
+def test_task_frames_choose_the_trees(tmp_path):
+    target = load_robot(OWN / "features_arm.xml", frame="target_site")  # the site named like its body
+    assert target.joint_names == ("target_x",)
+    assert target.model.frames[target.model.getFrameId("target_site")].type == pin.FrameType.OP_FRAME
+    config = tmp_path / "two_trees.toml"
+    config.write_text('[[tasks]]\nname = "tool"\nframe = "tool"\n\n'
+                      '[[tasks]]\nname = "ball"\nframe = "ball_marker"\nkind = "position"\n')
+    both = load_robot(OWN / "features_arm.xml", config=config)
+    assert both.joint_names == ("shoulder", "elbow_pitch", "elbow_roll", "elbow_slide", "wrist", "ball_free")
+    errors = mujoco_errors(both, states=STATES, seed=3)
+    assert max(max(e.values()) for e in errors.values()) <= TOLERANCE, errors
+
+
+def test_body_and_joint_of_one_name():
+    """manipulator.xml names joints like their bodies: the frame is the body (MuJoCo's)."""
+    robot = load_robot(DM / "manipulator.xml", frame="thumbtip")
+    model = robot.model
+    frame = model.frames[model.getFrameId("thumbtip")]
+    assert frame.type == pin.FrameType.BODY and model.existJointName("thumbtip")
+    mj = compile_mjcf(DM / "manipulator.xml")
+    assert mujoco_frames(mj)["thumbtip"] == (mujoco.mjtObj.mjOBJ_BODY, mj.body("thumbtip").id)
+    errors = mujoco_errors(robot, states=STATES, seed=1, frames=["thumbtip", "pinch", "pinch site"])
+    assert max(max(e.values()) for e in errors.values()) <= TOLERANCE, errors
+
+
+@pytest.mark.parametrize("path", [OWN / "features_arm.xml", DM / "finger.xml"])
+def test_q_equals_qpos_with_ref_offsets(path):
+    """At MuJoCo's qpos0 (the joints' ref) every frame is where MuJoCo puts it."""
+    robot = load_robot(path)
+    mj = compile_mjcf(path)
+    data = mujoco.MjData(mj)
+    mujoco.mj_forward(mj, data)  # data.qpos = qpos0
+    q = np.array([mj.qpos0[mj.jnt_qposadr[mj.joint(name).id]] for name in robot.joint_names])
+    assert np.any(q != 0.0)
+    pdata = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, pdata, q)
+    for name, (kind, index) in mujoco_frames(mj).items():
+        if robot.model.existFrame(name):
+            site = kind == mujoco.mjtObj.mjOBJ_SITE
+            position = (data.site_xpos if site else data.xpos)[index]
+            rotation = (data.site_xmat if site else data.xmat)[index].reshape(3, 3)
+            placement = pdata.oMf[robot.model.getFrameId(name)]
+            assert np.abs(placement.translation - position).max() < 1e-14, name
+            assert np.abs(placement.rotation - rotation).max() < 1e-14, name
+
+
+def test_armature_gravity_and_effort_limits_come_from_the_compiled_model():
+    arm = load_robot(OWN / "features_arm.xml")
+    np.testing.assert_array_equal(arm.model.armature, [0.05, 0.02, 0.02, 0.02, 0.01])  # default class
+    np.testing.assert_array_equal(arm.model.gravity.linear, [0.6, -1.2, -7.5])
+    # motors: gear·|ctrlrange|, gear·|forcerange|, the joint's actuatorfrcrange; asymmetric: unknown
+    np.testing.assert_array_equal(arm.effort_limits, [50.0, 10.0, 3.0, np.inf, np.inf])
+    finger = load_robot(DM / "finger.xml")  # <flag gravity="disable"/>
+    assert compile_mjcf(DM / "finger.xml").opt.gravity[2] == -9.81  # but MuJoCo applies none
+    np.testing.assert_array_equal(finger.model.gravity.linear, [0.0, 0.0, 0.0])
+    acrobot = load_robot(DM / "acrobot.xml")  # only the elbow has a motor (gear 2, ctrl ±1)
+    np.testing.assert_array_equal(acrobot.effort_limits, [np.inf, 2.0])
+
+
+def test_included_files_are_part_of_the_model_and_its_hash(tmp_path):
+    for name in ("features_arm.xml", "features_defaults.xml", "features_wrist.xml"):
+        shutil.copy(OWN / name, tmp_path / name)
+    before = load_robot(tmp_path / "features_arm.xml")
+    assert before.model.existFrame("tool")  # defined in the included wrist file
+    defaults = tmp_path / "features_defaults.xml"
+    defaults.write_text(defaults.read_text().replace('density="1200"', 'density="1500"'))
+    after = load_robot(tmp_path / "features_arm.xml")
+    assert after.source_sha256 != before.source_sha256
+    assert after.model.inertias[1].mass == pytest.approx(before.model.inertias[1].mass * 1500 / 1200, rel=1e-12)
+
+
+def test_free_joint_armature_is_refused(tmp_path):
+    path = tmp_path / "free_armature.xml"
+    path.write_text('<mujoco><worldbody><body name="b"><joint name="base" type="free" armature="0.1"/>'
+                    '<geom size="0.1"/><body name="c" pos="0 0 0.2"><joint name="j" axis="0 1 0"/>'
+                    '<geom size="0.05"/></body></body></worldbody></mujoco>')
+    with pytest.raises(InputError) as error:
+        load_robot(path)
+    message = str(error.value)
+    assert "\n" not in message and "free_armature.xml" in message and "joint 'base'" in message
+
+
+def test_mujoco_errors_and_warnings(tmp_path, monkeypatch):
+    refused = tmp_path / "refused.xml"
+    refused.write_text('<mujoco><worldbody><body><joint type="hinge"/></body></worldbody></mujoco>')
+    with pytest.raises(InputError) as error:
+        load_robot(refused)
+    assert "\n" not in str(error.value) and "refused.xml: MuJoCo refuses the model: mass and inertia" in str(error.value)
+    monkeypatch.chdir(tmp_path)  # MuJoCo's own warning handler writes MUJOCO_LOG.TXT here
+    warned = tmp_path / "warned.xml"
+    warned.write_text('<mujoco><compiler settotalmass="3"/><worldbody><body><joint axis="0 1 0"/>'
+                      '<geom size="0.1" fromto="0 0 0 0.3 0 0" type="capsule"/></body></worldbody></mujoco>')
+    with pytest.warns(UserWarning, match="settotalmass"):
+        robot = load_robot(warned)
+    assert robot.model.inertias[1].mass == pytest.approx(3.0, rel=1e-12)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "symosc.cli", *map(str, args)], capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("path, frame", [(OWN / "features_arm.xml", "tool"), (DM / "manipulator.xml", "thumbtip"),
+                                         (GYM / "pusher.xml", "tips_arm")])
+def test_cli_generates_from_mjcf(path, frame, tmp_path):
+    result = _cli("generate", path, "--frame", frame, "--no-build", "--out", tmp_path)
+    assert result.returncode == 0, result.stderr
+    meta = json.loads((tmp_path / path.stem / "osc" / "meta.json").read_text())
+    robot = load_robot(path, frame=frame)
+    assert meta["robot"]["joint_names"] == list(robot.joint_names) and meta["robot"]["task_frames"] == [frame]
+
+
+@pytest.mark.parametrize("case", ["unknown frame", "malformed XML", "refused by MuJoCo", "missing include"])
+def test_cli_bad_mjcf_exits_2_with_one_line(case, tmp_path):
+    files = {"malformed XML": "<mujoco><worldbody><body></worldbody></mujoco>",
+             "refused by MuJoCo": '<mujoco><worldbody><body><joint type="hinge"/></body></worldbody></mujoco>',
+             "missing include": '<mujoco><include file="nowhere.xml"/><worldbody/></mujoco>'}
+    path = OWN / "features_arm.xml"
+    if case in files:
+        path = tmp_path / "bad.xml"
+        path.write_text(files[case])
+    expected = {"unknown frame": "unknown frame 'nosuchframe'", "malformed XML": "bad.xml: malformed XML",
+                "refused by MuJoCo": "bad.xml: MuJoCo refuses the model", "missing include": "nowhere.xml"}[case]
+    out = tmp_path / "out"
+    result = _cli("generate", path, "--frame", "nosuchframe", "--no-build", "--out", out)
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1 and expected in lines[0], result.stderr
+    assert not out.exists()
