@@ -41,6 +41,8 @@ or joint: the task frames); when none of them is found, the moving tree with the
 dofs that are not a free joint's is kept (ties: the first in the file), so free objects
 and slide-jointed targets are not the robot. The other moving trees are dropped: trees
 do not couple in M, h or g, so the robot's M is MuJoCo's M restricted to its dofs.
+Locked joints (robot.toml ``locked_joints``) are welded at their qpos before the trees
+are counted; MuJoCo's M restricted to the other dofs, at that qpos, is the robot's M.
 
 Frames: every kept body is a Pinocchio BODY frame of its name (world: ``world``), every
 site on it an OP_FRAME of its name; there are no JOINT frames, so a body and a joint of
@@ -56,7 +58,7 @@ from __future__ import annotations
 import threading
 import warnings
 from pathlib import Path
-from typing import Iterable
+from typing import Iterable, Mapping
 
 import mujoco
 import numpy as np
@@ -104,27 +106,37 @@ def compile_mjcf(path: Path) -> mujoco.MjModel:
     return mj
 
 
-def model_from_mjcf(path: Path, keep: Iterable[str] = ()) -> tuple[pin.Model, bytes]:
+def model_from_mjcf(path: Path, keep: Iterable[str] = (),
+                    locked: Mapping[str, float] | None = None) -> tuple[pin.Model, bytes]:
     """The Pinocchio model of the MuJoCo model compiled from ``path``.
 
     Args:
         path: an MJCF file.
         keep: names of bodies, sites or joints whose trees are the robot (the task
             frames); empty or unknown names: the tree with the most non-free dofs.
+        locked: joints to fix, by name, with their qpos (rad or m; hinge and slide). A
+            locked ball joint is fixed at the identity, a free joint at the body's pose
+            in the file (qpos0). The joint's frames move with its parent.
 
     Returns:
         The model (see the module docstring for its frames and q convention) and the
         bytes of its source hash: the file's bytes and the compiled arrays used.
 
     Raises:
-        InputError: MuJoCo refuses the file, or armature on a kept free joint.
+        InputError: MuJoCo refuses the file, a locked joint it does not have, or
+            armature on a kept free joint.
     """
     raw = path.read_bytes()
     mj = compile_mjcf(path)
     names = _Names(mj)
-    moving = _moving_trees(mj)
+    fixed = {}  # MuJoCo joint id → locked qpos
+    for name, value in (locked or {}).items():
+        if name not in names.joints:
+            raise InputError(f"{path}: cannot lock joint '{name}': the model has no such joint")
+        fixed[names.joints.index(name)] = float(value)
+    moving = _moving_trees(mj, fixed)
     kept = _kept_trees(mj, names, moving, set(keep))
-    model = _build(mj, names, lambda b: mj.body_rootid[b] not in moving or mj.body_rootid[b] in kept, path)
+    model = _build(mj, names, lambda b: mj.body_rootid[b] not in moving or mj.body_rootid[b] in kept, fixed, path)
     hashed = b"".join(np.ascontiguousarray(getattr(mj, field)).tobytes() for field in _HASHED)
     return model, raw + b"\0mujoco-compiled\0" + hashed + np.asarray(_gravity(mj)).tobytes()
 
@@ -160,10 +172,10 @@ def _unique(name: str, taken: set) -> str:
     return candidate
 
 
-def _moving_trees(mj: mujoco.MjModel) -> dict[int, tuple[int, int]]:
-    """World-child root body id → (non-free dofs, dofs) of every tree that has joints."""
+def _moving_trees(mj: mujoco.MjModel, fixed: dict) -> dict[int, tuple[int, int]]:
+    """World-child root body id → (non-free dofs, dofs) of every tree with unlocked joints."""
     trees: dict[int, tuple[int, int]] = {}
-    for j in range(mj.njnt):
+    for j in set(range(mj.njnt)) - set(fixed):
         root = int(mj.body_rootid[mj.jnt_bodyid[j]])
         free = int(mj.jnt_type[j]) == _FREE
         nv = _NV[int(mj.jnt_type[j])]
@@ -245,8 +257,9 @@ def _effort_limits(mj: mujoco.MjModel) -> dict[int, float]:
     return limits
 
 
-def _build(mj: mujoco.MjModel, names: _Names, kept, path: Path) -> pin.Model:
-    """Joints, inertias and frames of the bodies ``kept(body)`` (see the module docstring)."""
+def _build(mj: mujoco.MjModel, names: _Names, kept, fixed: dict, path: Path) -> pin.Model:
+    """Joints, inertias and frames of the bodies ``kept(body)``, the joints ``fixed``
+    (id → qpos) welded (see the module docstring)."""
     model = pin.Model()
     model.name = path.stem
     model.gravity = pin.Motion(np.r_[_gravity(mj), 0.0, 0.0, 0.0])
@@ -261,6 +274,12 @@ def _build(mj: mujoco.MjModel, names: _Names, kept, path: Path) -> pin.Model:
         X = X * _se3(mj.body_quat[b], mj.body_pos[b])
         for j in range(mj.body_jntadr[b], mj.body_jntadr[b] + mj.body_jntnum[b]):
             kind, axis, anchor = int(mj.jnt_type[j]), np.array(mj.jnt_axis[j]), np.array(mj.jnt_pos[j])
+            qpos0 = mj.qpos0[mj.jnt_qposadr[j]]
+            if j in fixed:  # the motion at qpos = value, Rot(axis, value − ref) or its slide twin
+                if kind in (_HINGE, _SLIDE):
+                    X = X * pin.SE3(np.eye(3), anchor) * _reference(kind, axis, qpos0 - fixed[j]) \
+                        * pin.SE3(np.eye(3), -anchor)
+                continue  # ball: identity; free: the body's pose in the file, already in X
             dofs = range(mj.jnt_dofadr[j], mj.jnt_dofadr[j] + _NV[kind])
             if kind == _FREE:
                 if np.any(mj.dof_armature[dofs] != 0.0):
@@ -268,7 +287,7 @@ def _build(mj: mujoco.MjModel, names: _Names, kept, path: Path) -> pin.Model:
                                      "is not supported (MuJoCo applies it to world-frame accelerations)")
                 placement, after = pin.SE3.Identity(), pin.SE3.Identity()  # q = world pose
             else:
-                placement = X * pin.SE3(np.eye(3), anchor) * _reference(kind, axis, mj.qpos0[mj.jnt_qposadr[j]])
+                placement = X * pin.SE3(np.eye(3), anchor) * _reference(kind, axis, qpos0)
                 after = pin.SE3(np.eye(3), -anchor)
             jm = _joint_model(kind, axis)
             joint = model.addJoint(joint, jm, placement, names.joints[j])

@@ -225,10 +225,10 @@ def _load_folder(folder: Path, frame: str | None, overrides: tuple | None = None
     if not description.is_file():
         raise InputError(f"{toml_path}: field robot.source: no such file {description}")
     tasks = overrides[0].get("tasks", meta.get("tasks", [])) if overrides is not None else meta.get("tasks", [])
-    model, description_raw = _parse_description(description, bool(robot.get("floating_base", False)),
-                                                _task_names(tasks, frame))
     locked = list(robot.get("locked_joints", []))
-    model = _lock_joints(model, locked, robot.get("locked_values", {}), toml_path)
+    model, description_raw = _parse_description(description, bool(robot.get("floating_base", False)),
+                                                _task_names(tasks, frame),
+                                                (locked, robot.get("locked_values", {}), toml_path))
     meta = dict(meta, robot=dict(robot, name=robot.get("name", folder.name), _toml=toml_path))
     return _finish(meta, description, model, frame, description_raw + raw, overrides, locked)
 
@@ -242,8 +242,8 @@ def _task_names(tasks: list, frame: str | None) -> tuple[str, ...]:
     return tuple(n for n in names if isinstance(n, str))
 
 
-def _parse_description(path: Path, floating_base: bool = False,
-                       keep: tuple[str, ...] = ()) -> tuple[pin.Model, bytes]:
+def _parse_description(path: Path, floating_base: bool = False, keep: tuple[str, ...] = (),
+                       lock: tuple | None = None) -> tuple[pin.Model, bytes]:
     """Parse a URDF with Pinocchio, or an MJCF with MuJoCo (:mod:`symosc.mjcf`), and
     validate its inertias.
 
@@ -251,6 +251,9 @@ def _parse_description(path: Path, floating_base: bool = False,
         path: the description file.
         floating_base: give a URDF a free-flyer root joint.
         keep: for an MJCF, the task frame/joint names whose trees are the robot.
+        lock: ``(locked_joints, locked_values, robot.toml path)``: joints to fix (at
+            their value, default 0); a URDF model is reduced by Pinocchio, an MJCF is
+            built with them welded (:func:`symosc.mjcf.model_from_mjcf`).
 
     Returns:
         The model and the bytes of its source hash (the file's bytes, for an MJCF also
@@ -262,7 +265,8 @@ def _parse_description(path: Path, floating_base: bool = False,
     except ElementTree.ParseError as error:
         raise InputError(f"{path}: malformed XML: {error}") from None
     if root.tag == "mujoco":
-        model, raw = model_from_mjcf(path, keep)
+        names, values, _ = lock or ((), {}, None)
+        model, raw = model_from_mjcf(path, keep, {name: values.get(name, 0.0) for name in names})
         _check_model_inertias(path, model)
         return model, raw
     if root.tag == "robot":
@@ -280,6 +284,8 @@ def _parse_description(path: Path, floating_base: bool = False,
         message = message.split("message: ", 1)[-1]  # drop Pinocchio's C++ source location
         raise InputError(f"{path}: cannot be parsed: {message}") from None
     _check_model_inertias(path, model)
+    if lock is not None:
+        model = _lock_joints(model, *lock)
     return model, raw
 
 
@@ -336,7 +342,10 @@ def _lock_joints(model: pin.Model, locked: list[str], values: dict, toml_path: P
 def _vector(value, size: int, field: str, where: Path | str, default=None) -> np.ndarray:
     if value is None:
         value = default
-    array = np.atleast_1d(np.asarray(value, dtype=float))
+    try:
+        array = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: field {field}: expected {size} finite numbers, got {value!r}") from None
     if array.size == 1:
         array = np.full(size, float(array[0]))
     if array.shape != (size,) or not np.all(np.isfinite(array)):

@@ -51,8 +51,9 @@ def _bias_acceleration(model: pin.Model, v: np.ndarray) -> np.ndarray:
     return a0
 
 
-def _mujoco_state(model, mj, q, v, rng):
-    """qpos/qvel: the robot's state mapped, other trees random (hinge/slide) about qpos0."""
+def _mujoco_state(model, mj, q, v, rng, locked):
+    """qpos/qvel: the robot's state mapped, locked joints at rest at their value, other
+    trees random (hinge/slide) about qpos0."""
     qpos, qvel = mj.qpos0.copy(), rng.standard_normal(mj.nv)
     mapped_q, mapped_v = mujoco_state_from_pinocchio(model, mj, q, v)
     robot_joints = set()
@@ -64,6 +65,9 @@ def _mujoco_state(model, mj, q, v, rng):
     for j in range(mj.njnt):
         if j not in robot_joints and mj.jnt_type[j] in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
             qpos[mj.jnt_qposadr[j]] += rng.uniform(-1.0, 1.0)
+    for name, value in locked.items():
+        joint = mj.joint(name)
+        qpos[joint.qposadr[0]], qvel[joint.dofadr[0]] = value, 0.0
     return qpos, qvel
 
 
@@ -73,8 +77,11 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
     return 0.0 if error == 0.0 else float(error / np.linalg.norm(b))
 
 
-def mujoco_errors(robot, states: int = 50, seed: int = 0, frames: list[str] | None = None):
+def mujoco_errors(robot, states: int = 50, seed: int = 0, frames: list[str] | None = None,
+                  locked: dict[str, float] | None = None):
     """Max relative (Frobenius) errors against MuJoCo over ``states`` random states.
+
+    ``locked``: hinge/slide joints of the file that the robot has locked, with their qpos.
 
     Returns:
         ``{"symbolic": {...}, "pinocchio": {...}}`` with the errors of M, h, g, and of the
@@ -94,7 +101,7 @@ def mujoco_errors(robot, states: int = 50, seed: int = 0, frames: list[str] | No
     mj_M = np.zeros((mj.nv, mj.nv))
     for _ in range(states):
         q, v = random_state(model, rng)
-        mj_data.qpos[:], mj_data.qvel[:] = _mujoco_state(model, mj, q, v, rng)
+        mj_data.qpos[:], mj_data.qvel[:] = _mujoco_state(model, mj, q, v, rng, locked or {})
         mujoco.mj_forward(mj, mj_data)
         mujoco.mj_fullM(mj, mj_data, mj_M)
         T = velocity_map(model, mj, q)  # qvel = T v (robot dofs)

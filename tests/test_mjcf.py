@@ -23,11 +23,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import DATA
+from conftest import DATA, random_state
 from mjcf_oracle import QUANTITIES, mujoco_errors
 from symosc.errors import InputError
 from symosc.mjcf import compile_mjcf, mujoco_frames
 from symosc.robot import load_robot
+from symosc.sim.plant import build_plant, joint_mapping, mujoco_state_from_pinocchio, velocity_map
 
 TOLERANCE = 1e-10  # relative (Frobenius), the acceptance bound of issue 10
 STATES = 50
@@ -87,6 +88,22 @@ def test_task_frames_choose_the_trees(tmp_path):
     assert both.joint_names == ("shoulder", "elbow_pitch", "elbow_roll", "elbow_slide", "wrist", "ball_free")
     errors = mujoco_errors(both, states=STATES, seed=3)
     assert max(max(e.values()) for e in errors.values()) <= TOLERANCE, errors
+
+
+def test_locked_joints_of_a_robot_folder(tmp_path):
+    """robot.toml locked_joints on an MJCF: welded at their qpos; MuJoCo's M restricted."""
+    for name in ("features_arm.xml", "features_defaults.xml", "features_wrist.xml"):
+        shutil.copy(OWN / name, tmp_path / name)
+    (tmp_path / "robot.toml").write_text(
+        '[robot]\nsource = "features_arm.xml"\nlocked_joints = ["elbow_roll", "elbow_slide", "ball_free"]\n'
+        'locked_values = { elbow_roll = 0.3 }\n\n[[tasks]]\nname = "tool"\nframe = "tool"\n')
+    robot = load_robot(tmp_path)
+    assert robot.joint_names == ("shoulder", "elbow_pitch", "wrist") and robot.locked_joints[0] == "elbow_roll"
+    errors = mujoco_errors(robot, states=STATES, seed=5, locked={"elbow_roll": 0.3, "elbow_slide": 0.0})
+    assert max(max(e.values()) for e in errors.values()) <= TOLERANCE, errors
+    (tmp_path / "robot.toml").write_text('[robot]\nsource = "features_arm.xml"\nlocked_joints = ["nosuch"]\n')
+    with pytest.raises(InputError, match="cannot lock joint 'nosuch'"):
+        load_robot(tmp_path)
 
 
 def test_body_and_joint_of_one_name():
@@ -204,3 +221,34 @@ def test_cli_bad_mjcf_exits_2_with_one_line(case, tmp_path):
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 2 and len(lines) == 1 and expected in lines[0], result.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("path", [GYM / "pusher.xml", OWN / "features_arm.xml", OWN / "floating.xml"])
+def test_rebuilt_plant_is_the_files_dynamics(path):
+    """The plant rebuilt from the model (armature, gravity included) has the file's M and bias."""
+    robot = load_robot(path)
+    model, original = robot.model, compile_mjcf(path)
+    plant = build_plant(model)
+    np.testing.assert_array_equal(plant.opt.gravity, model.gravity.linear)
+    rng = np.random.default_rng(2)
+    worst = {"M": 0.0, "bias": 0.0}
+    for _ in range(STATES):
+        q, v = random_state(model, rng)
+        quantities = []
+        for mj in (original, plant):
+            data = mujoco.MjData(mj)
+            data.qpos[:], data.qvel[:] = mj.qpos0, 0.0
+            qpos, qvel = mujoco_state_from_pinocchio(model, mj, q, v)
+            for jm in joint_mapping(model, mj):  # the robot's joints; other trees at rest
+                size = {"free_flyer": 7, "spherical": 4}.get(jm.kind, 1)
+                data.qpos[jm.qposadr:jm.qposadr + size] = qpos[jm.qposadr:jm.qposadr + size]
+                data.qvel[jm.dofadr:jm.dofadr + jm.nv] = qvel[jm.dofadr:jm.dofadr + jm.nv]
+            mujoco.mj_forward(mj, data)
+            M = np.zeros((mj.nv, mj.nv))
+            mujoco.mj_fullM(mj, data, M)
+            T = velocity_map(model, mj, q)
+            quantities.append((T.T @ M @ T, T.T @ data.qfrc_bias))
+        (M_file, bias_file), (M_plant, bias_plant) = quantities
+        worst["M"] = max(worst["M"], np.linalg.norm(M_plant - M_file) / np.linalg.norm(M_file))
+        worst["bias"] = max(worst["bias"], np.linalg.norm(bias_plant - bias_file) / np.linalg.norm(bias_file))
+    assert max(worst.values()) <= TOLERANCE, worst
