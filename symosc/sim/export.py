@@ -83,7 +83,7 @@ def _chain(a, b, fused: bool) -> float:
     total = float(Fraction(a[0]) * Fraction(b[0]))
     for k in (1, 2):
         product = Fraction(a[k]) * Fraction(b[k])
-        total = float(product + Fraction(total)) if fused else float(Fraction(float(product)) + Fraction(total))
+        total = float(product + Fraction(total)) if fused else float(product) + total
     return total
 
 
