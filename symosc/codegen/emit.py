@@ -16,6 +16,7 @@ in the batch kernels, so single calls and batches agree bit for bit. :class:`Par
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import casadi as ca
@@ -266,9 +267,15 @@ def body_frame(name: str, nnz_in: list[int], n_out: int, statements, chunks: lis
                            + [f"{kind}* {array}" for kind, array, _ in stacks])
     arguments = ", ".join([f"x{i}" for i in range(n_in)] + [f"r{j}" for j in range(n_out)] + [a for _, a, _ in stacks])
     body += [f"  {kind} {array}[{size + 1}];" for kind, array, size in stacks]
+    names = [f"x{i}" for i in range(n_in)] + [f"r{j}" for j in range(n_out)] + [a for _, a, _ in stacks]
     for k, chunk in enumerate(chunks):
+        lines = statements(chunk, k)
+        text = "\n".join(lines)
+        unused = [n for n in names if not re.search(r"\b" + n + r"\b", text)]  # -Wextra: unused parameter
         helpers.append(f"{qualifier} void symosc_{name}_part{k}({parameters}) {{")
-        helpers += statements(chunk, k)
+        if unused:
+            helpers.append("  " + " ".join(f"(void){n};" for n in unused))
+        helpers += lines
         helpers.append("}")
         body.append(f"  symosc_{name}_part{k}({arguments});")
     return helpers, body

@@ -12,6 +12,7 @@ import json
 import os
 import shutil
 import tempfile
+import re
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -59,6 +60,8 @@ def _casadi_sources(spec: ControllerSpec, dags: list[Dag], lane_bodies: dict) ->
         header = Path(folder, spec.prefix + ".h").read_text()
     return guard_wrappers(body, spec), header
 
+    # CasADi's empty ``<name>_release(int mem) {}`` would fail -Wextra -Werror builds.
+    body = re.sub(r"(_release\(int mem\) \{\n)\}", r"\1  (void)mem;\n}", body)
 
 def _port(port: Port) -> dict:
     entry = {"name": port.name, "shape": list(port.shape), "doc": port.doc}

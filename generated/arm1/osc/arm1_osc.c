@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: d3d9689ae71700e9e3db7fce910130cf224c44c076b673d11f1c1f8d047360c4
+ * spec sha256: 2d185de83aab37230f9c48f0230bd20a0c4e1a607fa6c8050a578137134c5674
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -218,6 +218,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_tau_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void arm1_osc_tau_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void arm1_osc_tau_incref(void) {
@@ -366,6 +367,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_opspace_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void arm1_osc_opspace_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void arm1_osc_opspace_incref(void) {
@@ -463,7 +465,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) {
-  return "d3d9689ae71700e9e3db7fce910130cf224c44c076b673d11f1c1f8d047360c4";
+  return "2d185de83aab37230f9c48f0230bd20a0c4e1a607fa6c8050a578137134c5674";
 }
 
 CASADI_SYMBOL_EXPORT const char* arm1_osc_symosc_version(void) {
@@ -563,7 +565,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "d3d9689ae71700e9e3db7fce910130cf224c44c076b673d11f1c1f8d047360c4"; }
+CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "2d185de83aab37230f9c48f0230bd20a0c4e1a607fa6c8050a578137134c5674"; }
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
   const V t3 = (VSET(0.5)*trig[1]);

@@ -3,7 +3,7 @@
  *
  * robot:       exo4 (description sha256 64283cf61475b3b0eaeeef5fd59707ef6c5ad2fc2a0faf0e47674bcb9db1dcb9)
  * controller:  osc
- * spec sha256: f49d62ca01db06c72e7d082e5062333283d6d2bd565a81a0327b2d40e44d16b0
+ * spec sha256: 4f4f9ea4b1f2639257d90016327e423c96bda42a4efadc9bffaa477e92d8f74c
  * regenerate:  symosc generate exo4 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -1118,6 +1118,7 @@ CASADI_SYMBOL_EXPORT int exo4_osc_tau_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void exo4_osc_tau_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void exo4_osc_tau_incref(void) {
@@ -2150,6 +2151,7 @@ CASADI_SYMBOL_EXPORT int exo4_osc_opspace_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void exo4_osc_opspace_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void exo4_osc_opspace_incref(void) {
@@ -2247,7 +2249,7 @@ CASADI_SYMBOL_EXPORT int exo4_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* exo4_osc_spec_sha256(void) {
-  return "f49d62ca01db06c72e7d082e5062333283d6d2bd565a81a0327b2d40e44d16b0";
+  return "4f4f9ea4b1f2639257d90016327e423c96bda42a4efadc9bffaa477e92d8f74c";
 }
 
 CASADI_SYMBOL_EXPORT const char* exo4_osc_symosc_version(void) {
@@ -2347,7 +2349,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* exo4_osc_spec_sha256(void) { return "f49d62ca01db06c72e7d082e5062333283d6d2bd565a81a0327b2d40e44d16b0"; }
+CASADI_SYMBOL_EXPORT const char* exo4_osc_spec_sha256(void) { return "4f4f9ea4b1f2639257d90016327e423c96bda42a4efadc9bffaa477e92d8f74c"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

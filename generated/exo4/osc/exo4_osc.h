@@ -3,7 +3,7 @@
  *
  * robot:       exo4 (description sha256 64283cf61475b3b0eaeeef5fd59707ef6c5ad2fc2a0faf0e47674bcb9db1dcb9)
  * controller:  osc
- * spec sha256: f49d62ca01db06c72e7d082e5062333283d6d2bd565a81a0327b2d40e44d16b0
+ * spec sha256: 4f4f9ea4b1f2639257d90016327e423c96bda42a4efadc9bffaa477e92d8f74c
  * regenerate:  symosc generate exo4 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 984f35edef4ad8b53965a36dc4a5e15f9923fffa5287ddac1f9add2c336a1403
+ * spec sha256: af310494dcb67ee0ad579190a3bbea103c36935e46a91b66a94d1dedfab21f7c
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -183,6 +183,7 @@ static SYMOSC_INLINE symosc_v2 symosc_v2_neg(symosc_v2 a) { return symosc_v2_set
 #endif
 
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part0(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x2; (void)x3; (void)x6; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   casadi_real sc2[2]; symosc_sincos(x0[0], sc2, sc2 + 1);
   const casadi_real t2 = sc2[1];
   m[170] = t2;
@@ -573,6 +574,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part0(const casadi_real* x0, co
   m[1] = t354;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part1(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x3; (void)x4; (void)x5; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t355 = m[0]+m[1];
   m[130] = t355;
   const casadi_real t356 = m[2]*0.00019931412428081187;
@@ -948,6 +950,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part1(const casadi_real* x0, co
   mv[20] = v654;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part2(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v655 = SYMOSC_V2_MUL(mv[12], mv[20]);
   const symosc_v2 v656 = SYMOSC_V2_ADD(mv[21], v655);
   mv[238] = v656;
@@ -1320,6 +1323,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part2(const casadi_real* x0, co
   mv[38] = v976;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part3(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v977 = SYMOSC_V2_MUL(mv[5], mv[37]);
   const symosc_v2 v978 = SYMOSC_V2_ADD(mv[38], v977);
   const symosc_v2 v979 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(0.013831), v978);
@@ -1657,6 +1661,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part3(const casadi_real* x0, co
   mv[53] = v1328;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part4(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v1329 = SYMOSC_V2_MUL(mv[53], mv[14]);
   const symosc_v2 v1330 = SYMOSC_V2_MUL(mv[14], mv[54]);
   const symosc_v2 v1336 = SYMOSC_V2_ADD(SYMOSC_V2_ALL(0.001837104316423953), mv[55]);
@@ -2002,6 +2007,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part4(const casadi_real* x0, co
   mv[73] = v1690;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part5(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v1691 = SYMOSC_V2_MUL(mv[6], mv[72]);
   const symosc_v2 v1692 = SYMOSC_V2_ADD(mv[73], v1691);
   const symosc_v2 v1693 = SYMOSC_V2_MUL(SYMOSC_V2_SET(0.038, (-0.038)), mv[74]);
@@ -2340,6 +2346,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part5(const casadi_real* x0, co
   mv[106] = v2056;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part6(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v2057 = SYMOSC_V2_ADD(SYMOSC_V2_SET(3.1218869518e-05, (-3.1218869518e-05)), mv[106]);
   const symosc_v2 v2058 = SYMOSC_V2_MUL(mv[11], v2057);
   const symosc_v2 v2059 = SYMOSC_V2_SUB(mv[107], v2058);
@@ -2680,6 +2687,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part6(const casadi_real* x0, co
   mv[133] = v2413;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part7(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v2414 = SYMOSC_V2_MUL(mv[133], mv[69]);
   const symosc_v2 v2415 = SYMOSC_V2_SUB(mv[134], v2414);
   const symosc_v2 v2416 = SYMOSC_V2_MUL(mv[82], mv[131]);
@@ -3023,6 +3031,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part7(const casadi_real* x0, co
   m[33] = t4409;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part8(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v4423 = SYMOSC_V2_MUL(mv[168], mv[7]);
   const symosc_v2 v4424 = SYMOSC_V2_MUL(mv[160], SYMOSC_V2_SET(0.00019931412428081187, (-0.00019931412428081187)));
   const symosc_v2 v4425 = SYMOSC_V2_ADD(v4423, v4424);
@@ -3359,6 +3368,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part8(const casadi_real* x0, co
   m[56] = t4870;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part9(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t4871 = 0.00033972674939235*m[46];
   const casadi_real t4872 = 0.002031334463349111*m[44];
   const casadi_real t4873 = t4871-t4872;
@@ -3708,6 +3718,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part9(const casadi_real* x0, co
   mv[247] = v6516;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part10(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1; (void)m;
   const symosc_v2 v6517 = SYMOSC_V2_MUL(mv[229], SYMOSC_V2_SET(0.0005375909399999997, (-0.0005375909399999997)));
   const symosc_v2 v6518 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(0.01713944777999999), mv[239]);
   const symosc_v2 v6519 = SYMOSC_V2_SUB(v6517, v6518);
@@ -4043,6 +4054,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part10(const casadi_real* x0, c
   mv[281] = v6816;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part11(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1; (void)m;
   const symosc_v2 v6817 = SYMOSC_V2_SUB(mv[280], mv[281]);
   const symosc_v2 v6818 = SYMOSC_V2_ADD(mv[282], v6817);
   const symosc_v2 v6819 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(0.0389736), mv[283]);
@@ -4365,6 +4377,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part11(const casadi_real* x0, c
   mv[340] = v7116;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part12(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)r1;
   const symosc_v2 v7117 = SYMOSC_V2_ADD(mv[339], mv[340]);
   const symosc_v2 v7118 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(0.007907382), mv[323]);
   const symosc_v2 v7119 = SYMOSC_V2_MUL(SYMOSC_V2_SET((-0.002949), 0.002949), mv[341]);
@@ -4702,6 +4715,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part12(const casadi_real* x0, c
   mv[388] = v7609;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part13(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)r0; (void)r1;
   const symosc_v2 v7610 = SYMOSC_V2_SUB(mv[387], mv[388]);
   const symosc_v2 v7611 = SYMOSC_V2_MUL(mv[133], mv[389]);
   const symosc_v2 v7612 = SYMOSC_V2_SUB(v7610, v7611);
@@ -5045,6 +5059,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part13(const casadi_real* x0, c
   m[135] = t7934;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part14(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t7935 = m[134]*m[101];
   m[234] = t7935;
   const casadi_real t7936 = m[102]*t7935;
@@ -5409,6 +5424,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part14(const casadi_real* x0, c
   m[172] = t8235;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part15(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t8236 = m[171]-m[172];
   const casadi_real t8237 = SYMOSC_V2_LANE(mv[406], 0)*m[173];
   const casadi_real t8238 = t8236-t8237;
@@ -5759,6 +5775,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part15(const casadi_real* x0, c
   m[192] = t8538;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part16(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1; (void)mv;
   const casadi_real t8539 = m[143]*x1[9];
   const casadi_real t8540 = m[192]+t8539;
   const casadi_real t8541 = x4[0]-t8540;
@@ -6095,6 +6112,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part16(const casadi_real* x0, c
   m[267] = t8860;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part17(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x2; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t8861 = x3[6]*m[109];
   const casadi_real t8862 = m[267]+t8861;
   const casadi_real t8863 = x3[2]*m[193];
@@ -6411,6 +6429,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part17(const casadi_real* x0, c
   m[318] = t9167;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part18(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x2; (void)x3; (void)x8; (void)x9; (void)x10; (void)r1;
   const casadi_real t9168 = m[317]+m[318];
   const casadi_real t9169 = m[308]*m[205];
   const casadi_real t9170 = t9168+t9169;
@@ -6725,6 +6744,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part18(const casadi_real* x0, c
   m[357] = t9471;
 }
 static SYMOSC_NOINLINE void symosc_kd_null_lanes_part19(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)x2; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10;
   const casadi_real t9472 = m[166]*m[356];
   const casadi_real t9473 = m[357]+t9472;
   const casadi_real t9474 = m[133]*m[358];
@@ -6982,6 +7002,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_tau_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void g1_upper_osc_tau_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void g1_upper_osc_tau_incref(void) {
@@ -7068,6 +7089,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_tau_work_bytes(casadi_int *sz_arg, casadi_
 
 /* g1_upper_osc_opspace:(q[17],dq[17])->(M[17x17],h[17],g[17],J1[6x17],dJdq1[6],Lambda1[6x6],mu1[6],p1[6],Jbar1[17x6],N1[17x17],N2[17x17],Jstack[6x17],Jstack_inv[17x6],status) */
 static SYMOSC_NOINLINE void symosc_dq_lanes_part0(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x1; (void)r1; (void)r2; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r12; (void)r13;
   casadi_real sc2[2]; symosc_sincos(x0[1], sc2, sc2 + 1);
   const casadi_real t2 = sc2[0];
   m[0] = t2;
@@ -7463,6 +7485,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part0(const casadi_real* x0, const c
   mv[1] = v1227;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part1(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x1; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v1228 = SYMOSC_V2_ADD(mv[0], mv[1]);
   const symosc_v2 v1229 = SYMOSC_V2_MUL(v1228, mv[2]);
   const symosc_v2 v1230 = SYMOSC_V2_MUL(mv[3], mv[4]);
@@ -7819,6 +7842,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part1(const casadi_real* x0, const c
   mv[35] = v1669;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part2(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v1670 = SYMOSC_V2_ADD(mv[35], mv[36]);
   const symosc_v2 v1671 = SYMOSC_V2_ADD(v1670, SYMOSC_V2_SET(0.2514539138302122, 0.25144686055618687));
   const casadi_real t1646 = 0.38802034255271206+SYMOSC_V2_LANE(v1671, 1);
@@ -8200,6 +8224,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part2(const casadi_real* x0, const c
   mv[69] = v1987;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part3(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v1988 = SYMOSC_V2_ADD(mv[68], mv[69]);
   const symosc_v2 v1989 = SYMOSC_V2_MUL(mv[45], mv[70]);
   const symosc_v2 v1990 = SYMOSC_V2_ADD(v1988, v1989);
@@ -8582,6 +8607,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part3(const casadi_real* x0, const c
   mv[98] = v2291;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part4(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v2292 = SYMOSC_V2_SUB(mv[97], mv[98]);
   const symosc_v2 v2293 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(m[0]), v2292);
   const symosc_v2 v2294 = SYMOSC_V2_SUB(mv[99], v2293);
@@ -8998,6 +9024,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part4(const casadi_real* x0, const c
   m[32] = t3344;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part5(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v4708 = SYMOSC_V2_MUL(mv[40], SYMOSC_V2_ALL(m[16]));
   const symosc_v2 v4709 = SYMOSC_V2_MUL(mv[26], SYMOSC_V2_ALL(m[17]));
   const symosc_v2 v4710 = SYMOSC_V2_ADD(v4708, v4709);
@@ -9351,6 +9378,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part5(const casadi_real* x0, const c
   mv[120] = v4992;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part6(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v4993 = SYMOSC_V2_MUL(mv[2], mv[120]);
   const symosc_v2 v4994 = SYMOSC_V2_MUL(SYMOSC_V2_ALL((-0.1032)), mv[121]);
   const symosc_v2 v4995 = SYMOSC_V2_MUL(mv[122], SYMOSC_V2_SET(0.00624, (-0.00624)));
@@ -9707,6 +9735,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part6(const casadi_real* x0, const c
   mv[146] = v5295;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part7(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13; (void)m;
   const symosc_v2 v5296 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(4.886399999999997e-07), mv[145]);
   const symosc_v2 v5297 = SYMOSC_V2_SUB(mv[146], v5296);
   const symosc_v2 v5298 = SYMOSC_V2_ADD(mv[147], v5297);
@@ -10053,6 +10082,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part7(const casadi_real* x0, const c
   mv[169] = v5597;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part8(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13; (void)m;
   const symosc_v2 v5598 = SYMOSC_V2_ADD(mv[168], mv[169]);
   const symosc_v2 v5599 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(0.48404956), v5598);
   const symosc_v2 v5600 = SYMOSC_V2_MUL(SYMOSC_V2_SET((-0.00111685314), 0.00111685314), v5599);
@@ -10387,6 +10417,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part8(const casadi_real* x0, const c
   mv[242] = v5897;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part9(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)r0; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r12; (void)r13;
   const symosc_v2 v5898 = SYMOSC_V2_ADD(mv[241], mv[242]);
   const symosc_v2 v5899 = SYMOSC_V2_MUL(SYMOSC_V2_ALL((-0.008348903999999999)), v5898);
   const symosc_v2 v5900 = SYMOSC_V2_ADD(mv[243], v5899);
@@ -10737,6 +10768,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part9(const casadi_real* x0, const c
   m[53] = t6241;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part10(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r12; (void)r13;
   const casadi_real t6242 = m[52]*m[4];
   m[158] = t6242;
   if (r3) r3[16] = t6242;
@@ -11166,6 +11198,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part10(const casadi_real* x0, const 
   m[58] = t6544;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part11(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r12; (void)r13;
   const casadi_real t6545 = m[58]*m[59];
   const casadi_real t6546 = m[60]-m[61];
   const casadi_real t6547 = t6546*m[62];
@@ -11582,6 +11615,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part11(const casadi_real* x0, const 
   mv[318] = v7090;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part12(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v7091 = SYMOSC_V2_SUB(mv[317], mv[318]);
   const symosc_v2 v7092 = SYMOSC_V2_MUL(mv[319], mv[320]);
   const symosc_v2 v7093 = SYMOSC_V2_SUB(v7091, v7092);
@@ -11918,6 +11952,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part12(const casadi_real* x0, const 
   m[112] = t7460;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part13(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v7461 = SYMOSC_V2_MUL(mv[350], mv[334]);
   mv[393] = v7461;
   const casadi_real t7462 = SYMOSC_V2_LANE(v7461, 0)*m[111];
@@ -12275,6 +12310,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part13(const casadi_real* x0, const 
   m[147] = t7775;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part14(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t7776 = m[146]*SYMOSC_V2_LANE(mv[361], 0);
   m[228] = t7776;
   const casadi_real t7777 = m[146]*t7776;
@@ -12629,6 +12665,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part14(const casadi_real* x0, const 
   m[163] = t8075;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part15(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t8076 = m[162]-m[163];
   const casadi_real t8077 = SYMOSC_V2_LANE(mv[385], 0)*m[159];
   const casadi_real t8078 = m[0]-t8077;
@@ -12973,6 +13010,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part15(const casadi_real* x0, const 
   m[241] = t8375;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part16(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t8376 = m[240]+m[241];
   const casadi_real t8377 = m[242]*m[243];
   const casadi_real t8378 = t8377*m[244];
@@ -13314,6 +13352,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part16(const casadi_real* x0, const 
   if (r5) r5[19] = t8675;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part17(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t8676 = m[289]*m[290];
   const casadi_real t8677 = t8676*m[291];
   const casadi_real t8678 = m[292]*m[293];
@@ -13680,6 +13719,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part17(const casadi_real* x0, const 
   m[309] = t8982;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part18(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t8983 = SYMOSC_V2_LANE(mv[388], 0)*m[308];
   const casadi_real t8984 = m[309]+t8983;
   const casadi_real t8985 = SYMOSC_V2_LANE(mv[372], 0)*m[310];
@@ -14010,6 +14050,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part18(const casadi_real* x0, const 
   m[321] = t9282;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part19(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t9283 = SYMOSC_V2_LANE(mv[372], 1)*m[320];
   const casadi_real t9284 = m[321]+t9283;
   const casadi_real t9285 = m[322]-t9284;
@@ -14342,6 +14383,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part19(const casadi_real* x0, const 
   m[334] = t9582;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part20(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t9583 = m[333]+m[334];
   m[436] = t9583;
   const casadi_real t9584 = t9583*SYMOSC_V2_LANE(mv[416], 0);
@@ -14672,6 +14714,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part20(const casadi_real* x0, const 
   m[354] = t9882;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part21(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t9883 = m[353]+m[354];
   const casadi_real t9884 = SYMOSC_V2_LANE(mv[372], 1)*m[355];
   const casadi_real t9885 = SYMOSC_V2_LANE(mv[333], 1)*m[356];
@@ -14991,6 +15034,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part21(const casadi_real* x0, const 
   m[454] = t10182;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part22(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r9; (void)r10; (void)r11; (void)r13;
   const casadi_real t10183 = m[453]*SYMOSC_V2_LANE(mv[407], 0);
   const casadi_real t10184 = m[454]+t10183;
   const casadi_real t10185 = m[455]*SYMOSC_V2_LANE(mv[409], 0);
@@ -15360,6 +15404,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part22(const casadi_real* x0, const 
   m[466] = t10482;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part23(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r9; (void)r10; (void)r11; (void)r13; (void)mv;
   const casadi_real t10483 = m[422]*m[368];
   const casadi_real t10484 = m[466]+t10483;
   const casadi_real t10485 = m[337]*m[370];
@@ -15745,6 +15790,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part23(const casadi_real* x0, const 
   m[468] = t10782;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part24(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r9; (void)r10; (void)r11; (void)r13; (void)mv;
   const casadi_real t10783 = m[467]+m[468];
   const casadi_real t10784 = m[456]*m[376];
   const casadi_real t10785 = t10783-t10784;
@@ -16131,6 +16177,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part24(const casadi_real* x0, const 
   if (r12) r12[74] = t11082;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part25(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r9; (void)r10; (void)r11; (void)r13; (void)mv;
   const casadi_real t11083 = m[388]*m[341];
   const casadi_real t11084 = m[399]*m[370];
   const casadi_real t11085 = t11083+t11084;
@@ -16515,6 +16562,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part25(const casadi_real* x0, const 
   m[471] = t11382;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part26(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t11383 = m[471]+m[472];
   const casadi_real t11384 = 1.0-t11383;
   if (r10) r10[0] = t11384;
@@ -16846,6 +16894,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part26(const casadi_real* x0, const 
   m[489] = t11682;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part27(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t11683 = m[488]+m[489];
   const casadi_real t11684 = m[76]*m[487];
   const casadi_real t11685 = t11683+t11684;
@@ -17176,6 +17225,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part27(const casadi_real* x0, const 
   m[508] = t11982;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part28(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t11983 = m[160]*m[504];
   const casadi_real t11984 = m[508]+t11983;
   const casadi_real t11985 = -t11984;
@@ -17506,6 +17556,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part28(const casadi_real* x0, const 
   if (r10) r10[137] = t12282;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part29(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t12283 = m[110]*m[522];
   const casadi_real t12284 = m[134]*m[521];
   const casadi_real t12285 = t12283-t12284;
@@ -17836,6 +17887,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part29(const casadi_real* x0, const 
   m[540] = t12582;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part30(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t12583 = m[539]+m[540];
   const casadi_real t12584 = m[82]*m[538];
   const casadi_real t12585 = t12583+t12584;
@@ -18166,6 +18218,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part30(const casadi_real* x0, const 
   m[559] = t12882;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part31(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t12883 = m[59]*m[555];
   const casadi_real t12884 = m[559]+t12883;
   const casadi_real t12885 = -t12884;
@@ -18496,6 +18549,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part31(const casadi_real* x0, const 
   if (r10) r10[274] = t13182;
 }
 static SYMOSC_NOINLINE void symosc_dq_lanes_part32(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+  (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)mv;
   const casadi_real t13183 = m[109]*m[573];
   const casadi_real t13184 = m[133]*m[572];
   const casadi_real t13185 = t13183+t13184;
@@ -19272,6 +19326,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_opspace_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void g1_upper_osc_opspace_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void g1_upper_osc_opspace_incref(void) {
@@ -19369,7 +19424,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_opspace_work_bytes(casadi_int *sz_arg, cas
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) {
-  return "984f35edef4ad8b53965a36dc4a5e15f9923fffa5287ddac1f9add2c336a1403";
+  return "af310494dcb67ee0ad579190a3bbea103c36935e46a91b66a94d1dedfab21f7c";
 }
 
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_symosc_version(void) {
@@ -19469,7 +19524,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "984f35edef4ad8b53965a36dc4a5e15f9923fffa5287ddac1f9add2c336a1403"; }
+CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "af310494dcb67ee0ad579190a3bbea103c36935e46a91b66a94d1dedfab21f7c"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 984f35edef4ad8b53965a36dc4a5e15f9923fffa5287ddac1f9add2c336a1403
+ * spec sha256: af310494dcb67ee0ad579190a3bbea103c36935e46a91b66a94d1dedfab21f7c
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       pa10 (description sha256 2f14121bad7df7189c6de164ec69942191734a1af916bb2265163feaed7068ff)
  * controller:  osc
- * spec sha256: a6b223f766d8a2407e4ed24b50de226b6ce533191ec691e62de4f3739e0ae25d
+ * spec sha256: 9afe0bff8b99e6c4c35aa07ed7b4d4a7bfbd251e1320c71d6f8bf77e3a831f48
  * regenerate:  symosc generate pa10 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -2932,6 +2932,7 @@ CASADI_SYMBOL_EXPORT int pa10_osc_tau_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void pa10_osc_tau_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void pa10_osc_tau_incref(void) {
@@ -7156,6 +7157,7 @@ CASADI_SYMBOL_EXPORT int pa10_osc_opspace_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void pa10_osc_opspace_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void pa10_osc_opspace_incref(void) {
@@ -7253,7 +7255,7 @@ CASADI_SYMBOL_EXPORT int pa10_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* pa10_osc_spec_sha256(void) {
-  return "a6b223f766d8a2407e4ed24b50de226b6ce533191ec691e62de4f3739e0ae25d";
+  return "9afe0bff8b99e6c4c35aa07ed7b4d4a7bfbd251e1320c71d6f8bf77e3a831f48";
 }
 
 CASADI_SYMBOL_EXPORT const char* pa10_osc_symosc_version(void) {
@@ -7353,7 +7355,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* pa10_osc_spec_sha256(void) { return "a6b223f766d8a2407e4ed24b50de226b6ce533191ec691e62de4f3739e0ae25d"; }
+CASADI_SYMBOL_EXPORT const char* pa10_osc_spec_sha256(void) { return "9afe0bff8b99e6c4c35aa07ed7b4d4a7bfbd251e1320c71d6f8bf77e3a831f48"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

@@ -3,7 +3,7 @@
  *
  * robot:       pa10 (description sha256 2f14121bad7df7189c6de164ec69942191734a1af916bb2265163feaed7068ff)
  * controller:  osc
- * spec sha256: a6b223f766d8a2407e4ed24b50de226b6ce533191ec691e62de4f3739e0ae25d
+ * spec sha256: 9afe0bff8b99e6c4c35aa07ed7b4d4a7bfbd251e1320c71d6f8bf77e3a831f48
  * regenerate:  symosc generate pa10 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

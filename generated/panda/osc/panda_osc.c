@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: d10d020cd77a62967ee05899c4679ae95f34c43ccfdf620ab3b5b708b9e9545f
+ * spec sha256: 007db0fb39fc9f5cdd6141c04166dfcd50cbcda82b92509572817ed375fe3a05
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -3447,6 +3447,7 @@ CASADI_SYMBOL_EXPORT int panda_osc_tau_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void panda_osc_tau_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void panda_osc_tau_incref(void) {
@@ -8193,6 +8194,7 @@ CASADI_SYMBOL_EXPORT int panda_osc_opspace_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void panda_osc_opspace_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void panda_osc_opspace_incref(void) {
@@ -8290,7 +8292,7 @@ CASADI_SYMBOL_EXPORT int panda_osc_opspace_work_bytes(casadi_int *sz_arg, casadi
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) {
-  return "d10d020cd77a62967ee05899c4679ae95f34c43ccfdf620ab3b5b708b9e9545f";
+  return "007db0fb39fc9f5cdd6141c04166dfcd50cbcda82b92509572817ed375fe3a05";
 }
 
 CASADI_SYMBOL_EXPORT const char* panda_osc_symosc_version(void) {
@@ -8390,7 +8392,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) { return "d10d020cd77a62967ee05899c4679ae95f34c43ccfdf620ab3b5b708b9e9545f"; }
+CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) { return "007db0fb39fc9f5cdd6141c04166dfcd50cbcda82b92509572817ed375fe3a05"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: d10d020cd77a62967ee05899c4679ae95f34c43ccfdf620ab3b5b708b9e9545f
+ * spec sha256: 007db0fb39fc9f5cdd6141c04166dfcd50cbcda82b92509572817ed375fe3a05
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

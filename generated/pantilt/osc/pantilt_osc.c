@@ -3,7 +3,7 @@
  *
  * robot:       pantilt (description sha256 6667d0d36773870314949b37ee5d5712604d05485699757dc6f3fb8a846c0360)
  * controller:  osc
- * spec sha256: 5d82f56d2ba00626af3dddc8843ead62a750a04a75c4b3ee25344bf6397dd87e
+ * spec sha256: 2024811f0f0b0a362fefed2bae80b85dbcdb470a53965149e6b2c2188d3a2746
  * regenerate:  symosc generate pantilt --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -553,6 +553,7 @@ CASADI_SYMBOL_EXPORT int pantilt_osc_tau_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void pantilt_osc_tau_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void pantilt_osc_tau_incref(void) {
@@ -804,6 +805,7 @@ CASADI_SYMBOL_EXPORT int pantilt_osc_opspace_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void pantilt_osc_opspace_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void pantilt_osc_opspace_incref(void) {
@@ -901,7 +903,7 @@ CASADI_SYMBOL_EXPORT int pantilt_osc_opspace_work_bytes(casadi_int *sz_arg, casa
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* pantilt_osc_spec_sha256(void) {
-  return "5d82f56d2ba00626af3dddc8843ead62a750a04a75c4b3ee25344bf6397dd87e";
+  return "2024811f0f0b0a362fefed2bae80b85dbcdb470a53965149e6b2c2188d3a2746";
 }
 
 CASADI_SYMBOL_EXPORT const char* pantilt_osc_symosc_version(void) {
@@ -1001,7 +1003,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* pantilt_osc_spec_sha256(void) { return "5d82f56d2ba00626af3dddc8843ead62a750a04a75c4b3ee25344bf6397dd87e"; }
+CASADI_SYMBOL_EXPORT const char* pantilt_osc_spec_sha256(void) { return "2024811f0f0b0a362fefed2bae80b85dbcdb470a53965149e6b2c2188d3a2746"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

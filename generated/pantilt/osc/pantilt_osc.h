@@ -3,7 +3,7 @@
  *
  * robot:       pantilt (description sha256 6667d0d36773870314949b37ee5d5712604d05485699757dc6f3fb8a846c0360)
  * controller:  osc
- * spec sha256: 5d82f56d2ba00626af3dddc8843ead62a750a04a75c4b3ee25344bf6397dd87e
+ * spec sha256: 2024811f0f0b0a362fefed2bae80b85dbcdb470a53965149e6b2c2188d3a2746
  * regenerate:  symosc generate pantilt --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: d7e3b6cdec939dce6f5d33680d7cec5e545597e61cded1f2ba5b7a5abd61e73c
+ * spec sha256: 7a3daa7e2227a026f0b2255f67a7ba5dbc4f4f34a2e5f99478577bd605675348
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -2379,6 +2379,7 @@ CASADI_SYMBOL_EXPORT int ur5_osc_tau_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void ur5_osc_tau_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void ur5_osc_tau_incref(void) {
@@ -5681,6 +5682,7 @@ CASADI_SYMBOL_EXPORT int ur5_osc_opspace_checkout(void) {
 }
 
 CASADI_SYMBOL_EXPORT void ur5_osc_opspace_release(int mem) {
+  (void)mem;
 }
 
 CASADI_SYMBOL_EXPORT void ur5_osc_opspace_incref(void) {
@@ -5778,7 +5780,7 @@ CASADI_SYMBOL_EXPORT int ur5_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_i
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) {
-  return "d7e3b6cdec939dce6f5d33680d7cec5e545597e61cded1f2ba5b7a5abd61e73c";
+  return "7a3daa7e2227a026f0b2255f67a7ba5dbc4f4f34a2e5f99478577bd605675348";
 }
 
 CASADI_SYMBOL_EXPORT const char* ur5_osc_symosc_version(void) {
@@ -5878,7 +5880,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) { return "d7e3b6cdec939dce6f5d33680d7cec5e545597e61cded1f2ba5b7a5abd61e73c"; }
+CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) { return "7a3daa7e2227a026f0b2255f67a7ba5dbc4f4f34a2e5f99478577bd605675348"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))
