@@ -51,7 +51,7 @@ def _bias_acceleration(model: pin.Model, v: np.ndarray) -> np.ndarray:
     return a0
 
 
-def _mujoco_state(model, mj, q, v, rng, locked):
+def mujoco_state(model, mj, q, v, rng, locked=None):
     """qpos/qvel: the robot's state mapped, locked joints at rest at their value, other
     trees random (hinge/slide) about qpos0."""
     qpos, qvel = mj.qpos0.copy(), rng.standard_normal(mj.nv)
@@ -65,7 +65,7 @@ def _mujoco_state(model, mj, q, v, rng, locked):
     for j in range(mj.njnt):
         if j not in robot_joints and mj.jnt_type[j] in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
             qpos[mj.jnt_qposadr[j]] += rng.uniform(-1.0, 1.0)
-    for name, value in locked.items():
+    for name, value in (locked or {}).items():
         joint = mj.joint(name)
         qpos[joint.qposadr[0]], qvel[joint.dofadr[0]] = value, 0.0
     return qpos, qvel
@@ -101,7 +101,7 @@ def mujoco_errors(robot, states: int = 50, seed: int = 0, frames: list[str] | No
     mj_M = np.zeros((mj.nv, mj.nv))
     for _ in range(states):
         q, v = random_state(model, rng)
-        mj_data.qpos[:], mj_data.qvel[:] = _mujoco_state(model, mj, q, v, rng, locked or {})
+        mj_data.qpos[:], mj_data.qvel[:] = mujoco_state(model, mj, q, v, rng, locked)
         mujoco.mj_forward(mj, mj_data)
         mujoco.mj_fullM(mj, mj_data, mj_M)
         T = velocity_map(model, mj, q)  # qvel = T v (robot dofs)

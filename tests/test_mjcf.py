@@ -24,11 +24,11 @@ import pinocchio as pin
 import pytest
 
 from conftest import DATA, random_state
-from mjcf_oracle import QUANTITIES, mujoco_errors
+from mjcf_oracle import QUANTITIES, mujoco_errors, mujoco_state
 from symosc.errors import InputError
 from symosc.mjcf import compile_mjcf, mujoco_frames
 from symosc.robot import load_robot
-from symosc.sim.plant import build_plant, joint_mapping, mujoco_state_from_pinocchio, velocity_map
+from symosc.sim.plant import build_plant, velocity_map
 
 TOLERANCE = 1e-10  # relative (Frobenius), the acceptance bound of issue 10
 STATES = 50
@@ -237,12 +237,7 @@ def test_rebuilt_plant_is_the_files_dynamics(path):
         quantities = []
         for mj in (original, plant):
             data = mujoco.MjData(mj)
-            data.qpos[:], data.qvel[:] = mj.qpos0, 0.0
-            qpos, qvel = mujoco_state_from_pinocchio(model, mj, q, v)
-            for jm in joint_mapping(model, mj):  # the robot's joints; other trees at rest
-                size = {"free_flyer": 7, "spherical": 4}.get(jm.kind, 1)
-                data.qpos[jm.qposadr:jm.qposadr + size] = qpos[jm.qposadr:jm.qposadr + size]
-                data.qvel[jm.dofadr:jm.dofadr + jm.nv] = qvel[jm.dofadr:jm.dofadr + jm.nv]
+            data.qpos[:], data.qvel[:] = mujoco_state(model, mj, q, v, rng)  # other trees random
             mujoco.mj_forward(mj, data)
             M = np.zeros((mj.nv, mj.nv))
             mujoco.mj_fullM(mj, data, M)
