@@ -133,6 +133,8 @@ def model_from_mjcf(path: Path, keep: Iterable[str] = (),
     for name, value in (locked or {}).items():
         if name not in names.joints:
             raise InputError(f"{path}: cannot lock joint '{name}': the model has no such joint")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+            raise InputError(f"{path}: joint '{name}': the locked value must be a finite number, got {value!r}")
         fixed[names.joints.index(name)] = float(value)
     moving = _moving_trees(mj, fixed)
     kept = _kept_trees(mj, names, moving, set(keep))

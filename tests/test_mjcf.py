@@ -104,6 +104,10 @@ def test_locked_joints_of_a_robot_folder(tmp_path):
     (tmp_path / "robot.toml").write_text('[robot]\nsource = "features_arm.xml"\nlocked_joints = ["nosuch"]\n')
     with pytest.raises(InputError, match="cannot lock joint 'nosuch'"):
         load_robot(tmp_path)
+    (tmp_path / "robot.toml").write_text('[robot]\nsource = "features_arm.xml"\nlocked_joints = ["wrist"]\n'
+                                         'locked_values = { wrist = "up" }\n')
+    with pytest.raises(InputError, match="joint 'wrist': the locked value must be a finite number"):
+        load_robot(tmp_path)
 
 
 def test_body_and_joint_of_one_name():
