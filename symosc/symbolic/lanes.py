@@ -109,7 +109,7 @@ def _same_axes(model, a: int, b: int) -> bool:
     kind = model.joints[a].shortname()
     if "Unaligned" not in kind:
         return True
-    return bool(np.array_equal(np.asarray(model.joints[a].axis), np.asarray(model.joints[b].axis)))
+    return bool(np.array_equal(model.joints[a].extract().axis, model.joints[b].extract().axis))
 
 
 class LaneConstants:

@@ -1,5 +1,9 @@
 """Spatial algebra on CasADi SX, and the joint models symosc supports.
 
+Joints: every type Pinocchio builds from a URDF (revolute, continuous, prismatic, with
+aligned or unaligned axes; planar; floating as a free flyer, also below the root) and
+the spherical joint.
+
 Motion and force vectors are pairs of 3-vectors ``(linear, angular)``, expressed in the
 world frame at the world origin unless stated otherwise (Featherstone's spatial vectors;
 Pinocchio's "world convention"). Rotations are 3×3 SX matrices.
@@ -107,6 +111,9 @@ def joint_transform(joint: pin.JointModel, q: ca.SX, name: str):
     if kind == "Spherical":
         S[3:, :] = np.eye(3)
         return quaternion_rotation(q[0], q[1], q[2], q[3]), zero3, S
+    if kind == "Planar":  # URDF planar: q = (x, y, cos θ, sin θ), v = (v_x, v_y, ω_z) in the child frame
+        S[0, 0] = S[1, 1] = S[5, 2] = 1.0
+        return axis_rotation(np.array([0.0, 0.0, 1.0]), q[2], q[3]), ca.vertcat(q[0], q[1], 0), S
     raise InputError(f"joint '{name}': joint type {kind} is not supported by symosc")
 
 
