@@ -9,7 +9,6 @@ of every later stage, with the task list and default gains.
 from __future__ import annotations
 
 import hashlib
-import math
 import tomllib
 import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass
@@ -20,6 +19,7 @@ import pinocchio as pin
 
 from symosc._paths import example_robot_data_dir, robots_dir
 from symosc.errors import InputError
+from symosc.inertia import check_model_inertias, check_urdf_inertials
 from symosc.mjcf import model_from_mjcf
 
 TASK_KINDS = {"pose": (0, 1, 2, 3, 4, 5), "position": (0, 1, 2), "orientation": (3, 4, 5)}
@@ -267,10 +267,10 @@ def _parse_description(path: Path, floating_base: bool = False, keep: tuple[str,
     if root.tag == "mujoco":
         names, values, _ = lock or ((), {}, None)
         model, raw = model_from_mjcf(path, keep, {name: values.get(name, 0.0) for name in names})
-        _check_model_inertias(path, model)
+        check_model_inertias(path, model)
         return model, raw
     if root.tag == "robot":
-        _check_urdf_inertials(path, root)
+        check_urdf_inertials(path, root, floating_base)
         builder = pin.buildModelFromUrdf
     else:
         raise InputError(f"{path}: root element <{root.tag}> is neither <robot> (URDF) nor <mujoco> (MJCF)")
@@ -283,45 +283,10 @@ def _parse_description(path: Path, floating_base: bool = False, keep: tuple[str,
         message = " ".join(str(error).split())
         message = message.split("message: ", 1)[-1]  # drop Pinocchio's C++ source location
         raise InputError(f"{path}: cannot be parsed: {message}") from None
-    _check_model_inertias(path, model)
     if lock is not None:
         model = _lock_joints(model, *lock)
+    check_model_inertias(path, model)  # on the model symosc uses: locked joints are gone
     return model, raw
-
-
-def _check_urdf_inertials(path: Path, root: ElementTree.Element) -> None:
-    """Reject links with negative mass, or massive links whose inertia is not SPD."""
-    for link in root.iter("link"):
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        name = link.get("name", "?")
-        mass_element = inertial.find("mass")
-        try:
-            mass = float(mass_element.get("value")) if mass_element is not None else 0.0
-            inertia_element = inertial.find("inertia")
-            keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-            values = [float(inertia_element.get(k, 0.0)) if inertia_element is not None else 0.0 for k in keys]
-        except (TypeError, ValueError):
-            raise InputError(f"{path}: link '{name}': <inertial> has a non-numeric value") from None
-        ixx, ixy, ixz, iyy, iyz, izz = values
-        inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-        if not math.isfinite(mass) or mass < 0.0 or (mass == 0.0 and np.any(inertia != 0.0)):
-            raise InputError(f"{path}: link '{name}': mass must be positive (got {mass:g})")
-        if mass > 0.0 and np.linalg.eigvalsh(inertia).min() <= 0.0:
-            raise InputError(f"{path}: link '{name}': inertia tensor is not positive definite")
-
-
-def _check_model_inertias(path: Path, model: pin.Model) -> None:
-    """Every moving body needs positive mass (after fixed links are merged)."""
-    for j in range(1, model.njoints):
-        inertia = model.inertias[j]
-        body_inertia = np.asarray(inertia.inertia)
-        subtree_mass = sum(model.inertias[k].mass for k in model.subtrees[j])
-        if inertia.mass < 0.0 or subtree_mass <= 0.0:
-            raise InputError(f"{path}: joint '{model.names[j]}' moves a body of non-positive mass")
-        if inertia.mass > 0.0 and np.linalg.eigvalsh(body_inertia).min() < 0.0:
-            raise InputError(f"{path}: joint '{model.names[j]}': body inertia is not positive semi-definite")
 
 
 def _lock_joints(model: pin.Model, locked: list[str], values: dict, toml_path: Path) -> pin.Model:

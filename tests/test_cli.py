@@ -34,9 +34,9 @@ BAD_CASES = {
     "unknown frame": (["generate", str(DATA / "branchy.urdf"), "--frame", "nosuchframe"], "nosuchframe"),
     "malformed urdf": (["generate", "{tmp}/broken.urdf"], "malformed XML"),
     "malformed mjcf": (["generate", "{tmp}/broken.xml"], "broken.xml"),
-    "negative mass": (["generate", "{tmp}/negative.urdf"], "link 'arm': mass must be positive"),
-    "zero mass with inertia": (["generate", "{tmp}/zero.urdf"], "link 'arm': mass must be positive"),
-    "indefinite inertia": (["generate", "{tmp}/indefinite.urdf"], "link 'arm': inertia tensor is not positive definite"),
+    "negative mass": (["generate", "{tmp}/negative.urdf"], "link 'arm': mass must be non-negative"),
+    "massless moving link": (["generate", "{tmp}/zero.urdf"], "joint 'j' (revolute) moves no inertia"),
+    "indefinite inertia": (["generate", "{tmp}/indefinite.urdf"], "link 'arm': inertia tensor is not positive semi-definite"),
     "no compiler": (["generate", "arm1"], "no C compiler"),
 }
 
@@ -46,7 +46,7 @@ def bad_files(tmp_path):
     (tmp_path / "broken.urdf").write_text(PANDA_URDF_HEAD + "<link name='x'>\n")
     (tmp_path / "broken.xml").write_text("<mujoco><worldbody><body><joint type='hinge'/></body></worldbody></mujoco>")
     (tmp_path / "negative.urdf").write_text(link_urdf("-1", GOOD_INERTIA))
-    (tmp_path / "zero.urdf").write_text(link_urdf("0", GOOD_INERTIA))
+    (tmp_path / "zero.urdf").write_text(link_urdf("0", 'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"'))
     (tmp_path / "indefinite.urdf").write_text(link_urdf("1", 'ixx="0.1" ixy="0.5" ixz="0" iyy="0.1" iyz="0" izz="0.1"'))
     return tmp_path
 

@@ -1,15 +1,20 @@
-"""Robot loading: built-ins, metadata, locked joints, paths, floating base, errors."""
+"""Robot loading: built-ins, metadata, locked joints, paths, floating base, inertia validation,
+joint types, errors."""
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import DATA
+from conftest import DATA, pinocchio_quantities, random_state
 from symosc._paths import example_robot_data_dir
+from symosc.bench import talos_robot
 from symosc.errors import InputError
+from symosc.inertia import _pivots
 from symosc.robot import builtin_robots, load_robot
+from symosc.symbolic.model import symbolic_model
 
 EXPECTED_DOF = {"panda": 7, "ur5": 6, "pa10": 7, "arm1": 1, "pantilt": 2, "exo4": 4, "g1_upper": 17}
 
@@ -88,3 +93,188 @@ def _one_link() -> str:
             '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
             '<joint name="t" type="fixed"><parent link="arm"/><child link="tip"/>'
             '<origin xyz="0.5 0 0"/></joint></robot>')
+
+
+# Inertia validation: accept every description whose M(q) is positive definite, refuse
+# a joint that moves no inertia (naming it) and physically invalid link data (naming it).
+
+def _worst_against_pinocchio(robot, states: int = 5) -> float:
+    """Worst relative error of the symbolic M, h, g and task-frame J against Pinocchio
+    at seeded random states (conftest.random_state), asserting M is positive definite."""
+    model = robot.model
+    sym = symbolic_model(robot)
+    frame = robot.tasks[0].frame
+    f = ca.Function("f", [sym.q, sym.dq], [sym.M, sym.h, sym.g, sym.frame_jacobian(frame)])
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(states):
+        q, v = random_state(model, rng)
+        ref = pinocchio_quantities(model, q, v, [frame])
+        assert np.linalg.eigvalsh(ref["M"])[0] > 1e-9 * np.linalg.eigvalsh(ref["M"])[-1]
+        for got, want in zip(f(q, v), (ref["M"], ref["h"], ref["g"], ref["J"][0])):
+            got = np.asarray(got).reshape(np.shape(want))
+            scale = np.linalg.norm(want) or np.linalg.norm(ref["M"])  # g = 0 about vertical axes
+            worst = max(worst, np.linalg.norm(got - want) / scale)
+    return worst
+
+
+def _pinocchio_M(model, q):
+    M = pin.crba(model, model.createData(), q)
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def test_zero_and_semidefinite_inertia_that_keeps_M_definite_is_accepted():
+    """Dummy base, fused optical frame, massless foot, rod, gimbal: matches Pinocchio."""
+    robot = load_robot(DATA / "sensor_arm.urdf", frame="tool")
+    assert robot.nv == 5
+    assert _worst_against_pinocchio(robot) < 1e-13
+
+
+def test_an_indefinite_link_welded_to_the_world_is_ignored_only_on_a_fixed_base(tmp_path):
+    """The antenna (indefinite, like Tiago's) never moves on a fixed base; on a free
+    flyer it moves with the base and is refused by name. Without it, the free flyer is
+    refused too, rightly: the dummy base is a point mass on the shoulder axis, so base
+    and shoulder turning against each other move no inertia (Pinocchio's M is singular)."""
+    load_robot(DATA / "sensor_arm.urdf")
+    with pytest.raises(InputError) as error:
+        load_robot(DATA / "sensor_arm.urdf", floating_base=True)
+    assert "link 'antenna': inertia tensor is not positive semi-definite" in str(error.value)
+    text = (DATA / "sensor_arm.urdf").read_text()
+    (tmp_path / "no_antenna.urdf").write_text("\n".join(line for line in text.splitlines() if 'name="antenna' not in line))
+    with pytest.raises(InputError) as error:
+        load_robot(tmp_path / "no_antenna.urdf", floating_base=True)
+    assert "joint 'root_joint' (free-flyer) moves no inertia: the joints after it reproduce its motion" in str(error.value)
+    model = pin.buildModelFromUrdf(str(tmp_path / "no_antenna.urdf"), pin.JointModelFreeFlyer())
+    M = _pinocchio_M(model, random_state(model, np.random.default_rng(5))[0])
+    assert np.linalg.eigvalsh(M)[0] <= 1e-15 * np.linalg.eigvalsh(M)[-1]
+
+
+def _two_joint_urdf(second_link: str, second_origin: str = 'xyz="0.3 0 0"', second_axis: str = "0 0 1") -> str:
+    return ('<robot name="r"><link name="base"/>'
+            '<link name="first"><inertial><origin xyz="0.15 0 0"/><mass value="1"/>'
+            '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+            f'{second_link}<link name="tip"/>'
+            '<joint name="j1" type="revolute"><parent link="base"/><child link="first"/><axis xyz="0 0 1"/>'
+            '<limit lower="-2" upper="2" effort="1" velocity="1"/></joint>'
+            f'<joint name="j2" type="revolute"><parent link="first"/><child link="second"/><origin {second_origin}/>'
+            f'<axis xyz="{second_axis}"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>'
+            '<joint name="t" type="fixed"><parent link="second"/><child link="tip"/><origin xyz="0.2 0 0"/></joint>'
+            '</robot>')
+
+
+SINGULAR = {
+    # a massless, inertia-less subtree behind a revolute joint
+    "massless subtree": (_two_joint_urdf('<link name="second"/>'), "j2", "massless or have their mass on its axis"),
+    # a point mass on the joint's own axis: no inertia about it
+    "mass on the axis": (_two_joint_urdf('<link name="second"><inertial><origin xyz="0 0 0.1"/><mass value="1"/>'
+                                         '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>'),
+                         "j2", "massless or have their mass on its axis"),
+    # a rod along the joint axis (rank-2 inertia, zero about the rod)
+    "rod on its axis": (_two_joint_urdf('<link name="second"><inertial><origin xyz="0 0 0.1"/><mass value="1"/>'
+                                        '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0"/></inertial></link>'),
+                        "j2", "massless or have their mass on its axis"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(SINGULAR))
+def test_a_joint_that_moves_no_inertia_is_refused_by_name(tmp_path, case):
+    text, joint, why = SINGULAR[case]
+    (tmp_path / "r.urdf").write_text(text)
+    with pytest.raises(InputError) as error:
+        load_robot(tmp_path / "r.urdf")
+    message = str(error.value)
+    assert f"joint '{joint}' (revolute) moves no inertia" in message and why in message
+    assert "\n" not in message and str(tmp_path / "r.urdf") in message
+    model = pin.buildModelFromUrdf(str(tmp_path / "r.urdf"))  # Pinocchio: M is singular
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        M = _pinocchio_M(model, random_state(model, rng)[0])
+        assert np.linalg.eigvalsh(M)[0] <= 1e-15 * np.linalg.eigvalsh(M)[-1]
+
+
+def test_coincident_joints_through_a_massless_link_are_refused_by_name(tmp_path):
+    """j0 and j1 turn about the same axis, the link between them is massless: every
+    composite inertia is positive, but j0's motion is j1's, so M is singular."""
+    text = _two_joint_urdf('<link name="second"><inertial><origin xyz="0.1 0 0"/><mass value="1"/>'
+                           '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>')
+    text = text.replace('<link name="first"><inertial><origin xyz="0.15 0 0"/><mass value="1"/>'
+                        '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>',
+                        '<link name="first"/>').replace('<origin xyz="0.3 0 0"/>', '<origin xyz="0 0 0.2"/>')
+    (tmp_path / "r.urdf").write_text(text)
+    with pytest.raises(InputError) as error:
+        load_robot(tmp_path / "r.urdf")
+    assert "joint 'j1' (revolute) moves no inertia: the joints after it reproduce its motion" in str(error.value)
+    model = pin.buildModelFromUrdf(str(tmp_path / "r.urdf"))
+    M = _pinocchio_M(model, np.array([0.3, -0.4]))
+    assert np.all(np.diag(M) > 0.01) and np.linalg.eigvalsh(M)[0] <= 1e-15 * np.linalg.eigvalsh(M)[-1]
+
+
+def test_a_massive_second_link_off_the_axis_is_accepted(tmp_path):
+    """The same two-joint arm with the second link's mass off its axis: M is definite."""
+    (tmp_path / "r.urdf").write_text(_two_joint_urdf('<link name="second"><inertial><origin xyz="0.1 0 0"/>'
+                                                     '<mass value="1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>'
+                                                     '</inertial></link>'))
+    robot = load_robot(tmp_path / "r.urdf", frame="tip")
+    assert _worst_against_pinocchio(robot) < 1e-13
+
+
+@pytest.mark.parametrize("inertial,message", [
+    ('<mass value="1"/><inertia ixx="0.1" ixy="0.5" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>',
+     "link 'arm': inertia tensor is not positive semi-definite (principal moment -0.4 kg·m²)"),
+    ('<mass value="1"/><inertia ixx="-0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>',
+     "link 'arm': inertia tensor is not positive semi-definite (principal moment -0.1 kg·m²)"),
+    ('<mass value="-1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>',
+     "link 'arm': mass must be non-negative (got -1 kg)"),
+    ('<mass value="nan"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>',
+     "link 'arm': <inertial> has a non-finite value"),
+    ('<mass value="1"/><inertia ixx="inf" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>',
+     "link 'arm': <inertial> has a non-finite value"),
+    ('<origin xyz="0 nan 0"/><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>',
+     "link 'arm': <inertial> has a non-finite value"),
+    ('<mass value="heavy"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>',
+     "link 'arm': <inertial> has a non-numeric value"),
+])
+def test_physically_invalid_link_data_is_refused_by_name(tmp_path, inertial, message):
+    text = _one_link().replace('<inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" '
+                               'izz="0.1"/></inertial>', f"<inertial>{inertial}</inertial>")
+    (tmp_path / "r.urdf").write_text(text)
+    with pytest.raises(InputError) as error:
+        load_robot(tmp_path / "r.urdf")
+    assert message in str(error.value) and "\n" not in str(error.value)
+
+
+def test_rounding_noise_around_zero_inertia_is_accepted(tmp_path):
+    """iCub ships tensors like ixx = iyy = -5.4e-20 kg·m²: rounding of zero, not physics."""
+    text = _one_link().replace('<link name="tip"/>', '<link name="tip"><inertial><mass value="0.5"/>'
+                               '<inertia ixx="-5.4e-20" ixy="0" ixz="0" iyy="-5.4e-20" iyz="0" izz="0"/></inertial></link>')
+    (tmp_path / "r.urdf").write_text(text)
+    robot = load_robot(tmp_path / "r.urdf", frame="tip")
+    assert _worst_against_pinocchio(robot) < 1e-13
+
+
+def test_a_description_without_moving_joints_is_refused(tmp_path):
+    (tmp_path / "r.urdf").write_text('<robot name="r"><link name="base"><inertial><mass value="1"/>'
+                                     '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link></robot>')
+    with pytest.raises(InputError, match="the model has no moving joint"):
+        load_robot(tmp_path / "r.urdf")
+
+
+@pytest.mark.parametrize("name", ["sensor_arm", "branchy", "talos"])
+def test_articulated_pivots_factor_the_mass_matrix(name):
+    """The pivots D_j the criterion tests factor M: Σ log det D_j = log det M (Pinocchio)."""
+    robot = talos_robot() if name == "talos" else load_robot(DATA / f"{name}.urdf")
+    model = robot.model
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        q = random_state(model, rng)[0]
+        logdet = sum(np.linalg.slogdet(D)[1] for D, _, _ in _pivots(model, q).values())
+        assert logdet == pytest.approx(np.linalg.slogdet(_pinocchio_M(model, q))[1], abs=1e-10)
+
+
+def test_every_urdf_joint_type_matches_pinocchio():
+    """planar, floating below the root, continuous, prismatic, unaligned revolute."""
+    robot = load_robot(DATA / "joint_types.urdf", frame="tip")
+    kinds = {robot.model.joints[j].shortname() for j in range(1, robot.model.njoints)}
+    assert {"JointModelPlanar", "JointModelFreeFlyer", "JointModelRUBZ", "JointModelPrismaticUnaligned",
+            "JointModelRevoluteUnaligned"} <= kinds
+    assert _worst_against_pinocchio(robot) < 1e-13

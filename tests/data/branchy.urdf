@@ -2,7 +2,12 @@
 <!-- Test robot: a branched tree with a continuous joint, a prismatic joint, an unaligned
      revolute axis, a fixed link and a massless virtual link. SI units. -->
 <robot name="branchy">
-  <link name="base"/>
+  <!-- The base link is welded to the world on a fixed base; on a free flyer its inertia keeps M
+       positive definite (a massless base behind the one "yaw" joint would make M singular). -->
+  <link name="base">
+    <inertial><origin xyz="0 0 0.1" rpy="0 0 0"/><mass value="4.0"/>
+      <inertia ixx="0.06" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.04"/></inertial>
+  </link>
   <link name="torso">
     <inertial><origin xyz="0 0 0.1" rpy="0 0 0"/><mass value="3.0"/>
       <inertia ixx="0.05" ixy="0.001" ixz="0" iyy="0.04" iyz="0" izz="0.03"/></inertial>
