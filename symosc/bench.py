@@ -105,29 +105,20 @@ def talos_robot() -> RobotModel:
     """example-robot-data's full Talos, fixed base, 32 DOF, task: pose of the left gripper.
 
     ``talos_full_v2.urdf`` has 44 revolute joints; the 12 passive (mimic) gripper joints
-    are locked, leaving legs 2×6, torso 2, arms 2×7, grippers 2, head 2 = 32 DOF. Its
-    massive sensor links with an all-zero rotational inertia (``rgbd_*`` frames, 0.01 kg,
-    fused into the head by fixed joints), which symosc's loader rejects as not positive
-    definite, get 1e-9 kg·m² instead. The folder is written to the symosc cache.
+    are locked, leaving legs 2×6, torso 2, arms 2×7, grippers 2, head 2 = 32 DOF. The
+    URDF is used as shipped; the robot folder (``robot.toml`` only) is written to the
+    symosc cache.
     """
-    from symosc._paths import example_robot_data_dir
     from symosc.codegen.build import cache_dir
 
-    source = example_robot_data_dir() / "talos_data" / "robots" / "talos_full_v2.urdf"
-    text = source.read_text()
-    text = text.replace('<inertia ixx="0" ixy="0.0" ixz="0.0" iyy="0" iyz="0.0" izz="0"/>',
-                        '<inertia ixx="1e-9" ixy="0.0" ixz="0.0" iyy="1e-9" iyz="0.0" izz="1e-9"/>')
     folder = cache_dir() / "robots" / "talos"
     folder.mkdir(parents=True, exist_ok=True)
-    urdf = folder / "talos_full_v2.urdf"
-    if not urdf.is_file() or urdf.read_text() != text:
-        urdf.write_text(text)
     passive = [f"gripper_{side}_{name}_joint" for side in ("left", "right")
                for name in ("inner_double", "fingertip_1", "fingertip_2", "inner_single", "fingertip_3", "motor_single")]
     arm = [0.0, 0.2, 0.0, -1.0, 0.0, 0.0, 0.1]
     q_rest = [0.0] * 12 + [0.0, 0.0] + arm + [0.0] + [-a if i in (1, 2) else a for i, a in enumerate(arm)] + [0.0] + [0.0, 0.0]
     toml = "\n".join([
-        "[robot]", 'name = "talos"', 'source = "talos_full_v2.urdf"',
+        "[robot]", 'name = "talos"', 'source = "example-robot-data:talos_data/robots/talos_full_v2.urdf"',
         "locked_joints = [" + ", ".join(f'"{j}"' for j in passive) + "]",
         "q_rest = [" + ", ".join(repr(v) for v in q_rest) + "]",
         "control_dt = 0.001",
