@@ -217,7 +217,7 @@ def _plot_q(result) -> str:
     kps = np.geomspace(max(min(g.kp, beta), 1e-6) * 1e-2, max(g.kp, 4 * beta, 1.0) * 1e2, 120)
     kvs = np.geomspace(1.0 + 1e-3, max(g.kv, 2 * beta, 2.0) * 1e2, 120)
     for name, test, color in (
-            ("exact", lambda kp, kv: lya.schur_holds(kp, kv, g.k, c["sigma"].value), "tab:green"),
+            ("exact", lambda kp, kv: lya.schur_holds(kp, kv, g.k, c["sigma"].value, g.alpha), "tab:green"),
             ("corrected", lambda kp, kv: lya.block_holds(kp, kv, g.k, g.alpha, c["lambda_min_Ahat"].value,
                                                          c["k_H"].value, False), "tab:blue"),
             ("paper (41)", lambda kp, kv: lya.block_holds(kp, kv, g.k, g.alpha, c["lambda_min_Ahat"].value,

@@ -64,8 +64,8 @@ def lyapunov_conditions(g, constants: dict, states) -> tuple[list[Condition], di
 
     paper = lya.block_condition(kp, kv, k, alpha, lam_min, k_h, paper=True)
     corrected = lya.block_condition(kp, kv, k, alpha, lam_min, k_h, paper=False)
-    exact = lya.schur_condition(kp, kv, k, sigma)
-    exact_scalar = lya.schur_condition(kp, kv, k, sigma_scalar)
+    exact = lya.schur_condition(kp, kv, k, sigma, alpha)
+    exact_scalar = lya.schur_condition(kp, kv, k, sigma_scalar, alpha)
     implies = (alpha + 1.0) * k >= 1.0 + alpha * alpha
     out.append(Condition(
         "lyapunov_Q_paper_41", "Vuong eq. (41) as printed (Q of eq. (40))",
@@ -91,7 +91,9 @@ def lyapunov_conditions(g, constants: dict, states) -> tuple[list[Condition], di
         exact.details | {"constants": used, "sigma_from_paper_constants": sigma_scalar,
                          "holds_with_paper_constants": exact_scalar.holds,
                          "margin_with_paper_constants": exact_scalar.margin,
-                         "assumption": "scalar gains K_p = k_p I, K_v = k_v I, K = kI, K_I = αK",
+                         "assumption": ("scalar gains K_p = k_p I, K_v = k_v I, K = kI, K_I = αK; premises k > 0, "
+                                        "α ≠ 0, σ the attained supremum (here sampled and refined: an estimate "
+                                        "from below; sigma_from_paper_constants bounds it from above)"),
                          "max_k_with_discrete_outer_loop": _k_compatible(g, sigma),
                          "note": ("needs k_v > 1 + kσ/4 while the discrete outer loop needs k_v < 2/T_out "
                                   "(Lemma 1, λ = 1): both hold only for k < 4(2/T_out - 1)/σ")}))

@@ -15,6 +15,11 @@ Results (sympy, :func:`derive`; matrix versions checked numerically in tests):
   ``M₁⊗I - (k/4) 11ᵀ ⊗ (J A⁻¹ Â A⁻¹ Jᵀ)`` (α drops out), hence the **exact** condition
   ``Q_s(q) ≻ 0 ∀q`` ⟺ ``k_p > β`` and ``(k_v - 1)(k_p - β) > k_p²/4``, ``β = kσ/4``,
   ``σ = sup_q λ_max(J A⁻¹ Â A⁻¹ Jᵀ) ≤ k_J² λ_max(A⁻¹)² λ_max(Â) = k_H²/λ_max(Â)``.
+  Premises: ``k > 0`` and ``α ≠ 0`` (the Schur route needs the (w̃, z) block kN ≻ 0; with
+  k = -1, k_p = 0.1, k_v = 2 both inequalities hold and Q_s is indefinite; with α = 0, N is
+  singular), and σ a supremum that is attained (true on a compact joint-limit box with
+  continuous A, Â, J; symosc's σ is a sampled, L-BFGS-B-refined estimate from below, and
+  ``k_J² λ_max(A⁻¹)² λ_max(Â)`` a bound from above).
 * Block-norm bound (the paper's route): ``λ_min(M₁) λ_min(kN) > ‖C‖²`` with
   ``λ_min(M₁) = ½(k_p + k_v - 1 - sqrt(k_p² + (k_p - k_v + 1)²))``,
   ``λ_min(N) = D/2``, ``D = 1 + (1+α²)λ̲ - sqrt((1 + (1+α²)λ̲)² - 4α²λ̲)``,
@@ -136,11 +141,12 @@ def _w_interval(s: float, r: float) -> list[float] | None:
     return [ok[0][0], ok[-1][1]] if ok else None
 
 
-def _schur_inequalities(kp: float, kv: float, k: float, sigma: float) -> tuple[float, float, bool]:
-    """``(β, k_v - 1, k_p > β and (k_v-1)(k_p-β) > k_p²/4 and k > 0)`` of :func:`schur_condition`."""
+def _schur_inequalities(kp: float, kv: float, k: float, sigma: float, alpha: float) -> tuple[float, float, bool]:
+    """``(β, k_v - 1, k_p > β and (k_v-1)(k_p-β) > k_p²/4 and k > 0 and α ≠ 0)`` of
+    :func:`schur_condition`."""
     beta = k * sigma / 4.0
     c = kv - 1.0
-    return beta, c, kp > beta and c * (kp - beta) > kp * kp / 4.0 and k > 0
+    return beta, c, kp > beta and c * (kp - beta) > kp * kp / 4.0 and k > 0 and alpha != 0
 
 
 def _schur_margin(kp: float, c: float, beta: float) -> float:
@@ -149,21 +155,25 @@ def _schur_margin(kp: float, c: float, beta: float) -> float:
     return float(np.linalg.eigvalsh(m)[0])
 
 
-def schur_holds(kp: float, kv: float, k: float, sigma: float) -> bool:
-    """``schur_condition(kp, kv, k, sigma).holds`` without building the details."""
-    beta, c, holds = _schur_inequalities(kp, kv, k, sigma)
+def schur_holds(kp: float, kv: float, k: float, sigma: float, alpha: float) -> bool:
+    """``schur_condition(kp, kv, k, sigma, alpha).holds`` without building the details."""
+    beta, c, holds = _schur_inequalities(kp, kv, k, sigma, alpha)
     return bool(holds and _schur_margin(kp, c, beta) > 0)
 
 
-def schur_condition(kp: float, kv: float, k: float, sigma: float) -> Verdict:
+def schur_condition(kp: float, kv: float, k: float, sigma: float, alpha: float) -> Verdict:
     """Exact ``Q_s ≻ 0`` over the set (K_I = αK): ``k_p > β``, ``(k_v-1)(k_p-β) > k_p²/4``.
 
-    Derived from Vuong eq. (40) by the Schur complement (:func:`derive`), ``β = kσ/4``.
-    The margin is ``λ_min(M₁ - β11ᵀ)``, positive iff the condition holds.
+    Derived from Vuong eq. (40) by the Schur complement (:func:`derive`), ``β = kσ/4``,
+    under the premises ``k > 0``, ``α ≠ 0`` and σ the attained supremum (module
+    docstring); it fails when a premise fails. The margin is ``λ_min(M₁ - β11ᵀ)``,
+    positive iff the inequalities hold.
     """
-    beta, c, holds = _schur_inequalities(kp, kv, k, sigma)
+    beta, c, holds = _schur_inequalities(kp, kv, k, sigma, alpha)
     margin = _schur_margin(kp, c, beta)
     details = {"beta": beta, "inequalities": {"kp > beta": kp - beta, "(kv-1)(kp-beta) - kp^2/4": c * (kp - beta) - kp * kp / 4},
+               "premises": {"k > 0": k, "alpha != 0": alpha,
+                            "sigma": "the attained supremum (sampled + refined: an estimate from below)"},
                "margin_units": "λ_min(M1 - β 11ᵀ), 1/s² (SI)",
                "kp_interval_for_kv": _kp_interval(c, 0.0, beta),
                "min_kv_for_kp": 1.0 + kp * kp / (4.0 * (kp - beta)) if kp > beta else None,

@@ -93,7 +93,7 @@ def random_sufficiency_check(rule: str, count: int = 2000, seed: int = 0, inside
         if rule == "exact":
             beta = k * sigma / 4.0
             c = beta * scale
-            interval = schur_condition(1.0, c + 1.0, k, sigma).details["kp_interval_for_kv"]
+            interval = schur_condition(1.0, c + 1.0, k, sigma, alpha).details["kp_interval_for_kv"]
         else:
             probe = block_condition(1.0, 2.0, k, alpha, lam_min, k_h, paper=(rule == "paper"))
             r = probe.details["rhs"]
@@ -103,7 +103,7 @@ def random_sufficiency_check(rule: str, count: int = 2000, seed: int = 0, inside
             continue
         kp = interval[0] * (1.0 + inside)
         kv = c + 1.0
-        verdict = (schur_condition(kp, kv, k, sigma) if rule == "exact"
+        verdict = (schur_condition(kp, kv, k, sigma, alpha) if rule == "exact"
                    else block_condition(kp, kv, k, alpha, lam_min, k_h, rule == "paper"))
         if inside > 0 and not verdict.holds:
             continue

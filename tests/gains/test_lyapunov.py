@@ -74,11 +74,47 @@ def test_paper_41_is_not_sufficient_counterexample_arm1():
     kp, kv, k, alpha = 1e-3, 2.0, 1e-2, 0.5
     paper = lya.block_condition(kp, kv, k, alpha, c["lambda_min_Ahat"].value, c["k_H"].value, paper=True)
     assert paper.holds
-    assert not lya.schur_condition(kp, kv, k, c["sigma"].value).holds
+    assert not lya.schur_condition(kp, kv, k, c["sigma"].value, alpha).holds
     assert not lya.block_condition(kp, kv, k, alpha, c["lambda_min_Ahat"].value, c["k_H"].value, paper=False).holds
     at_zero = lya.q_matrix(np.array([[0.258493]]), np.array([[0.258493]]), np.array([[0.5]]), kp, kv, k, alpha * k, alpha)
     assert lya.q_sym_min_eigenvalue(at_zero) < 0  # q = 0, J = l: indefinite
     assert sampled_q(s, kp, kv, k, alpha)["indefinite"] > 1000
+
+
+def test_exact_condition_needs_its_premises_k_positive_alpha_nonzero():
+    """k = -1, k_p = 0.1, k_v = 2 satisfy both inequalities, yet Q_s is indefinite; α = 0
+    leaves Q_s singular: the exact condition must fail in both cases."""
+    A = np.array([[0.5]])
+    J = np.array([[0.7]])
+    sigma = float(J[0, 0] ** 2 / A[0, 0])
+    kp, kv = 0.1, 2.0
+    beta = -1.0 * sigma / 4.0
+    assert kp > beta and (kv - 1.0) * (kp - beta) > kp * kp / 4.0  # the two inequalities hold
+    assert lya.q_sym_min_eigenvalue(lya.q_matrix(A, A, J, kp, kv, -1.0, -0.5, 0.5)) < 0
+    assert not lya.schur_condition(kp, kv, -1.0, sigma, 0.5).holds
+    assert lya.q_sym_min_eigenvalue(lya.q_matrix(A, A, J, kp, kv, 0.01, 0.0, 0.0)) <= 1e-15
+    assert not lya.schur_condition(kp, kv, 0.01, sigma, 0.0).holds
+    assert lya.schur_condition(kp, kv, 0.01, sigma, 0.5).holds
+
+
+def test_counterexample_fraction_depends_on_mass_length_and_range():
+    """The share of states where (41) holds but Q_s is indefinite (k_p = 0.001, k_v = 2,
+    k = 0.01, α = 0.5) is a property of the arm: the crossing angle q* of a point mass m on
+    a link l gives the exact fraction q*/(half range). m = l = 1 on [-π/2, π/2]: 0.5642;
+    symosc's arm1 (A = 0.258493 kg·m², l = 0.5 m, |q| ≤ 1.5 rad): 0.5816 (5781 of its
+    10⁴ seed-0 samples)."""
+    from scipy.optimize import brentq
+
+    kp, kv, k, alpha = 1e-3, 2.0, 1e-2, 0.5
+
+    def crossing(A, l, hi):
+        def lowest(q):
+            Q = lya.q_matrix(np.array([[A]]), np.array([[A]]), np.array([[l * np.cos(q)]]), kp, kv, k, alpha * k, alpha)
+            return float(np.min(lya.q_sym_min_eigenvalue(Q)))
+        return brentq(lowest, 0.01, hi - 1e-9)
+
+    assert abs(crossing(1.0, 1.0, np.pi / 2) / (np.pi / 2) - 0.5642) < 5e-5
+    assert abs(crossing(0.258493, 0.5, 1.5) / 1.5 - 0.5816) < 5e-5
 
 
 def test_random_instances_paper_fails_corrected_and_exact_hold():
@@ -95,7 +131,7 @@ def test_random_instances_paper_fails_corrected_and_exact_hold():
 
 def exact_gains(sigma, k=1e-2, kv=40.0):
     """k_p in the middle of the exact-form interval for given k_v, k."""
-    lo, hi = lya.schur_condition(1.0, kv, k, sigma).details["kp_interval_for_kv"]
+    lo, hi = lya.schur_condition(1.0, kv, k, sigma, 0.5).details["kp_interval_for_kv"]
     return np.sqrt(lo * hi), lo, hi
 
 
@@ -109,7 +145,7 @@ def test_derived_bound_implies_positive_q_on_10k_states(name, mass_error):
     sigma = c["sigma"].value
     kp, lo, hi = exact_gains(sigma)
     for gains in ((kp, 40.0, 1e-2, 0.5), (lo * (1 + 1e-3), 40.0, 1e-2, 0.9), (hi * (1 - 1e-3), 40.0, 1e-2, 2.0)):
-        assert lya.schur_condition(gains[0], gains[1], gains[2], sigma).holds
+        assert lya.schur_condition(*gains[:3], sigma, gains[3]).holds
         check = sampled_q(s, *gains)
         assert check["indefinite"] == 0, (gains, check["min"], check["argq"])
     # corrected block-norm form (needs a tiny k with these constants)

@@ -58,7 +58,7 @@ def test_mrosc_defaults_fail_and_exact_gains_pass():
     assert not default.all_hold and not default.condition("lyapunov_Q_exact").holds
     assert default.condition("lyapunov_P").holds
     sigma = default.constants["sigma"].value
-    lo, hi = schur_condition(1.0, 40.0, 0.01, sigma).details["kp_interval_for_kv"]
+    lo, hi = schur_condition(1.0, 40.0, 0.01, sigma, 0.5).details["kp_interval_for_kv"]
     good = verify(pa10, "mrosc", gains={"kp": (lo * hi) ** 0.5, "kv": 40.0, "k": 0.01, "alpha": 0.5},
                   samples=2000, sensitivity=False)
     assert good.all_hold, good.summary()
