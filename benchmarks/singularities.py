@@ -181,9 +181,10 @@ def builtin_paths(robots: dict[str, RobotModel]) -> list[SingularPath]:
                      "left wrist pitch = pi/2 (limit 1.614): wrist roll and yaw axes collinear; the other "
                      "arm and waist joints keep J regular", task_singular=False),
         SingularPath("g1_upper", "folded", 6, G1_FOLDED + g1_rest[10:], G1_FOLDED[6], 0.3,
-                     "all 10 waist and left-arm axes meet one nearly vertical line through the waist (left "
-                     "arm folded onto the torso axis, hand inside the pelvis: kinematic only); found by "
-                     "minimising sigma_min(J) inside the limits, the path moves the elbow"),
+                     "all 10 waist and left-arm axes are reciprocal to one wrench, nearly a force along a "
+                     "vertical line through the torso (pitch 5e-5 m, every axis within 9 mm of it): left arm "
+                     "folded onto the torso axis, hand inside the pelvis, kinematic only. Found by minimising "
+                     "sigma_min(J) inside the limits; the path moves the elbow"),
         SingularPath("arm1", "tip y", 0, (0.0,), PI / 2, 0.5,
                      "q = pi/2: dy/dq = l cos q = 0. Beyond the limit 1.5 rad"),
         SingularPath("pantilt", "pan", 0, (0.0, 0.3), PI / 2, 0.5,
