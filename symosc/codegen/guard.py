@@ -40,12 +40,24 @@ GUARD_C = r"""#ifndef SYMOSC_GUARD_DEFINED
 #define SYMOSC_GUARD_DEFINED
 #include <string.h>
 #define SYMOSC_EXPONENT 0x7ff0000000000000ULL
-/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+#define SYMOSC_EXPONENT_ONE 0x0010000000000000ULL
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("O3")))  /* vectorised even in -Os builds */
+#endif
+/* 1 if the n doubles at x are all finite. (u & exponent) + 2^52 carries into the sign
+   bit exactly when the exponent field is all ones (inf, NaN): shifts, ands, adds and ors
+   only, which vectorise and need no floating-point comparison. */
 static int symosc_finite(const casadi_real* x, casadi_int n) {
-  unsigned long long bad = 0, u;
-  casadi_int i;
-  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
-  return !bad;
+  unsigned long long a0 = 0, a1 = 0, u0, u1;
+  casadi_int i = 0;
+  for (; i + 2 <= n; i += 2) {
+    memcpy(&u0, x + i, sizeof u0);
+    memcpy(&u1, x + i + 1, sizeof u1);
+    a0 |= (u0 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE;
+    a1 |= (u1 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE;
+  }
+  if (i < n) { memcpy(&u0, x + i, sizeof u0); a0 |= (u0 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE; }
+  return !((a0 | a1) >> 63);
 }
 typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
 typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;

@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 2d185de83aab37230f9c48f0230bd20a0c4e1a607fa6c8050a578137134c5674
+ * spec sha256: cb9bb018915b75fdbc816bf3e67136c9e8993946332209c56807b064d5838772
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -173,12 +173,24 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 #define SYMOSC_GUARD_DEFINED
 #include <string.h>
 #define SYMOSC_EXPONENT 0x7ff0000000000000ULL
-/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+#define SYMOSC_EXPONENT_ONE 0x0010000000000000ULL
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("O3")))  /* vectorised even in -Os builds */
+#endif
+/* 1 if the n doubles at x are all finite. (u & exponent) + 2^52 carries into the sign
+   bit exactly when the exponent field is all ones (inf, NaN): shifts, ands, adds and ors
+   only, which vectorise and need no floating-point comparison. */
 static int symosc_finite(const casadi_real* x, casadi_int n) {
-  unsigned long long bad = 0, u;
-  casadi_int i;
-  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
-  return !bad;
+  unsigned long long a0 = 0, a1 = 0, u0, u1;
+  casadi_int i = 0;
+  for (; i + 2 <= n; i += 2) {
+    memcpy(&u0, x + i, sizeof u0);
+    memcpy(&u1, x + i + 1, sizeof u1);
+    a0 |= (u0 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE;
+    a1 |= (u1 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE;
+  }
+  if (i < n) { memcpy(&u0, x + i, sizeof u0); a0 |= (u0 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE; }
+  return !((a0 | a1) >> 63);
 }
 typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
 typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;
@@ -465,7 +477,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) {
-  return "2d185de83aab37230f9c48f0230bd20a0c4e1a607fa6c8050a578137134c5674";
+  return "cb9bb018915b75fdbc816bf3e67136c9e8993946332209c56807b064d5838772";
 }
 
 CASADI_SYMBOL_EXPORT const char* arm1_osc_symosc_version(void) {
@@ -565,7 +577,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "2d185de83aab37230f9c48f0230bd20a0c4e1a607fa6c8050a578137134c5674"; }
+CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "cb9bb018915b75fdbc816bf3e67136c9e8993946332209c56807b064d5838772"; }
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
   const V t3 = (VSET(0.5)*trig[1]);

@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 2d185de83aab37230f9c48f0230bd20a0c4e1a607fa6c8050a578137134c5674
+ * spec sha256: cb9bb018915b75fdbc816bf3e67136c9e8993946332209c56807b064d5838772
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       exo4 (description sha256 64283cf61475b3b0eaeeef5fd59707ef6c5ad2fc2a0faf0e47674bcb9db1dcb9)
  * controller:  osc
- * spec sha256: 4f4f9ea4b1f2639257d90016327e423c96bda42a4efadc9bffaa477e92d8f74c
+ * spec sha256: 281c1009a534f5a300320f80b4672839f7cb6d18eada0e4b6480f0d0b2968f9b
  * regenerate:  symosc generate exo4 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: af310494dcb67ee0ad579190a3bbea103c36935e46a91b66a94d1dedfab21f7c
+ * spec sha256: 72e90844139da749a639d734e9124d22613d6d8657fe2f29ad4a3ece0eedbf23
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -6957,12 +6957,24 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 #define SYMOSC_GUARD_DEFINED
 #include <string.h>
 #define SYMOSC_EXPONENT 0x7ff0000000000000ULL
-/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+#define SYMOSC_EXPONENT_ONE 0x0010000000000000ULL
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("O3")))  /* vectorised even in -Os builds */
+#endif
+/* 1 if the n doubles at x are all finite. (u & exponent) + 2^52 carries into the sign
+   bit exactly when the exponent field is all ones (inf, NaN): shifts, ands, adds and ors
+   only, which vectorise and need no floating-point comparison. */
 static int symosc_finite(const casadi_real* x, casadi_int n) {
-  unsigned long long bad = 0, u;
-  casadi_int i;
-  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
-  return !bad;
+  unsigned long long a0 = 0, a1 = 0, u0, u1;
+  casadi_int i = 0;
+  for (; i + 2 <= n; i += 2) {
+    memcpy(&u0, x + i, sizeof u0);
+    memcpy(&u1, x + i + 1, sizeof u1);
+    a0 |= (u0 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE;
+    a1 |= (u1 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE;
+  }
+  if (i < n) { memcpy(&u0, x + i, sizeof u0); a0 |= (u0 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE; }
+  return !((a0 | a1) >> 63);
 }
 typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
 typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;
@@ -19424,7 +19436,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_opspace_work_bytes(casadi_int *sz_arg, cas
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) {
-  return "af310494dcb67ee0ad579190a3bbea103c36935e46a91b66a94d1dedfab21f7c";
+  return "72e90844139da749a639d734e9124d22613d6d8657fe2f29ad4a3ece0eedbf23";
 }
 
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_symosc_version(void) {
@@ -19524,7 +19536,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "af310494dcb67ee0ad579190a3bbea103c36935e46a91b66a94d1dedfab21f7c"; }
+CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "72e90844139da749a639d734e9124d22613d6d8657fe2f29ad4a3ece0eedbf23"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: af310494dcb67ee0ad579190a3bbea103c36935e46a91b66a94d1dedfab21f7c
+ * spec sha256: 72e90844139da749a639d734e9124d22613d6d8657fe2f29ad4a3ece0eedbf23
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       pa10 (description sha256 2f14121bad7df7189c6de164ec69942191734a1af916bb2265163feaed7068ff)
  * controller:  osc
- * spec sha256: 9afe0bff8b99e6c4c35aa07ed7b4d4a7bfbd251e1320c71d6f8bf77e3a831f48
+ * spec sha256: 987a01109e44a6c3a1ccab087820fc75b09a37586f365de185c074b83f96f6ec
  * regenerate:  symosc generate pa10 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

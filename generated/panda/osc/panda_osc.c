@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: 007db0fb39fc9f5cdd6141c04166dfcd50cbcda82b92509572817ed375fe3a05
+ * spec sha256: 001616e3d532e0d4c366a7e1c2023ef0860f2c527f161363a7ff2a71bcb2232c
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -3402,12 +3402,24 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 #define SYMOSC_GUARD_DEFINED
 #include <string.h>
 #define SYMOSC_EXPONENT 0x7ff0000000000000ULL
-/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+#define SYMOSC_EXPONENT_ONE 0x0010000000000000ULL
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("O3")))  /* vectorised even in -Os builds */
+#endif
+/* 1 if the n doubles at x are all finite. (u & exponent) + 2^52 carries into the sign
+   bit exactly when the exponent field is all ones (inf, NaN): shifts, ands, adds and ors
+   only, which vectorise and need no floating-point comparison. */
 static int symosc_finite(const casadi_real* x, casadi_int n) {
-  unsigned long long bad = 0, u;
-  casadi_int i;
-  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
-  return !bad;
+  unsigned long long a0 = 0, a1 = 0, u0, u1;
+  casadi_int i = 0;
+  for (; i + 2 <= n; i += 2) {
+    memcpy(&u0, x + i, sizeof u0);
+    memcpy(&u1, x + i + 1, sizeof u1);
+    a0 |= (u0 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE;
+    a1 |= (u1 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE;
+  }
+  if (i < n) { memcpy(&u0, x + i, sizeof u0); a0 |= (u0 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE; }
+  return !((a0 | a1) >> 63);
 }
 typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
 typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;
@@ -8292,7 +8304,7 @@ CASADI_SYMBOL_EXPORT int panda_osc_opspace_work_bytes(casadi_int *sz_arg, casadi
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) {
-  return "007db0fb39fc9f5cdd6141c04166dfcd50cbcda82b92509572817ed375fe3a05";
+  return "001616e3d532e0d4c366a7e1c2023ef0860f2c527f161363a7ff2a71bcb2232c";
 }
 
 CASADI_SYMBOL_EXPORT const char* panda_osc_symosc_version(void) {
@@ -8392,7 +8404,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) { return "007db0fb39fc9f5cdd6141c04166dfcd50cbcda82b92509572817ed375fe3a05"; }
+CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) { return "001616e3d532e0d4c366a7e1c2023ef0860f2c527f161363a7ff2a71bcb2232c"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: 007db0fb39fc9f5cdd6141c04166dfcd50cbcda82b92509572817ed375fe3a05
+ * spec sha256: 001616e3d532e0d4c366a7e1c2023ef0860f2c527f161363a7ff2a71bcb2232c
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       pantilt (description sha256 6667d0d36773870314949b37ee5d5712604d05485699757dc6f3fb8a846c0360)
  * controller:  osc
- * spec sha256: 2024811f0f0b0a362fefed2bae80b85dbcdb470a53965149e6b2c2188d3a2746
+ * spec sha256: 5dcd71d41f12612a480795270896a42c7ce6bb320c25af199628078df85736ac
  * regenerate:  symosc generate pantilt --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

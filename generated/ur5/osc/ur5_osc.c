@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: 7a3daa7e2227a026f0b2255f67a7ba5dbc4f4f34a2e5f99478577bd605675348
+ * spec sha256: 4656c496cca31a8c0317b233523141c77f97e0910a28392d8238f6466564c574
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -2334,12 +2334,24 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 #define SYMOSC_GUARD_DEFINED
 #include <string.h>
 #define SYMOSC_EXPONENT 0x7ff0000000000000ULL
-/* 1 if the n doubles at x are all finite: no exponent field is all ones (inf, NaN). */
+#define SYMOSC_EXPONENT_ONE 0x0010000000000000ULL
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("O3")))  /* vectorised even in -Os builds */
+#endif
+/* 1 if the n doubles at x are all finite. (u & exponent) + 2^52 carries into the sign
+   bit exactly when the exponent field is all ones (inf, NaN): shifts, ands, adds and ors
+   only, which vectorise and need no floating-point comparison. */
 static int symosc_finite(const casadi_real* x, casadi_int n) {
-  unsigned long long bad = 0, u;
-  casadi_int i;
-  for (i = 0; i < n; ++i) { memcpy(&u, x + i, sizeof u); bad |= (u & SYMOSC_EXPONENT) == SYMOSC_EXPONENT; }
-  return !bad;
+  unsigned long long a0 = 0, a1 = 0, u0, u1;
+  casadi_int i = 0;
+  for (; i + 2 <= n; i += 2) {
+    memcpy(&u0, x + i, sizeof u0);
+    memcpy(&u1, x + i + 1, sizeof u1);
+    a0 |= (u0 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE;
+    a1 |= (u1 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE;
+  }
+  if (i < n) { memcpy(&u0, x + i, sizeof u0); a0 |= (u0 & SYMOSC_EXPONENT) + SYMOSC_EXPONENT_ONE; }
+  return !((a0 | a1) >> 63);
 }
 typedef int (*symosc_body)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
 typedef struct { int n_in, n_out, status; const casadi_int* nnz_in; const casadi_int* nnz_out; } symosc_ports;
@@ -5780,7 +5792,7 @@ CASADI_SYMBOL_EXPORT int ur5_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_i
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) {
-  return "7a3daa7e2227a026f0b2255f67a7ba5dbc4f4f34a2e5f99478577bd605675348";
+  return "4656c496cca31a8c0317b233523141c77f97e0910a28392d8238f6466564c574";
 }
 
 CASADI_SYMBOL_EXPORT const char* ur5_osc_symosc_version(void) {
@@ -5880,7 +5892,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) { return "7a3daa7e2227a026f0b2255f67a7ba5dbc4f4f34a2e5f99478577bd605675348"; }
+CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) { return "4656c496cca31a8c0317b233523141c77f97e0910a28392d8238f6466564c574"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

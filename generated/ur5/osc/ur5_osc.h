@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: 7a3daa7e2227a026f0b2255f67a7ba5dbc4f4f34a2e5f99478577bd605675348
+ * spec sha256: 4656c496cca31a8c0317b233523141c77f97e0910a28392d8238f6466564c574
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
