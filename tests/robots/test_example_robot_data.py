@@ -15,7 +15,8 @@ confirmed independently: Pinocchio's M is singular, the link's tensor has a nega
 eigenvalue, the model has no joint, or Pinocchio cannot parse the file.
 
 Run as a script (``python tests/robots/test_example_robot_data.py``) for the table of
-every file: status, DOF, worst relative error, seconds.
+every file: status, DOF, worst relative error, seconds; with ``--cli`` it runs
+``symosc generate FILE --no-build`` per file and counts generated / exit 2 / crash.
 """
 
 from __future__ import annotations
@@ -147,8 +148,27 @@ def test_example_robot_data_urdf(urdf, tmp_path):
     assert max(result["worst"].values()) <= TOLERANCE, result["worst"]
 
 
-def main() -> None:
-    """Print every file's status, DOF, worst relative error and seconds."""
+def cli_status(urdf: str, out) -> tuple[str, str]:
+    """``symosc generate FILE --no-build`` as a user runs it: ("generated" | "exit 2" |
+    "crash" | "exit N", last stderr line)."""
+    import subprocess
+
+    result = subprocess.run([sys.executable, "-m", "symosc.cli", "generate", str(ROOT / urdf), "--no-build",
+                             "--out", str(out)], capture_output=True, text=True)
+    lines = result.stderr.strip().splitlines()
+    if result.returncode == 0:
+        return "generated", ""
+    if any(line.startswith("Traceback") for line in lines):
+        return "crash", lines[-1]
+    return ("exit 2" if result.returncode == 2 else f"exit {result.returncode}"), lines[-1] if lines else ""
+
+
+def main(argv: list[str]) -> None:
+    """Print every file's status, DOF, worst relative error and seconds.
+
+    ``--cli`` runs the ``symosc`` command per file instead (status and message only);
+    with ``PYTHONPATH`` set to another checkout it measures that version.
+    """
     import tempfile
     from pathlib import Path
 
@@ -156,17 +176,20 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as out:
         for urdf in URDFS:
             start = time.perf_counter()
-            try:
-                result = check_urdf(urdf, Path(out))
-                status, worst = "generated", max(result["worst"].values())
-                worst_all = max(worst_all, worst)
-                line = f"nv={result['nv']:3d} worst={worst:.2e}"
-            except InputError as error:
-                status, line = "exit 2", str(error).split(": ", 1)[-1]
+            if "--cli" in argv:
+                status, line = cli_status(urdf, out)
+            else:
+                try:
+                    result = check_urdf(urdf, Path(out))
+                    status, worst = "generated", max(result["worst"].values())
+                    worst_all = max(worst_all, worst)
+                    line = f"nv={result['nv']:3d} worst={worst:.2e}"
+                except InputError as error:
+                    status, line = "exit 2", str(error).split(": ", 1)[-1]
             counts[status] = counts.get(status, 0) + 1
             print(f"{status:9s} {time.perf_counter() - start:5.1f}s {urdf}: {line}", flush=True)
-    print(counts, f"worst relative error {worst_all:.2e}")
+    print(counts, "" if "--cli" in argv else f"worst relative error {worst_all:.2e}")
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main(sys.argv[1:])
