@@ -14,6 +14,7 @@ from symosc.bench import talos_robot
 from symosc.errors import InputError
 from symosc.inertia import _pivots
 from symosc.robot import builtin_robots, load_robot
+from symosc.sim.plant import build_plant
 from symosc.symbolic.model import symbolic_model
 
 EXPECTED_DOF = {"panda": 7, "ur5": 6, "pa10": 7, "arm1": 1, "pantilt": 2, "exo4": 4, "g1_upper": 17}
@@ -278,3 +279,5 @@ def test_every_urdf_joint_type_matches_pinocchio():
     assert {"JointModelPlanar", "JointModelFreeFlyer", "JointModelRUBZ", "JointModelPrismaticUnaligned",
             "JointModelRevoluteUnaligned"} <= kinds
     assert _worst_against_pinocchio(robot) < 1e-13
+    with pytest.raises(InputError, match="joint 'plane': a Planar joint cannot be simulated"):
+        build_plant(robot.model)  # MuJoCo has no planar joint: one line, not a traceback

@@ -50,6 +50,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from symosc.errors import InputError
+
 MIN_INERTIAL = 1e-14  # kg and kg·m²; MuJoCo requires >= mjMINVAL (1e-15) on moving bodies
 _INTEGRATORS = {name: getattr(mujoco.mjtIntegrator, "mjINT_" + name.upper())
                 for name in ("euler", "rk4", "implicit", "implicitfast")}
@@ -108,10 +110,11 @@ class JointMapping:
     actuator_ids: tuple  # MuJoCo actuator ids, one per dof (empty for free_flyer)
 
 
-def _kind(jmodel) -> str:
+def _kind(jmodel, name: str) -> str:
     kind = _KINDS.get(jmodel.shortname())
-    if kind is None:
-        raise NotImplementedError(f"Pinocchio joint type {jmodel.shortname()} is not supported")
+    if kind is None:  # e.g. a URDF planar joint: symosc generates it, MuJoCo has no such joint
+        raise InputError(f"joint '{name}': a {jmodel.shortname().removeprefix('JointModel')} joint cannot be "
+                         f"simulated (the MuJoCo plant has hinge, slide, ball and root free joints)")
     return kind
 
 
@@ -172,7 +175,7 @@ def build_plant(model: pin.Model, options: PlantOptions = PlantOptions()) -> muj
         for ball joints). See :func:`joint_mapping` for index maps.
 
     Raises:
-        NotImplementedError: For an unsupported Pinocchio joint type.
+        InputError: For a joint type the plant cannot build (planar), naming the joint.
         ValueError: For a nested free-flyer, bad option sizes or non-physical inertia.
     """
     if options.integrator not in _INTEGRATORS:
@@ -196,7 +199,7 @@ def build_plant(model: pin.Model, options: PlantOptions = PlantOptions()) -> muj
     if not options.contacts:
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
 
-    kinds = [None] + [_kind(model.joints[j]) for j in range(1, model.njoints)]
+    kinds = [None] + [_kind(model.joints[j], model.names[j]) for j in range(1, model.njoints)]
     dof_lists = {j: list(range(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv))
                  for j in range(1, model.njoints)}
     act_dofs = [v for j, dofs in dof_lists.items() if kinds[j] != "free_flyer" for v in dofs]
@@ -294,7 +297,7 @@ def joint_mapping(model: pin.Model, mj_model: mujoco.MjModel) -> tuple:
         jid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if jid < 0:
             raise ValueError(f"joint '{name}' not found in the MuJoCo model")
-        out.append(JointMapping(name, _kind(jm), j, jm.idx_q, jm.nq, jm.idx_v, jm.nv, jid,
+        out.append(JointMapping(name, _kind(jm, name), j, jm.idx_q, jm.nq, jm.idx_v, jm.nv, jid,
                                 int(mj_model.jnt_qposadr[jid]), int(mj_model.jnt_dofadr[jid]),
                                 tuple(actuators.get(jid, ()))))
     return tuple(out)
