@@ -16,8 +16,12 @@ or the caller's (``outputs=``, e.g. from :meth:`BatchEvaluator.allocate`).
 The work runs in ``lib<prefix>_batch.so``, compiled on first use from the folder's
 ``<prefix>.c`` (meta.json ``batch.source``; its ``SYMOSC_BATCH`` section,
 :mod:`symosc.codegen.batch`) for this CPU with :data:`~symosc.codegen.batch.BATCH_FLAGS`,
-cached like the single-call library and refused when its spec hash differs from
-meta.json. Results equal single calls bit for bit.
+cached like the single-call library and refused, like it, when the sources or its spec
+hash differ from meta.json. Results equal single calls bit for bit.
+
+Threads: one evaluator may be called from several threads at once (each call builds its
+own pointer tables; the C code keeps no state), and the library is built and loaded
+once per controller whatever the number of threads asking for it.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from symosc.codegen.load import check_sources, open_checked_library, real_array, regenerate_command
 from symosc.errors import InputError
 
 _long_p = ctypes.POINTER(ctypes.c_long)
@@ -43,23 +48,34 @@ def default_threads() -> int:
 
 
 def load_batch_library(controller) -> ctypes.CDLL:
-    """Build (cached) and load the batch library of a loaded controller, hash-checked."""
+    """Build (cached) and load the batch library of a loaded controller, source- and
+    hash-checked like the single-call library. Thread-safe: the first caller builds and
+    loads it under the controller's lock, the others get the same library.
+
+    Raises:
+        InputError: no batch source, sources changed since generation, or the library's
+            spec hash differs from meta.json (with the command that regenerates the folder).
+    """
     from symosc.codegen.build import compile_library
-    from symosc.codegen.load import open_checked_library
 
     meta, folder = controller.meta, Path(controller.folder)
-    entry = meta.get("batch")
-    if entry is None or not (folder / entry["source"]).is_file():
-        raise InputError(f"{folder}: no batch source in this generated folder; regenerate with `symosc generate`")
-    cached = getattr(controller, "_batch_library", None)
-    if cached is not None:
-        return cached
-    library_path = folder / entry["library"]
-    if not library_path.is_file():
-        compile_library(folder / entry["source"], library_path, meta["spec_sha256"], flags=tuple(entry["flags"]))
-    library = open_checked_library(library_path, controller.prefix, meta["spec_sha256"],
-                                   "{path}: spec hash does not match meta.json; delete it or regenerate")
-    controller._batch_library = library
+    with controller._lock:
+        cached = getattr(controller, "_batch_library", None)
+        if cached is not None:
+            return cached
+        entry = meta.get("batch")
+        if entry is None or not (folder / entry["source"]).is_file():
+            raise InputError(f"{folder}: no batch source in this generated folder; "
+                             f"regenerate with `{regenerate_command(folder, meta)}`")
+        check_sources(folder, meta)
+        library_path = folder / entry["library"]
+        if not library_path.is_file():
+            compile_library(folder / entry["source"], library_path, meta["spec_sha256"], flags=tuple(entry["flags"]))
+        try:
+            library = open_checked_library(library_path, folder, meta)
+        except (OSError, AttributeError) as error:
+            raise InputError(f"{library_path}: not a symosc batch library ({error})") from None
+        controller._batch_library = library
     return library
 
 
@@ -115,7 +131,9 @@ class BatchEvaluator:
 
     def _prepare(self, port: dict, value, what: str):
         natural = self._natural(port)
-        array = np.asarray(value, dtype=np.float64)
+        where = f"{self.name}: {what} '{port['name']}'"
+        expected = f"expected (N, {', '.join(map(str, natural))}) or {natural}"
+        array = real_array(value, where, expected).astype(np.float64, copy=False)
         rows, cols = port["shape"]
         if cols == 1 and array.ndim == 3 and array.shape[2] == 1:
             array = array[:, :, 0]
@@ -125,8 +143,7 @@ class BatchEvaluator:
             array = np.reshape(array, natural, order="F")
         batched = array.ndim == len(natural) + 1
         if array.shape[batched:] != natural:
-            raise InputError(f"{self.name}: {what} '{port['name']}' has shape {array.shape}, expected "
-                             f"(N, {', '.join(map(str, natural))}) or {natural}")
+            raise InputError(f"{where} has shape {array.shape}, {expected}")
         if any(s % 8 for s in array.strides):
             array = np.ascontiguousarray(array)
         return array, batched

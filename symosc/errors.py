@@ -12,5 +12,8 @@ class SymoscError(Exception):
     exit_code = 2
 
 
-class InputError(SymoscError):
-    """Bad input: a missing or malformed file, an unknown name, an invalid field."""
+class InputError(SymoscError, ValueError):
+    """Bad input: a missing or malformed file, an unknown name, an invalid field or value.
+
+    Also a :class:`ValueError`, so API users' ``except ValueError`` catches it.
+    """

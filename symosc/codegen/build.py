@@ -14,6 +14,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import uuid
 from pathlib import Path
 
 from symosc.errors import InputError
@@ -116,6 +117,10 @@ def cache_dir() -> Path:
 def compile_library(c_file: Path, library: Path, spec_sha256: str, flags: tuple[str, ...] | None = None) -> Path:
     """Compile ``c_file`` into ``library`` (copied from the cache when already built).
 
+    The library appears whole: it is copied to a temporary file in its folder, which
+    then replaces ``library`` in one rename, so a concurrent loader never opens a
+    half-written file (and a library already loaded keeps its own, unchanged file).
+
     Args:
         c_file: generated C file.
         library: destination path of the shared library.
@@ -128,7 +133,14 @@ def compile_library(c_file: Path, library: Path, spec_sha256: str, flags: tuple[
     Raises:
         InputError: no compiler, or the compiler failed (its first error line is shown).
     """
-    shutil.copyfile(_cached_build(c_file, spec_sha256, flags, library.suffix, ("-lm",)), library)
+    cached = _cached_build(c_file, spec_sha256, flags, library.suffix, ("-lm",))
+    temporary = library.with_name(f".{library.name}-{uuid.uuid4().hex[:16]}")
+    try:
+        shutil.copyfile(cached, temporary)  # a new file: the default mode, as a plain copy
+        os.replace(temporary, library)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
     return library
 
 
