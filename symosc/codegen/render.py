@@ -7,12 +7,14 @@ on the spec: no paths, timestamps or host names.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import json
 import os
+import re
 import shutil
 import tempfile
-import re
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -58,10 +60,10 @@ def _casadi_sources(spec: ControllerSpec, dags: list[Dag], lane_bodies: dict) ->
         body = replace_bodies(body, [(f.name, f.function, dag) for f, dag in zip(spec.functions, dags)],
                               lane_bodies)
         header = Path(folder, spec.prefix + ".h").read_text()
-    return guard_wrappers(body, spec), header
-
     # CasADi's empty ``<name>_release(int mem) {}`` would fail -Wextra -Werror builds.
     body = re.sub(r"(_release\(int mem\) \{\n)\}", r"\1  (void)mem;\n}", body)
+    return guard_wrappers(body, spec), header
+
 
 def _port(port: Port) -> dict:
     entry = {"name": port.name, "shape": list(port.shape), "doc": port.doc}
@@ -175,7 +177,10 @@ def write_folder(files: dict[str, str], folder: Path, build: bool = True) -> Pat
 
     The files (and library) are written to a temporary sibling folder, which then
     replaces ``folder``; on any error the temporary folder is removed and ``folder`` is
-    left as it was.
+    left as it was. Writers of the same ``folder`` (threads or processes, e.g. two
+    ``symosc generate`` at once) build in folders of their own and replace ``folder``
+    one at a time (:func:`_replace_folder`): the last one's complete folder remains,
+    and no temporary folder.
     """
     from symosc.codegen.build import compile_library
 
@@ -184,7 +189,6 @@ def write_folder(files: dict[str, str], folder: Path, build: bool = True) -> Pat
     folder.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=folder.parent))
     staging.chmod(0o755)
-    backup = None
     try:
         for name, text in files.items():
             (staging / name).write_text(text)
@@ -192,19 +196,60 @@ def write_folder(files: dict[str, str], folder: Path, build: bool = True) -> Pat
             meta = json.loads(files["meta.json"])
             c_file = next(staging / n for n in files if n.endswith(".c"))
             compile_library(c_file, staging / meta["library"], meta["spec_sha256"])
-        if folder.exists():
-            backup = Path(tempfile.mkdtemp(prefix=f".{folder.name}-old-", dir=folder.parent))
-            os.replace(folder, backup / folder.name)
-        os.replace(staging, folder)
+        _replace_folder(staging, folder)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
-        if backup is not None and (backup / folder.name).exists() and not folder.exists():
-            os.replace(backup / folder.name, folder)
         for parent in created:  # innermost first: remove only the folders this call made
             if parent.is_dir() and not any(parent.iterdir()):
                 parent.rmdir()
         raise
-    finally:
-        if backup is not None:
-            shutil.rmtree(backup, ignore_errors=True)
     return folder
+
+
+def _replace_folder(staging: Path, folder: Path) -> None:
+    """Rename ``staging`` to ``folder``, moving an existing ``folder`` aside first (a
+    rename cannot replace a non-empty folder), under :func:`_folder_lock`; on failure
+    the previous ``folder`` is put back."""
+    with _folder_lock(folder):
+        backup = None
+        try:
+            if folder.exists():
+                backup = Path(tempfile.mkdtemp(prefix=f".{folder.name}-old-", dir=folder.parent))
+                os.replace(folder, backup / folder.name)
+            os.replace(staging, folder)
+        except BaseException:
+            if backup is not None and (backup / folder.name).exists() and not folder.exists():
+                os.replace(backup / folder.name, folder)
+            raise
+        finally:
+            if backup is not None:
+                shutil.rmtree(backup, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def _folder_lock(folder: Path):
+    """Hold the exclusive lock of replacing ``folder``, between threads and processes.
+
+    An ``flock`` on the file ``.<name>.lock`` beside ``folder``, which the holder
+    deletes before it releases the lock, so none is left behind. A writer that waited
+    on a lock file deleted meanwhile finds the path no longer names the file it locked
+    and starts again; so at most one writer holds the lock of the file the path names.
+    """
+    path = folder.parent / f".{folder.name}.lock"
+    while True:
+        descriptor = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX)
+            if os.path.samestat(os.fstat(descriptor), os.stat(path)):
+                break
+        except FileNotFoundError:  # deleted by the previous holder: start again
+            pass
+        except BaseException:
+            os.close(descriptor)
+            raise
+        os.close(descriptor)
+    try:
+        yield
+    finally:
+        path.unlink(missing_ok=True)
+        os.close(descriptor)  # releases the lock
