@@ -8,6 +8,7 @@ import json
 import subprocess
 import sys
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -56,22 +57,14 @@ def test_writers_in_threads_replace_the_folder_one_at_a_time(tmp_path):
     folder another had just put back)."""
     files = render(build_controller(load_robot("arm1"), "osc"))
     target = tmp_path / "out" / "arm1" / "osc"
-    barrier, errors = threading.Barrier(4), []
+    barrier = threading.Barrier(4)
 
-    def work():
+    def work(_):
         barrier.wait()
-        try:
-            for _ in range(25):
-                write_folder(files, target, build=False)
-        except BaseException as error:  # re-raised below, in the test's thread
-            errors.append(error)
+        for _ in range(25):
+            write_folder(files, target, build=False)
 
-    threads = [threading.Thread(target=work) for _ in range(4)]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
-    if errors:
-        raise errors[0]
+    with ThreadPoolExecutor(4) as pool:
+        list(pool.map(work, range(4)))  # re-raises a writer's error
     assert {p.name: p.read_text() for p in target.iterdir()} == files
     _assert_one_complete_folder(tmp_path / "out", symosc.load(symosc.generate("arm1", out=tmp_path / "reference")))
