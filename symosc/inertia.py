@@ -111,12 +111,14 @@ def check_model_inertias(path: Path, model: pin.Model) -> None:
     """
     if model.nv == 0:
         raise InputError(f"{path}: the model has no moving joint (nothing to control)")
-    scale = max(float(np.abs(np.linalg.eigvalsh(model.inertias[j].inertia)).max()) for j in range(1, model.njoints))
     for j in range(1, model.njoints):
         inertia = model.inertias[j]
         if not (inertia.mass >= 0.0 and np.all(np.isfinite(inertia.matrix()))):
-            raise InputError(f"{path}: joint '{model.names[j]}' moves a body of negative or non-finite mass")
-        if np.linalg.eigvalsh(inertia.inertia)[0] < -INERTIA_RTOL * scale:
+            raise InputError(f"{path}: joint '{model.names[j]}' moves a body with negative mass or non-finite inertia")
+    moments = [np.linalg.eigvalsh(model.inertias[j].inertia) for j in range(1, model.njoints)]  # kg·m²
+    scale = max(float(np.abs(m).max()) for m in moments)
+    for j, m in zip(range(1, model.njoints), moments):
+        if m[0] < -INERTIA_RTOL * scale:
             raise InputError(f"{path}: joint '{model.names[j]}': body inertia is not positive semi-definite")
     found = _singular_joint(model)
     if found is None:
