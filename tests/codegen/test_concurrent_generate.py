@@ -52,7 +52,7 @@ def test_two_generate_processes_at_once_leave_one_complete_folder(tmp_path):
 
 
 def test_writers_in_threads_replace_the_folder_one_at_a_time(tmp_path):
-    """4 threads × 25 writes of the same folder; before the lock, two swaps raced (one
+    """4 threads × 100 writes of the same folder; before the lock, two swaps raced (one
     writer moved away the folder another had just moved aside, or renamed onto a
     folder another had just put back)."""
     files = render(build_controller(load_robot("arm1"), "osc"))
@@ -61,7 +61,7 @@ def test_writers_in_threads_replace_the_folder_one_at_a_time(tmp_path):
 
     def work(_):
         barrier.wait()
-        for _ in range(25):
+        for _ in range(100):
             write_folder(files, target, build=False)
 
     with ThreadPoolExecutor(4) as pool:
