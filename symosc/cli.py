@@ -57,7 +57,7 @@ def _simulate(args: argparse.Namespace) -> int:
     progress(f"simulating {args.controller} on {robot.name}, scenario {args.scenario}")
     result = simulate(robot, args.controller, args.scenario, model_error=args.mass_error, seed=args.seed,
                       json_path=args.json, plot_path=args.plot, control_dt=args.control_dt,
-                      outer_dt=args.outer_dt)
+                      outer_dt=args.outer_dt, plant=args.plant, contacts=args.contacts, actuation=args.actuation)
     print(result.summary())
     return 1 if result.diverged else 0
 
@@ -140,6 +140,15 @@ def _parser() -> argparse.ArgumentParser:
     simulate.add_argument("--control-dt", type=float, metavar="T",
                           help="control period in s (default: the robot's; mrosc: the inner-loop period)")
     simulate.add_argument("--outer-dt", type=float, metavar="T", help="mrosc outer-loop period in s (default: 4 × control)")
+    simulate.add_argument("--plant", choices=("auto", "file", "rebuilt"), default="auto",
+                          help="auto (default): an MJCF file runs on its own compiled model (damping, friction, "
+                               "limits, actuators, other bodies), others on the plant rebuilt from the model")
+    simulate.add_argument("--contacts", action="store_true",
+                          help="MJCF file plant: keep the file's contacts (default: contacts disabled)")
+    simulate.add_argument("--actuation", choices=("motors", "direct"), default="motors",
+                          help="MJCF file plant: motors (default: ctrl = tau / gear on the file's torque motors; "
+                               "other actuators on the robot are refused) or direct (tau as qfrc_applied, the "
+                               "file's actuators on the robot disabled)")
     simulate.set_defaults(run=_simulate)
 
     verify = commands.add_parser("verify", help="check the gain conditions of a controller (Vuong et al.)",

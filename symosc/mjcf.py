@@ -58,7 +58,7 @@ from __future__ import annotations
 import threading
 import warnings
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Callable, Iterable, Mapping
 
 import mujoco
 import numpy as np
@@ -80,30 +80,48 @@ _HASHED = ("body_parentid", "body_pos", "body_quat", "body_mass", "body_ipos", "
            "actuator_forcelimited", "actuator_forcerange", "names")
 
 
-def compile_mjcf(path: Path) -> mujoco.MjModel:
+def compile_mjcf(path: Path, edit: Callable[[mujoco.MjSpec, mujoco.MjModel], None] | None = None) -> mujoco.MjModel:
     """Compile an MJCF file with MuJoCo; its error becomes one line naming the file.
 
     MuJoCo's compiler warnings are re-issued as Python warnings (MuJoCo's own handler
     would write ``MUJOCO_LOG.TXT`` into the working directory).
 
+    Args:
+        path: the MJCF file.
+        edit: None compiles the file as it is. Else it is called with the file's
+            ``mujoco.MjSpec`` and its compiled model (the spec's elements carry their
+            compiled ``id``), and the model is compiled again from the edited spec (e.g.
+            with added sites).
+
     Raises:
-        InputError: MuJoCo refuses the file.
+        InputError: MuJoCo refuses the file (or the edit raises it).
     """
     messages: list[str] = []
     with _COMPILE_LOCK:
         previous = mujoco.get_mju_user_warning()
         mujoco.set_mju_user_warning(messages.append)
         try:
-            mj = mujoco.MjModel.from_xml_path(str(path))
-        except (ValueError, RuntimeError) as error:
-            lines = [line.strip() for line in str(error).splitlines() if line.strip()]
-            message = "; ".join(lines).removeprefix("Error: ")
-            raise InputError(f"{path}: MuJoCo refuses the model: {message}") from None
+            if edit is None:
+                mj = _refusing(path, lambda: mujoco.MjModel.from_xml_path(str(path)))
+            else:
+                spec = _refusing(path, lambda: mujoco.MjSpec.from_file(str(path)))
+                edit(spec, _refusing(path, spec.compile))
+                mj = _refusing(path, spec.compile)
         finally:
             mujoco.set_mju_user_warning(previous)
     for message in messages:
         warnings.warn(f"{path}: MuJoCo: {message.strip()}", stacklevel=2)
     return mj
+
+
+def _refusing(path: Path, compile_step: Callable):
+    """``compile_step()``, MuJoCo's error as one :class:`InputError` line naming ``path``."""
+    try:
+        return compile_step()
+    except (ValueError, RuntimeError) as error:
+        lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+        message = "; ".join(lines).removeprefix("Error: ")
+        raise InputError(f"{path}: MuJoCo refuses the model: {message}") from None
 
 
 def model_from_mjcf(path: Path, keep: Iterable[str] = (),
@@ -149,6 +167,12 @@ def mujoco_frames(mj: mujoco.MjModel) -> dict[str, tuple[mujoco.mjtObj, int]]:
     frames = {name: (mujoco.mjtObj.mjOBJ_BODY, b) for b, name in enumerate(names.bodies)}
     frames.update((name, (mujoco.mjtObj.mjOBJ_SITE, s)) for s, name in enumerate(names.sites))
     return frames
+
+
+def mujoco_joints(mj: mujoco.MjModel) -> dict[str, int]:
+    """Pinocchio joint name → MuJoCo joint id, for every joint of ``mj`` (the names
+    :func:`model_from_mjcf` gives: MuJoCo's, ``joint<i>`` for an unnamed one)."""
+    return {name: j for j, name in enumerate(_Names(mj).joints)}
 
 
 class _Names:

@@ -31,7 +31,8 @@ import numpy as np
 import pinocchio as pin
 
 from symosc.robot import RobotModel
-from symosc.sim.plant import joint_mapping, mujoco_state_from_pinocchio, pinocchio_state_from_mujoco, task_sites
+from symosc.sim.plant import (frame_site, joint_mapping, mujoco_state_from_pinocchio, pinocchio_state_from_mujoco,
+                              task_sites)
 from symosc.sim.scenario import DivergenceSpec, WrenchSpec
 from symosc.sim.trajectory import References
 
@@ -117,16 +118,34 @@ class SimRecord:
 
 
 class StateMap:
-    """Fast Pinocchio ↔ MuJoCo state and torque maps for a fixed-base plant."""
+    """Fast Pinocchio ↔ MuJoCo state and torque maps for a fixed-base plant.
 
-    def __init__(self, model: pin.Model, mj_model: mujoco.MjModel):
-        self.model, self.mj_model = model, mj_model
+    The plant may hold other trees (a file plant's free objects): only the robot's
+    qpos/qvel entries are read and written.
+
+    Args:
+        model: the robot's Pinocchio model.
+        mj_model: the plant; its joints are named like the model's.
+        drive: how the torque reaches a file plant (:class:`~symosc.sim.mjcf_plant.Drive`:
+            ``ctrl = tau · ctrl_per_torque`` on its motors, or ``qfrc_applied``); None: the
+            rebuilt plant's gear-1 motors, one per dof (``ctrl = tau``).
+    """
+
+    def __init__(self, model: pin.Model, mj_model: mujoco.MjModel, drive=None):
+        self.model, self.mj_model, self.drive = model, mj_model, drive
         maps = joint_mapping(model, mj_model)
         self.simple = all(jm.kind in ("revolute", "prismatic") for jm in maps)
         self.qpos_index = np.array([jm.qposadr for jm in maps])  # q[idx_q] = qpos[qposadr]
         self.dof_index = np.array([jm.dofadr + k for jm in maps for k in range(jm.nv)])
-        self.actuators = np.array([a for jm in maps for a in jm.actuator_ids])
-        self.act_dofs = np.array([jm.idx_v + k for jm in maps for k in range(len(jm.actuator_ids))])
+        self.qpos_slots = np.array([jm.qposadr + k for jm in maps  # every qpos entry of the robot
+                                    for k in range({"spherical": 4, "free_flyer": 7}.get(jm.kind, 1))])
+        if drive is None:
+            self.actuators = np.array([a for jm in maps for a in jm.actuator_ids])
+            self.act_dofs = np.array([jm.idx_v + k for jm in maps for k in range(len(jm.actuator_ids))])
+            self.ctrl_scale = 1.0
+        else:
+            self.actuators, self.act_dofs = np.array(drive.ctrl_index, int), np.array(drive.dofs, int)
+            self.ctrl_scale = np.array(drive.ctrl_per_torque, float)
         if any(jm.kind == "free_flyer" for jm in maps):
             raise NotImplementedError("closed loop: floating-base robots are not supported")
 
@@ -137,15 +156,19 @@ class StateMap:
         return pinocchio_state_from_mujoco(self.model, self.mj_model, d.qpos, d.qvel)
 
     def write(self, d: mujoco.MjData, q: np.ndarray, v: np.ndarray) -> None:
-        """MuJoCo's qpos, qvel from a Pinocchio state (q, v)."""
+        """MuJoCo's qpos, qvel of the robot's joints from a Pinocchio state (q, v)."""
         if self.simple:
             d.qpos[self.qpos_index], d.qvel[self.dof_index] = q, v
             return
-        d.qpos[:], d.qvel[:] = mujoco_state_from_pinocchio(self.model, self.mj_model, q, v)
+        qpos, qvel = mujoco_state_from_pinocchio(self.model, self.mj_model, q, v)
+        d.qpos[self.qpos_slots], d.qvel[self.dof_index] = qpos[self.qpos_slots], qvel[self.dof_index]
 
     def set_ctrl(self, d: mujoco.MjData, tau: np.ndarray) -> None:
-        """Actuator controls from a Pinocchio-order torque (motors, gear 1)."""
-        d.ctrl[self.actuators] = tau[self.act_dofs]
+        """Actuator controls (or applied forces) from a Pinocchio-order torque (N·m or N)."""
+        if self.drive is not None and self.drive.direct:
+            d.qfrc_applied[self.dof_index] = tau
+            return
+        d.ctrl[self.actuators] = tau[self.act_dofs] * self.ctrl_scale
 
 
 def start_data(robot: RobotModel, mj_model: mujoco.MjModel, states: StateMap | None = None) -> mujoco.MjData:
@@ -161,14 +184,19 @@ def start_data(robot: RobotModel, mj_model: mujoco.MjModel, states: StateMap | N
     return d
 
 
-def start_poses(robot: RobotModel, mj_model: mujoco.MjModel) -> list:
+def start_poses(robot: RobotModel, mj_model: mujoco.MjModel, states: StateMap | None = None) -> list:
     """Start poses of the task frames, the poses the references are relative to.
+
+    Args:
+        robot: the nominal robot.
+        mj_model: its plant.
+        states: the state map of the pair (default: a new one).
 
     Returns:
         Per task of ``robot``: (position (m), rotation world <- frame) of its site at
         ``robot.q_start`` (``mj_kinematics``), or None for a joint task.
     """
-    d = start_data(robot, mj_model)
+    d = start_data(robot, mj_model, states)
     mujoco.mj_kinematics(mj_model, d)
     return [None if s < 0 else (d.site_xpos[s].copy(), d.site_xmat[s].reshape(3, 3).copy())
             for s in task_sites(robot, mj_model)]
@@ -204,7 +232,8 @@ def _too_large(robot: RobotModel, errors: list[np.ndarray], limits: DivergenceSp
 
 
 def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: References,
-             options: LoopOptions, shadow=None, extra_inputs: dict | None = None) -> SimRecord:
+             options: LoopOptions, shadow=None, extra_inputs: dict | None = None,
+             states: StateMap | None = None) -> SimRecord:
     """Simulate ``policy`` on the plant from ``robot.q_start`` at rest.
 
     Args:
@@ -218,6 +247,8 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
             is recorded, never applied.
         extra_inputs: constant controller inputs (e.g. gains ``kp_null``) passed to
             ``policy`` and ``shadow`` at every step, overriding their defaults.
+        states: the state and torque map of the pair (a file plant's, with its
+            :class:`~symosc.sim.mjcf_plant.Drive`); default: the rebuilt plant's.
 
     Returns:
         The :class:`SimRecord`.
@@ -228,7 +259,7 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
         raise ValueError(f"control_dt {options.control_dt} s is not a multiple of the timestep {timestep} s")
     steps = int(round(options.duration / options.control_dt))
     nq, nv, ntask = robot.nq, robot.nv, len(robot.tasks)
-    states = StateMap(robot.model, mj_model)
+    states = states or StateMap(robot.model, mj_model)
     sites = task_sites(robot, mj_model)
     d = start_data(robot, mj_model, states)
     mujoco.mj_forward(mj_model, d)
@@ -249,7 +280,7 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
     wrench_site = -1
     if wrench is not None:
         frame = robot.tasks[0].frame if wrench.frame == "task" else wrench.frame
-        wrench_site = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, frame)
+        wrench_site = frame_site(mj_model, frame)
         if wrench_site < 0:
             raise ValueError(f"wrench frame '{frame}' is not a site of the plant")
         wrench_body = int(mj_model.site_bodyid[wrench_site])

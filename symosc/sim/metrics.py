@@ -151,6 +151,135 @@ def summarize(robot: RobotModel, record: SimRecord, *, controller: str, scenario
     return doc
 
 
+def _spread(values: np.ndarray, names: list[str]) -> dict:
+    """{max, joints (count of nonzero), names} of one per-joint coefficient."""
+    nonzero = values != 0.0
+    return {"max": float(np.max(values, initial=0.0)), "joints": int(np.count_nonzero(nonzero)),
+            "names": [n for n, flag in zip(names, nonzero) if flag]}
+
+
+def plant_model_error(robot: RobotModel, plant, record: SimRecord, applied: np.ndarray,
+                      dynamics: tuple[float, float]) -> dict:
+    """What a file plant (:class:`~symosc.sim.mjcf_plant.FilePlant`) has that the controller
+    does not model, and how much of it the run met (``plant_model_error`` in the JSON).
+
+    Args:
+        robot: the nominal robot (joint names, q layout).
+        plant: the file plant.
+        record: the run.
+        applied: the generalised force the plant applied per step (steps × nv, N·m or N),
+            :func:`~symosc.sim.mjcf_plant.applied_torque` of ``record.tau``.
+        dynamics: relative differences (M, bias) of the plant from the controller's model
+            at the start state (:func:`~symosc.sim.mjcf_plant.dynamics_difference`).
+
+    Returns:
+        Per joint coefficient ``{max, joints, names}`` (``joint_damping`` N·m·s/rad or
+        N·s/m, ``frictionloss`` N·m or N, ``stiffness`` N·m/rad or N/m; the dofs of a
+        motor also carry its ``gear² · damping``), ``unactuated_joints`` with the largest
+        torque they were sent and not given, ``actuator_limits`` (limited motors, steps
+        the loop clipped at the file's symmetric effort limits, steps the plant clipped
+        further), ``joint_limits`` (limited joints, samples within the limit margin),
+        ``contacts``, ``other_trees`` (world children not in the robot that move),
+        ``passive_extras`` (polynomial damping terms on robot dofs, tendons with
+        stiffness, damping or friction, gravity compensation on robot bodies, equality
+        constraints, fluid forces), the
+        step, integrator and file step, and ``M_rel_diff`` / ``bias_rel_diff``.
+    """
+    mj, drive = plant.model, plant.drive
+    joints, dofs = list(plant.robot_joints), list(plant.robot_dofs)
+    names = list(robot.joint_names)
+    dof_joint = [names[joints.index(int(mj.dof_jntid[d]))] for d in dofs]
+    damping = np.array(mj.dof_damping[dofs], dtype=float)
+    if not drive.direct:
+        for a, v in zip(drive.actuators, drive.dofs):
+            damping[v] += mj.actuator_gear[a, 0] ** 2 * mj.actuator_damping[a]
+    steps = record.tau.shape[0]
+    actuated = np.zeros(robot.nv, dtype=bool)
+    actuated[list(drive.dofs)] = True
+    actuated |= drive.direct
+    clipped = np.abs(applied - record.tau) > 1e-12 * (1.0 + np.abs(record.tau))
+    clipped &= actuated
+    unapplied = record.tau[:, ~actuated]
+    limited = [(i, j) for i, j in enumerate(joints) if mj.jnt_limited[j]]
+    beyond = np.zeros(record.q.shape[0], dtype=bool)
+    for i, j in limited:
+        q = record.q[:, robot.model.idx_qs[i + 1]]
+        low, high = mj.jnt_range[j]
+        beyond |= (q - low < mj.jnt_margin[j]) | (high - q < mj.jnt_margin[j])
+    robot_roots = {int(mj.body_rootid[mj.jnt_bodyid[j]]) for j in joints}
+    trees = {}
+    for j in range(mj.njnt):
+        root = int(mj.body_rootid[mj.jnt_bodyid[j]])
+        if root not in robot_roots:
+            tree = trees.setdefault(root, {"root": mj.body(root).name or f"body{root}", "dofs": 0, "free_joint": False})
+            tree["dofs"] += (6, 3, 1, 1)[int(mj.jnt_type[j])]  # mjtJoint: free, ball, slide, hinge
+            tree["free_joint"] |= int(mj.jnt_type[j]) == 0
+    robot_bodies = [b for b in range(1, mj.nbody) if int(mj.body_rootid[b]) in robot_roots]
+    return {
+        "plant": "file", "source": str(plant.source), "actuation": "direct" if drive.direct else "motors",
+        "dt": float(mj.opt.timestep), "file_dt": plant.file_timestep,
+        "integrator": plant.integrator,
+        "joint_damping": _spread(damping, dof_joint),
+        "frictionloss": _spread(np.array(mj.dof_frictionloss[dofs], dtype=float), dof_joint),
+        "stiffness": _spread(np.array(mj.jnt_stiffness[joints], dtype=float), names),
+        "unactuated_joints": list(drive.unactuated),
+        "max_abs_unapplied_tau": float(np.max(np.abs(unapplied), initial=0.0)),
+        "disabled_actuators": list(drive.disabled),
+        "actuator_limits": {
+            "limited_motors": int(sum(bool(mj.actuator_ctrllimited[a] or mj.actuator_forcelimited[a]
+                                           or mj.jnt_actfrclimited[mj.actuator_trnid[a, 0]]) for a in drive.actuators)),
+            "loop_clipped_steps": int(np.count_nonzero(record.saturated.any(axis=1))) if steps else 0,
+            "plant_clipped_steps": int(np.count_nonzero(clipped.any(axis=1))) if steps else 0,
+            "max_abs_plant_clip": float(np.max(np.abs(applied - record.tau)[clipped], initial=0.0)),
+        },
+        "joint_limits": {"limited_joints": len(limited), "samples_at_limit": int(np.count_nonzero(beyond))},
+        "contacts": bool(plant.contacts),
+        "other_trees": list(trees.values()),
+        "passive_extras": {
+            "polynomial_damping_dofs": int(np.count_nonzero(np.any(mj.dof_dampingpoly[dofs] != 0, axis=1))),
+            "passive_tendons": int(np.count_nonzero((mj.tendon_stiffness != 0) | (mj.tendon_damping != 0)
+                                                    | (mj.tendon_frictionloss != 0))),
+            "gravcomp_bodies": int(np.count_nonzero(mj.body_gravcomp[robot_bodies])),
+            "equality_constraints": int(mj.neq),
+            "fluid": bool(mj.opt.density > 0.0 or mj.opt.viscosity > 0.0),
+        },
+        "M_rel_diff": dynamics[0],
+        "bias_rel_diff": dynamics[1],
+        "definition": "what the plant (the MJCF file's compiled model) has that the controller does not model; "
+                      "M_rel_diff = ||M_plant - M|| / ||M||, bias_rel_diff the same for the bias at the start q and "
+                      "a seeded v ~ N(0, 1), M and bias of the controller's model (Frobenius norms, robot dofs)",
+    }
+
+
+def _model_error_lines(err: dict) -> list[str]:
+    """Summary lines of ``plant_model_error``."""
+    def coefficient(key: str, label: str, unit: str) -> str:
+        c = err[key]
+        return f"{label} max {c['max']:.3g} {unit} on {c['joints']} joint(s)" if c["joints"] else f"no {label}"
+
+    limits, trees = err["actuator_limits"], err["other_trees"]
+    disabled = f" ({len(err['disabled_actuators'])} file actuators disabled)" if err["disabled_actuators"] else ""
+    lines = [f"  plant: the file's model ({err['source']}): {err['integrator']}, dt {err['dt']:g} s (file "
+             f"{err['file_dt']:g} s), contacts {'on' if err['contacts'] else 'off'}, actuation {err['actuation']}"
+             + disabled,
+             "  not in the controller's model: " + "; ".join([
+                 coefficient("joint_damping", "damping", "N·m·s/rad"),
+                 coefficient("frictionloss", "frictionloss", "N·m"),
+                 coefficient("stiffness", "stiffness", "N·m/rad")]),
+             f"  unactuated joints: {', '.join(err['unactuated_joints']) or 'none'}"
+             + (f" (max |tau| not applied {err['max_abs_unapplied_tau']:.3g} N·m)" if err["unactuated_joints"] else "")
+             + f"; plant clipped the torque on {limits['plant_clipped_steps']} steps"
+             + f"; joint limits reached on {err['joint_limits']['samples_at_limit']} samples",
+             "  other trees: " + (", ".join(f"{t['root']} ({t['dofs']} dofs{', free' if t['free_joint'] else ''})"
+                                           for t in trees) or "none")
+             + f"; M, bias differ from the controller's by {err['M_rel_diff']:.2g}, "
+               f"{err['bias_rel_diff']:.2g} (relative)"]
+    extras = [f"{key.replace('_', ' ')}: {value}" for key, value in err["passive_extras"].items() if value]
+    if extras:
+        lines.append("  also in the plant: " + ", ".join(extras))
+    return lines
+
+
 def summary_text(doc: dict) -> str:
     """Human-readable summary of a run document (printed by ``symosc simulate``)."""
     lines = [f"{doc['robot']} {doc['controller']} {doc['scenario']}: {doc['steps']} control steps, "
@@ -175,5 +304,7 @@ def summary_text(doc: dict) -> str:
         ns = doc["null_space"]
         lines.append(f"  null-space task acceleration ratio: max {ns['max_ratio']} over "
                      f"{ns['resolved_steps']} resolved steps, run ratio {ns['run_ratio']:.3g}")
+    if doc.get("plant_model_error"):
+        lines.extend(_model_error_lines(doc["plant_model_error"]))
     lines.append(f"  diverged: {'yes (' + doc['diverged_reason'] + ')' if doc['diverged'] else 'no'}")
     return "\n".join(lines)

@@ -372,13 +372,27 @@ def velocity_map(model, mj_model, q) -> np.ndarray:
     return tmat
 
 
+#: Prefix of the sites a file plant (:mod:`symosc.sim.mjcf_plant`) adds for symosc's frames.
+FRAME_SITE_PREFIX = "symosc:"
+
+
+def frame_site(mj_model: mujoco.MjModel, frame: str) -> int:
+    """Site id of the symosc frame ``frame`` in a plant, -1 if it has none.
+
+    A file plant carries the site ``symosc:<frame>`` (MuJoCo's own site names may differ
+    from symosc's frame names); a rebuilt plant names its sites like the frames.
+    """
+    site = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, FRAME_SITE_PREFIX + frame)
+    return site if site >= 0 else mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, frame)
+
+
 def task_sites(robot, mj_model: mujoco.MjModel) -> list[int]:
     """Site id of every task frame of a :class:`~symosc.robot.RobotModel` (-1 for joint tasks)."""
     sites = []
     for task in robot.tasks:
         site = -1
         if task.kind != "joints":
-            site = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, task.frame)
+            site = frame_site(mj_model, task.frame)
             if site < 0:
                 raise ValueError(f"no site '{task.frame}' in the plant")
         sites.append(site)

@@ -1,8 +1,10 @@
 """Public entry of the closed-loop harness: :func:`simulate` (``symosc simulate``).
 
 Stages: robot (+ optional model error, :mod:`symosc.sim.perturb`) → generated controller
-(cached folder) → plant (:mod:`symosc.sim.plant`, always the nominal model) → references
-(:mod:`symosc.sim.trajectory`) → loop (:mod:`symosc.sim.loop`) → metrics, JSON, plot.
+(cached folder) → plant (the nominal robot: an MJCF robot's own file,
+:mod:`symosc.sim.mjcf_plant`; else rebuilt from the Pinocchio model, :mod:`symosc.sim.plant`)
+→ references (:mod:`symosc.sim.trajectory`) → loop (:mod:`symosc.sim.loop`) → metrics
+(with the file plant's ``plant_model_error``), JSON, plot.
 """
 
 from __future__ import annotations
@@ -19,8 +21,9 @@ from symosc.api import generate, load
 from symosc.codegen.build import cache_dir
 from symosc.errors import InputError
 from symosc.robot import DEFAULT_ROBOT, RobotModel, load_robot
-from symosc.sim.loop import LoopOptions, SimRecord, run_loop, start_poses
-from symosc.sim.metrics import summarize, summary_text
+from symosc.sim.loop import LoopOptions, SimRecord, StateMap, run_loop, start_poses
+from symosc.sim.metrics import plant_model_error, summarize, summary_text
+from symosc.sim.mjcf_plant import FilePlant, applied_torque, build_file_plant, dynamics_difference, is_mjcf
 from symosc.sim.perturb import MassPerturbation, apply_perturbation, link_factors
 from symosc.sim.plant import PlantOptions, build_plant
 from symosc.sim.policies import make_policy
@@ -29,6 +32,7 @@ from symosc.sim.scenario import Scenario, load_scenario
 from symosc.sim.trajectory import build_references
 
 MAX_TIMESTEP = 1e-3  # s: default physics step is the largest <= 1 ms dividing control_dt
+PLANTS = ("auto", "file", "rebuilt")
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,6 +46,7 @@ class SimulationResult:
         robot: the nominal robot (plant).
         controller_robot: the robot the controller was generated from (perturbed or not).
         folder: the generated controller folder (None for the numpy implementation).
+        plant: the file plant (None for a rebuilt plant).
     """
 
     metrics: dict
@@ -50,6 +55,7 @@ class SimulationResult:
     robot: RobotModel
     controller_robot: RobotModel
     folder: Path | None
+    plant: FilePlant | None = None
 
     @property
     def diverged(self) -> bool:
@@ -154,7 +160,8 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
              implementation: str = "generated", compare_reference: bool = False,
              probe_null_space: bool = False, folder: str | Path | None = None,
              timestep: float | None = None, gains: dict | None = None,
-             control_dt: float | None = None, outer_dt: float | None = None) -> SimulationResult:
+             control_dt: float | None = None, outer_dt: float | None = None, plant: str = "auto",
+             contacts: bool = False, actuation: str = "motors") -> SimulationResult:
     """Run a controller on the MuJoCo plant of ``robot`` through ``scenario``.
 
     Args:
@@ -184,6 +191,15 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
             also mrosc's ``K``, ``K_I``, ``fv_hat``, ``fc_hat`` and ct_joint's ``kp``, ``kd``.
         control_dt: control period (s), default the robot's (the inner period of mrosc).
         outer_dt: outer-loop period of mrosc (s), default its meta.json ``outer_dt``.
+        plant: ``auto`` (default): an MJCF robot runs on its own file's compiled model
+            (:mod:`symosc.sim.mjcf_plant`: its damping, friction, limits, actuators and
+            other trees; the integrator is the file's, the physics step chosen as for
+            any robot), a URDF or built-in robot on the plant rebuilt from its Pinocchio
+            model; ``file`` or ``rebuilt`` to choose.
+        contacts: the file plant keeps the file's contacts (default: disabled).
+        actuation: the file plant's ``motors`` (default: ctrl = τ / gear on the file's
+            torque motors, other actuators on the robot refused) or ``direct``
+            (τ as ``qfrc_applied``, the file's actuators on the robot disabled).
 
     Returns:
         The :class:`SimulationResult`.
@@ -200,12 +216,17 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
     perturbation, ctrl_robot = controller_robot(nominal, model_error, seed)
     control_dt = control_dt or nominal.control_dt
     step = timestep or spec.plant.timestep or default_timestep(control_dt)
-    try:
-        mj_model = build_plant(nominal.model, PlantOptions(
-            timestep=step, integrator=spec.plant.integrator, joint_damping=spec.plant.joint_damping,
-            joint_frictionloss=spec.plant.joint_frictionloss))
-    except ValueError as error:
-        raise InputError(f"plant of robot '{nominal.name}': {error}") from None
+    file_plant = _file_plant(nominal, plant, step, spec, contacts, actuation)
+    if file_plant is not None:
+        mj_model = file_plant.model
+    else:
+        try:
+            mj_model = build_plant(nominal.model, PlantOptions(
+                timestep=step, integrator=spec.plant.integrator, joint_damping=spec.plant.joint_damping,
+                joint_frictionloss=spec.plant.joint_frictionloss))
+        except ValueError as error:
+            raise InputError(f"plant of robot '{nominal.name}': {error}") from None
+    states = StateMap(nominal.model, mj_model, None if file_plant is None else file_plant.drive)
 
     generated = None
     if implementation == "generated":
@@ -219,7 +240,7 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
         policy = ReferenceOSC(nominal, mj_model)
     shadow = ReferenceOSC(nominal, mj_model) if compare_reference else None
 
-    poses = start_poses(nominal, mj_model)
+    poses = start_poses(nominal, mj_model, states)
     q0 = pin.difference(nominal.model, pin.neutral(nominal.model), np.asarray(nominal.q_start, float))
     references = build_references(nominal, spec, poses, q0)
     if implementation == "generated":
@@ -235,7 +256,8 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
         divergence=spec.divergence, probe_null_space=probe_null_space)
     overrides = _gains(nominal, gains, getattr(policy, "inputs", None))
     try:
-        record = run_loop(nominal, mj_model, policy, references, options, shadow=shadow, extra_inputs=overrides)
+        record = run_loop(nominal, mj_model, policy, references, options, shadow=shadow, extra_inputs=overrides,
+                          states=states)
     except ValueError as error:
         raise InputError(f"scenario '{spec.name}' on robot '{nominal.name}': {error}") from None
 
@@ -247,6 +269,12 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
         "controller_robot": ctrl_robot.name}
     metrics["scenario_description"] = spec.description
     metrics["gains"] = {k: v.tolist() for k, v in overrides.items()}
+    metrics["plant"] = "rebuilt" if file_plant is None else "file"
+    if file_plant is not None:
+        q_start = np.asarray(nominal.q_start, dtype=float)
+        metrics["plant_model_error"] = plant_model_error(
+            nominal, file_plant, record, applied_torque(file_plant, record.tau),
+            dynamics_difference(file_plant, ctrl_robot.model, q_start))
     if json_path is not None:
         path = Path(json_path)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -258,4 +286,27 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
             f", mass error ±{perturbation.scale:.0%} seed {perturbation.seed}" if perturbation.scale is not None
             else ", mass error (given factors)")
         plot_record(nominal, record, plot_path, title=f"{nominal.name} {name} {spec.name}{error}")
-    return SimulationResult(metrics, record, spec, nominal, ctrl_robot, generated)
+    return SimulationResult(metrics, record, spec, nominal, ctrl_robot, generated, file_plant)
+
+
+def _file_plant(robot: RobotModel, plant: str, step: float, spec: Scenario, contacts: bool,
+                actuation: str) -> FilePlant | None:
+    """The MJCF file plant :func:`simulate` runs on, or None for the rebuilt plant.
+
+    Raises:
+        InputError: unknown ``plant``; ``file`` for a robot that is not an MJCF file;
+            file-plant options (``contacts``, ``actuation``) on a rebuilt plant; what
+            :func:`~symosc.sim.mjcf_plant.build_file_plant` refuses.
+    """
+    if plant not in PLANTS:
+        raise InputError(f"unknown plant '{plant}' (expected one of {', '.join(PLANTS)})")
+    mjcf = is_mjcf(Path(robot.source))
+    if plant == "file" and not mjcf:
+        raise InputError(f"{robot.source}: plant 'file' needs an MJCF robot (this is not a <mujoco> file)")
+    if plant == "rebuilt" or not mjcf:
+        if contacts or actuation != "motors":
+            raise InputError("--contacts and --actuation apply to the plant of an MJCF file; the plant "
+                             f"rebuilt from robot '{robot.name}' has no geoms and one gear-1 motor per dof")
+        return None
+    return build_file_plant(robot, step, contacts=contacts, actuation=actuation,
+                            extra_damping=spec.plant.joint_damping, extra_frictionloss=spec.plant.joint_frictionloss)
