@@ -19,10 +19,12 @@ At every point both laws get the same state and references:
   5.77 mm, pantilt's two angular rows 8.16 mrad, exo4's three 10 mrad).
 
 *generated*: the compiled ``tau`` of ``symosc.generate(robot, "osc")`` (single-task fused
-law, Λ applied through the LDLᵀ of Λ⁻¹ whose pivots are clamped at 1e-12 × max diag Λ⁻¹,
-``symosc.linalg.spd_ldl``; status bit 0 set when a pivot was clamped).
+law, Λ applied through the damped LDLᵀ of Λ⁻¹, ``symosc.linalg.spd_ldl``: a pivot d_j below
+t_j = ε s_j, ε = ``symosc.opspace.TASK_DAMPING`` = 1e-6 and s_j the largest (J M⁻¹ Jᵀ)_jj
+over the joint-limit box (``symosc.opspace.task_scales``), becomes d_j + t_j (1 − (d_j/t_j)²),
+so every pivot is ≥ t_j; status bit 0 set when a pivot was damped).
 *plain*: the textbook law in numpy on Pinocchio's M, h, g, J, J̇q̇ with explicit inverses,
-no clamping (Basso eqs. 16-19, 24-25; Vuong eqs. 26, 31-32):
+no damping (Basso eqs. 16-19, 24-25; Vuong eqs. 26, 31-32):
 Λ = inv(J M⁻¹ Jᵀ), μ + p = Λ(J M⁻¹ h − J̇q̇), N = I − Jᵀ Λ J M⁻¹,
 τ = Jᵀ(Λ u + μ + p) + N(g + τ_null), u = K_p e (+ damping, zero here),
 τ_null = −K_nd q̇ − K_np (q − q_rest).
@@ -48,7 +50,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 import symosc
 from symosc.codegen.build import cache_dir
-from symosc.linalg import PIVOT_FLOOR
+from symosc.opspace import TASK_DAMPING, task_scales
 from symosc.robot import RobotModel, builtin_robots, load_robot
 
 RESULTS = Path(__file__).parent / "results" / "singularities.json"
@@ -407,7 +409,8 @@ def main(argv: list[str] | None = None) -> None:
     args.json.parent.mkdir(parents=True, exist_ok=True)
     settings = {"points": args.points, "dq": 0.0, "error_axis_world": AXIS.tolist(),
                 "position_error_m": POSITION_ERROR, "angle_error_rad": ANGLE_ERROR,
-                "regular_sigma": REGULAR_SIGMA, "pivot_floor": PIVOT_FLOOR, "wall_s": time.perf_counter() - start}
+                "regular_sigma": REGULAR_SIGMA, "task_damping": TASK_DAMPING,
+                "task_scales": {name: list(task_scales(robot)[0]) for name, robot in robots.items()}, "wall_s": time.perf_counter() - start}
     args.json.write_text(json.dumps({"command": "python benchmarks/singularities.py", "settings": settings,
                                      "paths": records}, indent=1) + "\n")
     print(f"\n{len(records)} paths, {time.perf_counter() - start:.1f} s; JSON: {args.json}")

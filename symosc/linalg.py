@@ -5,8 +5,12 @@
   leaf-first (Featherstone, "Efficient factorization of the joint-space inertia matrix
   for branched kinematic trees", IJRR 2005, Table 1).
 - :func:`spd_ldl`: square-root-free LDLᵀ of a small dense SPD matrix (a task-space
-  inverse inertia Λ⁻¹) with clamped pivots, so a singular task gives a large but finite
-  Λ and a status flag instead of NaN.
+  inverse inertia Λ⁻¹) whose small pivots are damped, so a singular task gives a bounded
+  Λ and a status flag instead of NaN (damped least squares: Nakamura & Hanafusa,
+  "Inverse kinematic solutions with singularity robustness for robot manipulator
+  control", J. Dyn. Sys. Meas. Control 1986; Chiaverini, "Singularity-robust
+  task-priority redundancy resolution for real-time kinematic control of robot
+  manipulators", IEEE Trans. Robot. Autom. 1997).
 """
 
 from __future__ import annotations
@@ -15,9 +19,6 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 
 import casadi as ca
-
-#: A pivot of Λ⁻¹ below this fraction of its largest diagonal entry is clamped to it.
-PIVOT_FLOOR = 1e-12
 
 
 @contextmanager
@@ -149,18 +150,17 @@ def _ancestors(parent: tuple[int, ...], i: int):
 
 @dataclass(frozen=True, eq=False)
 class DenseFactor:
-    """A = L D Lᵀ of a small dense SPD matrix, L unit lower triangular, pivots clamped.
+    """L D Lᵀ = A + diag(δ) of a small dense SPD matrix A, L unit lower triangular.
 
     Attributes:
         L: nested lists, L[i][j] for j < i.
-        D_inv: reciprocals 1/D_i of the pivots D_i, each clamped to ≥ ``PIVOT_FLOOR`` ×
-            max diag(A), one division each.
-        clamped: SX flag, 1 if a pivot was raised to the floor (singular task), else 0.
+        D_inv: reciprocals 1/D_i of the (damped) pivots D_i ≥ t_i, one division each.
+        damped: SX flag, 1 if a pivot was damped (δ_i > 0: near a singularity), else 0.
     """
 
     L: list
     D_inv: list
-    clamped: ca.SX
+    damped: ca.SX
 
     def solve(self, b: ca.SX) -> ca.SX:
         """A⁻¹ b by forward substitution, scaling and back substitution (b is m×1)."""
@@ -191,31 +191,40 @@ class DenseFactor:
         return inverse
 
 
-def spd_ldl(A: ca.SX) -> DenseFactor:
-    """Square-root-free LDLᵀ of a small SPD matrix with clamped pivots.
+def spd_ldl(A: ca.SX, thresholds) -> DenseFactor:
+    """Square-root-free LDLᵀ of a small SPD matrix with smoothly damped small pivots.
 
-    Pivots below ``PIVOT_FLOOR`` × max diag(A) are raised to that floor: exact on
-    non-singular inputs, finite near singularities, and flagged. Each clamped pivot's
-    reciprocal is taken once and the column below it is scaled by the product.
+    A pivot d_j below its threshold t_j > 0 is raised by a scheduled damping: the
+    damped-least-squares schedule λ² = λ₀²(1 − (σ/ε)²)₊ (Nakamura & Hanafusa 1986;
+    Chiaverini 1997; the standard references, not among symosc's papers) written for
+    the pivot, which scales like σ², with λ₀² = ε = t_j:
+
+        x_j = max(d_j, 0) / t_j,   d_j' = max(d_j, 0) + t_j · max(1 − x_j², 0).
+
+    So d_j' = d_j for d_j ≥ t_j (the exact factor), d_j' ≥ t_j always, and d_j' is
+    continuous in d_j (Λ stays bounded and continuous). Later rows use the damped pivots,
+    so L D' Lᵀ = A + diag(δ) exactly with 0 ≤ δ_j ≤ t_j (δ_j > 0 only if d_j < t_j): Λ is
+    the exact inverse of a slightly stiffened Λ⁻¹. Each pivot's reciprocal is taken once
+    and the column below it is scaled by the product.
 
     Args:
         A: symmetric m×m SX matrix (only the lower triangle is read).
+        thresholds: the m positive numbers t_j, in A's units.
     """
     m = A.shape[0]
-    scale = A[0, 0]
-    for i in range(1, m):
-        scale = ca.fmax(scale, A[i, i])
-    floor = PIVOT_FLOOR * scale
     L = [[None] * m for _ in range(m)]
     D = [None] * m
     D_inv = [None] * m
-    clamped = ca.SX(0)
+    damped = ca.SX(0)
     for j in range(m):
+        t = float(thresholds[j])
         d = A[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
-        clamped = ca.fmax(clamped, d < floor)
-        D[j] = ca.fmax(d, floor)
-        D_inv[j] = reciprocal(D[j])  # of the clamped pivot
+        damped = ca.fmax(damped, d < t)
+        d = ca.fmax(d, 0)
+        x = d * (1.0 / t)
+        D[j] = d + t * ca.fmax(1 - x * x, 0)
+        D_inv[j] = reciprocal(D[j])  # of the damped pivot
         for i in range(j + 1, m):
             s = A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
             L[i][j] = s * D_inv[j]
-    return DenseFactor(L=L, D_inv=D_inv, clamped=clamped)
+    return DenseFactor(L=L, D_inv=D_inv, damped=damped)

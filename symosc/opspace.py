@@ -13,7 +13,10 @@ For tasks i = 1..k in priority order (Basso & Pettersen, eqs. 11-19; Sentis & Kh
   (Wu, Ott, Dietrich eqs. 5-6: J̃_i^{M+} equals J̄_i above).
 
 For one task these are Khatib's Λ, μ, p, J̄ and N = I − Jᵀ J̄ᵀ. M is factored along the
-kinematic tree (:func:`symosc.linalg.tree_ldl`); Λ_i by a clamped dense LDLᵀ.
+kinematic tree (:func:`symosc.linalg.tree_ldl`); Λ_i by a dense LDLᵀ of Λ_i⁻¹ whose
+pivots are damped near singularities (:func:`symosc.linalg.spd_ldl`), with the thresholds
+t_j = ε s_j of :func:`damping_thresholds`: s_j = the largest (J_i M⁻¹ J_iᵀ)_jj over the
+joint-limit box (:func:`task_scales`, a robot constant), ε = :data:`TASK_DAMPING`.
 """
 
 from __future__ import annotations
@@ -21,10 +24,109 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
+import pinocchio as pin
 
+from symosc.errors import InputError
 from symosc.linalg import DenseFactor, TreeFactor, dof_parents, spd_ldl, tree_ldl
-from symosc.robot import Task
+from symosc.robot import RobotModel, Task
 from symosc.symbolic import SymbolicModel
+
+
+#: ε = λ₀²: a pivot d_j of Λ_i⁻¹ below ε s_j is damped (:func:`symosc.linalg.spd_ldl`).
+#: Measured (numpy on Pinocchio, the states of 20000 seeded draws with cond(J) < 50 per
+#: robot, 2000 for arm1 and pantilt): min d_j / s_j = 1.0e-5 (PA10: its light wrist
+#: makes s_j of the angular rows 5.2e3 /(kg·m²), while rotating about an axis that
+#: needs the heavy arm gives a small d_j), 1.9e-4 (exo4), 4.0e-4 (UR5), 1.6e-3
+#: (g1_upper), 1.9e-3 (Panda), 0.048 (arm1), 0.094 (pantilt). ε = 1e-6 leaves these
+#: regular states untouched with a margin of 10; ε = 1e-4 would damp regular PA10 and
+#: exo4 states.
+TASK_DAMPING = 1e-6
+#: Seeded samples of the joint-limit box for :func:`task_scales`.
+SCALE_SAMPLES = 1000
+SCALE_SEED = 0
+
+
+def _box_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndarray:
+    """A configuration uniform in the joint-limit box (limits clipped to ±π rad or ±π m)."""
+    lower = np.clip(model.lowerPositionLimit, -np.pi, np.pi)
+    upper = np.clip(model.upperPositionLimit, -np.pi, np.pi)
+    q = pin.neutral(model)
+    for j in range(1, model.njoints):
+        iq, nq_j, nv_j = model.idx_qs[j], model.nqs[j], model.nvs[j]
+        if nq_j == nv_j:  # revolute, prismatic, planar translations: uniform in the box
+            q[iq:iq + nq_j] = rng.uniform(lower[iq:iq + nq_j], upper[iq:iq + nq_j])
+        elif nq_j == 2:  # continuous joint (cos θ, sin θ), θ uniform
+            angle = rng.uniform(-np.pi, np.pi)
+            q[iq:iq + 2] = np.cos(angle), np.sin(angle)
+        else:  # free flyer / spherical: translation in the box, uniform unit quaternion
+            quaternion = rng.standard_normal(4)
+            q[iq + nq_j - 4:iq + nq_j] = quaternion / np.linalg.norm(quaternion)
+            q[iq:iq + nq_j - 4] = rng.uniform(lower[iq:iq + nq_j - 4], upper[iq:iq + nq_j - 4])
+    return q
+
+
+def _numeric_jacobian(model: pin.Model, data: pin.Data, task: Task) -> np.ndarray:
+    """The task's J at the configuration of ``data`` (frame origin, world axes; or joint rows)."""
+    if task.kind == "joints":
+        return np.eye(model.nv)[list(task.rows)]
+    J = pin.getFrameJacobian(model, data, model.getFrameId(task.frame), pin.LOCAL_WORLD_ALIGNED)
+    return np.reshape(J, (6, model.nv))[list(task.rows)]
+
+
+def task_scales(robot: RobotModel, tasks: tuple[Task, ...] | None = None) -> tuple[tuple[float, ...], ...]:
+    """Per task i and row j, s_ij = max over the joint-limit box of (J_i M⁻¹ J_iᵀ)_jj.
+
+    A robot constant, by seeded sampling: :data:`SCALE_SAMPLES` configurations uniform in
+    the box (seed :data:`SCALE_SEED`), numpy on Pinocchio's M (CRBA, armature included)
+    and frame Jacobians. Rounded up to 3 significant digits, so the generated code does
+    not depend on the last bits of the sampling. The unprojected J_i M⁻¹ J_iᵀ is used for
+    every priority level (the projected Λ_i⁻¹ = J_i M⁻¹ N_i J_iᵀ is smaller).
+    Units: m²/kg for position rows, 1/(kg·m²) for angular rows.
+
+    Raises:
+        InputError: a task row that no configuration in the box can move (s_ij = 0).
+    """
+    model = robot.model
+    tasks = tuple(tasks if tasks is not None else robot.tasks)
+    data = model.createData()
+    rng = np.random.default_rng(SCALE_SEED)
+    scales = [np.zeros(task.dim) for task in tasks]
+    for _ in range(SCALE_SAMPLES):
+        q = _box_configuration(model, rng)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for i, task in enumerate(tasks):
+            J = _numeric_jacobian(model, data, task)
+            scales[i] = np.maximum(scales[i], np.einsum("ij,ji->i", J, np.linalg.solve(M, J.T)))
+    out = []
+    for task, s in zip(tasks, scales):
+        for j, value in enumerate(s):
+            if not value > 0.0:
+                raise InputError(f"task '{task.name}' row {task.rows[j]}: J M⁻¹ Jᵀ is 0 everywhere in the "
+                                 "joint-limit box (no joint moves this row)")
+        out.append(tuple(_round_up(float(value)) for value in s))
+    return tuple(out)
+
+
+def _round_up(value: float, digits: int = 3) -> float:
+    """``value`` > 0 rounded up to ``digits`` significant digits."""
+    exponent = int(np.floor(np.log10(value))) - digits + 1
+    mantissa = int(np.ceil(value / 10.0 ** exponent))
+    return float(f"{mantissa}e{exponent}")  # the double nearest to the decimal
+
+
+def damping_thresholds(scales) -> tuple[tuple[float, ...], ...]:
+    """t_ij = ε s_ij, the pivot thresholds of :func:`symosc.linalg.spd_ldl` per task."""
+    return tuple(tuple(TASK_DAMPING * s for s in row) for row in scales)
+
+
+def damping_config(scales) -> dict:
+    """The damping's entries of a controller's ``config`` (spec hash, meta.json)."""
+    return {"task_damping": TASK_DAMPING, "task_scales": [list(row) for row in scales],
+            "task_scale_sampling": {"samples": SCALE_SAMPLES, "seed": SCALE_SEED}}
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,13 +141,14 @@ class OpspaceModel:
         dJdq: J̇_i q̇ (m_i).
         Y: L⁻ᵀ J_iᵀ (nv×m_i), so that J_i M⁻¹ v = Y_iᵀ D⁻¹ L⁻ᵀ v (:meth:`J_Minv`).
         Minv_JT: M⁻¹ J_iᵀ (nv×m_i).
-        Lambda_factor: clamped LDLᵀ of Λ_i⁻¹, to apply Λ_i without forming it.
+        Lambda_factor: damped LDLᵀ of Λ_i⁻¹, to apply Λ_i without forming it.
         Lambda: Λ_i (m_i×m_i), kg or kg·m².
         Jbar: J̄_i (nv×m_i).
         mu: μ_i (m_i), task Coriolis/centrifugal force.
         p: p_i (m_i), task gravity force.
         projectors: N_1 … N_{k+1} (nv×nv), N_1 = I (Basso eq. 19).
-        status: 1 if a task inertia was clamped near a singularity, else 0.
+        scales: s_ij of :func:`task_scales` per task.
+        status: 1 if a task inertia was damped near a singularity, else 0.
     """
 
     sym: SymbolicModel
@@ -61,6 +164,7 @@ class OpspaceModel:
     mu: tuple
     p: tuple
     projectors: tuple
+    scales: tuple
     status: ca.SX
 
     def apply_N(self, i: int, x: ca.SX) -> ca.SX:
@@ -97,17 +201,20 @@ def task_jacobian(sym: SymbolicModel, task: Task) -> tuple[ca.SX, ca.SX]:
     return sym.frame_jacobian(task.frame)[rows, :], sym.frame_dJdq(task.frame)[rows]
 
 
-def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None) -> OpspaceModel:
+def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None, scales=None) -> OpspaceModel:
     """Operational-space quantities of ``tasks`` (default: the robot's tasks).
 
     Args:
         sym: symbolic model from :func:`symosc.symbolic.symbolic_model`.
         tasks: tasks in priority order.
+        scales: :func:`task_scales` of these tasks (computed if None).
 
     Returns:
         The :class:`OpspaceModel`.
     """
     tasks = tuple(tasks if tasks is not None else sym.robot.tasks)
+    scales = task_scales(sym.robot, tasks) if scales is None else tuple(tuple(row) for row in scales)
+    thresholds = damping_thresholds(scales)
     factor = tree_ldl(sym.M, dof_parents(sym.robot.model))
     b = sym.h - sym.g  # C(q, q̇) q̇, N·m
     Js, dJdqs, Ys, Minv_JTs, factors, Lambdas, Jbars, mus, ps = ([] for _ in range(9))
@@ -126,9 +233,9 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None) -> Opspac
             Z = ca.mtimes(projectors[i].T, Minv_JT)
             Lambda_inv = ca.mtimes(J, Z)
             Lambda_inv = 0.5 * (Lambda_inv + Lambda_inv.T)
-        Lambda_factor = spd_ldl(Lambda_inv)
+        Lambda_factor = spd_ldl(Lambda_inv, thresholds[i])
         Lambda = Lambda_factor.inverse()
-        status = ca.fmax(status, Lambda_factor.clamped)
+        status = ca.fmax(status, Lambda_factor.damped)
         Jbar = ca.mtimes(Z, Lambda)
         Js.append(J)
         dJdqs.append(dJdq)
@@ -142,4 +249,4 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None) -> Opspac
         N_i = projectors[i]
         projectors.append(N_i - ca.mtimes(ca.mtimes(N_i, J.T), Jbar.T))  # N_{i+1}, Basso eq. 19
     return OpspaceModel(sym, tasks, factor, tuple(Js), tuple(dJdqs), tuple(Ys), tuple(Minv_JTs), tuple(factors),
-                        tuple(Lambdas), tuple(Jbars), tuple(mus), tuple(ps), tuple(projectors), status)
+                        tuple(Lambdas), tuple(Jbars), tuple(mus), tuple(ps), tuple(projectors), scales, status)

@@ -4,7 +4,8 @@ Every generated function has a ``status`` output, a small non-negative integer s
 a double whose bits say what happened in the call (:data:`STATUS_BITS`, also written to
 meta.json and ``<prefix>.h``):
 
-- bit 0 (1): a task inertia was clamped near a singularity (``symosc.linalg.spd_ldl``);
+- bit 0 (1): a task inertia was damped near a singularity (a pivot of Λ⁻¹ fell below
+  its threshold, ``symosc.linalg.spd_ldl``);
 - bit 1 (2): an input holds NaN or ±inf; nothing is computed, every other output is 0;
 - bit 2 (4): an output came out NaN or ±inf from finite inputs (e.g. overflow from
   absurd gains); every other output is set to 0;
@@ -29,7 +30,7 @@ from symosc.controllers.spec import ControllerSpec
 
 #: The status bits: name → (value, meaning). Bits 0 and 3 come from the symbolic law.
 STATUS_BITS = {
-    "CLAMPED": (1, "a task inertia was clamped near a singularity (outputs finite, torque large)"),
+    "CLAMPED": (1, "a task inertia was damped near a singularity (Λ bounded; the task is tracked less stiffly)"),
     "NONFINITE_INPUT": (2, "an input holds NaN or ±inf: nothing computed, every other output is 0"),
     "NONFINITE_OUTPUT": (4, "an output came out NaN or ±inf from finite inputs: every other output is set to 0"),
     "NOT_ROTATION": (8, "a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given"),

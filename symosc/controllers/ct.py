@@ -15,7 +15,7 @@ from symosc.controllers.osc import configuration_error
 from symosc.controllers.spec import (
     STATUS_DOC, ControllerSpec, Draft, identifier, make_functions, opspace_draft, state_inputs,
 )
-from symosc.opspace import opspace
+from symosc.opspace import damping_config, opspace, task_scales
 from symosc.robot import RobotModel
 from symosc.symbolic import SymbolicModel
 
@@ -27,6 +27,8 @@ def build_ct_joint(robot: RobotModel) -> ControllerSpec:
     # Default gains: the first task's bandwidth w (kp = w², kd = 2w) on every joint.
     w = float(np.sqrt(np.mean(robot.tasks[0].kp)))
     defaults = {"dq_d": np.zeros(nv), "ddq_d": np.zeros(nv), "kp": np.full(nv, w * w), "kd": np.full(nv, 2 * w)}
+
+    scales = task_scales(robot)
 
     def drafts(sym: SymbolicModel) -> list[Draft]:
         q_d, dq_d, ddq_d = ca.SX.sym("q_d", nq), ca.SX.sym("dq_d", nv), ca.SX.sym("ddq_d", nv)
@@ -42,7 +44,7 @@ def build_ct_joint(robot: RobotModel) -> ControllerSpec:
         ]
         return [Draft(f"{prefix}_tau", "tau", inputs, [("tau", tau, "joint torque command (N·m or N)"),
                                                            ("status", ca.SX(0), STATUS_DOC)], defaults),
-                opspace_draft(prefix, opspace(sym))]
+                opspace_draft(prefix, opspace(sym, scales=scales))]
 
     return ControllerSpec(robot=robot, controller="ct_joint", prefix=prefix, functions=make_functions(robot, drafts),
-                          config={"law": "ct_joint", "default_w": w})
+                          config={"law": "ct_joint", "default_w": w, **damping_config(scales)})

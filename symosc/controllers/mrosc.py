@@ -8,7 +8,7 @@ Outer loop, at the task rate (roles ``outer_loop``):
     τ_null = −K_nd q̇ − K_np(q − q_rest)                               (Vuong eqs. 31-32)
 
 evaluated as q̈_d = Â⁻¹[JᵀΛ̂(u_x − J̇q̇ − JÂ⁻¹τ_null) + τ_null] (since (I − ĴJ)Â⁻¹ =
-Â⁻¹(I − JᵀĴᵀ)), with Â factored along the tree and Λ̂⁻¹ = JÂ⁻¹Jᵀ by a clamped LDLᵀ.
+Â⁻¹(I − JᵀĴᵀ)), with Â factored along the tree and Λ̂⁻¹ = JÂ⁻¹Jᵀ by a damped LDLᵀ.
 
 Inner loop, faster (role ``inner_loop``): PI computed-torque velocity control
 
@@ -32,7 +32,7 @@ from symosc.controllers.spec import (
     STATUS_DOC, ControllerSpec, Draft, identifier, make_functions, opspace_draft, state_inputs,
 )
 from symosc.errors import InputError
-from symosc.opspace import opspace
+from symosc.opspace import damping_config, opspace, task_scales
 from symosc.robot import RobotModel
 from symosc.symbolic import SymbolicModel
 
@@ -51,13 +51,15 @@ def build_mrosc(robot: RobotModel) -> ControllerSpec:
         raise InputError(f"robot '{robot.name}': mrosc controls exactly one task, got {len(robot.tasks)}")
     prefix = identifier(f"{robot.name}_mrosc")
 
+    scales = task_scales(robot)
+
     def drafts(sym: SymbolicModel) -> list[Draft]:
-        ops = opspace(sym)
+        ops = opspace(sym, scales=scales)
         return [*_loops(robot, sym, ops, prefix), opspace_draft(prefix, ops)]
 
     config = {"law": "mrosc", "tasks": [t.__dict__ for t in robot.tasks],
               "inner_dt": robot.control_dt, "outer_dt": DEFAULT_OUTER_MULTIPLE * robot.control_dt,
-              "K": DEFAULT_K, "alpha": DEFAULT_ALPHA}
+              "K": DEFAULT_K, "alpha": DEFAULT_ALPHA, **damping_config(scales)}
     return ControllerSpec(robot=robot, controller="mrosc", prefix=prefix,
                           functions=make_functions(robot, drafts), config=config)
 

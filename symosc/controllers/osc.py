@@ -24,7 +24,7 @@ from symosc.controllers.spec import (
     STATUS_DOC, ControllerSpec, Draft, identifier, make_functions, opspace_draft, state_inputs,
 )
 from symosc.errors import InputError
-from symosc.opspace import OpspaceModel, opspace
+from symosc.opspace import OpspaceModel, damping_config, opspace, task_scales
 from symosc.robot import RobotModel
 from symosc.symbolic import SymbolicModel
 from symosc.symbolic.rotation import not_rotation, orientation_error
@@ -174,8 +174,10 @@ def build_osc(robot: RobotModel, controller: str = "osc") -> ControllerSpec:
     """
     prefix = identifier(f"{robot.name}_{controller}")
 
+    scales = task_scales(robot)
+
     def drafts(sym: SymbolicModel) -> list[Draft]:
-        ops = opspace(sym)
+        ops = opspace(sym, scales=scales)
         tau_null, posture, defaults = posture_torque(robot, sym, stiffness=controller == "osc")
         inputs, commands, rotation_status = task_inputs(sym, ops)
         tau = osc_torque(sym, ops, commands, tau_null)
@@ -187,4 +189,5 @@ def build_osc(robot: RobotModel, controller: str = "osc") -> ControllerSpec:
 
     functions = make_functions(robot, drafts)
     return ControllerSpec(robot=robot, controller=controller, prefix=prefix, functions=functions,
-                          config={"law": controller, "tasks": [task.__dict__ for task in robot.tasks]})
+                          config={"law": controller, "tasks": [task.__dict__ for task in robot.tasks],
+                                  **damping_config(scales)})

@@ -18,7 +18,7 @@ from symosc.symbolic import SymbolicModel
 STATE_DOCS = {"q": "joint configuration (rad or m), Pinocchio joint order",
               "dq": "joint velocity (rad/s or m/s)"}
 #: Doc of the ``status`` outputs (bits: :data:`symosc.codegen.guard.STATUS_BITS`).
-STATUS_DOC = ("bit field (meta.json status_bits): 1 task inertia clamped near a singularity, 2 non-finite input "
+STATUS_DOC = ("bit field (meta.json status_bits): 1 task inertia damped near a singularity, 2 non-finite input "
               "(outputs 0), 4 non-finite output (outputs 0), 8 rotation input not orthonormal")
 
 

@@ -1,4 +1,4 @@
-"""Tree-sparse LDLᵀ of M and the clamped dense SPD inverse against numpy."""
+"""Tree-sparse LDLᵀ of M and the damped dense SPD inverse against numpy."""
 
 import casadi as ca
 import numpy as np
@@ -42,20 +42,50 @@ def _ancestors(parents, i):
     return out
 
 
-def test_spd_ldl_inverse_exact_and_clamped():
+def test_spd_ldl_exact_above_thresholds_damped_below():
+    """Pivots ≥ t: the exact inverse, flag 0. A rank-2 4×4: flag 1 and the returned Λ is
+    the inverse of A + diag(δ) with 0 ≤ δ_j ≤ t_j, its pivots ≥ t_j (the damping's bound)."""
     A = ca.SX.sym("A", 4, 4)
-    factor = spd_ldl(A)
-    inverse, clamped = factor.inverse(), factor.clamped
-    f = ca.Function("inv", [A], [inverse, clamped])
+    thresholds = (1e-3, 2e-3, 5e-4, 1e-3)
+    factor = spd_ldl(A, thresholds)
+    f = ca.Function("inv", [A], [factor.inverse(), factor.damped])
     rng = np.random.default_rng(8)
     X = rng.standard_normal((4, 4))
     spd = X @ X.T + 0.1 * np.eye(4)
+    assert np.min(_pivots(spd) / thresholds) > 10  # nothing to damp
     out, flag = (np.array(v) for v in f(spd))
     assert np.abs(out - np.linalg.inv(spd)).max() < 1e-10 * np.abs(np.linalg.inv(spd)).max()
     assert flag == 0
     singular = np.outer(X[0], X[0]) + np.outer(X[1], X[1])  # rank 2
     out, flag = (np.array(v) for v in f(singular))
     assert flag == 1 and np.all(np.isfinite(out))
+    stiffened = np.linalg.inv(out)
+    delta = stiffened - singular
+    assert np.abs(delta - np.diag(np.diag(delta))).max() < 1e-9 * np.abs(singular).max()
+    assert np.all(np.diag(delta) >= -1e-9) and np.all(np.diag(delta) <= np.array(thresholds) * (1 + 1e-6))
+    assert np.all(_pivots(stiffened) >= np.array(thresholds) * (1 - 1e-6))
+
+
+def test_spd_ldl_damping_is_continuous_and_bounded():
+    """1×1: d' = d + t(1 − (d/t)²)₊ against numpy on a grid through d = t; d' ≥ t; flag iff d < t."""
+    a = ca.SX.sym("a", 1, 1)
+    t = 0.25
+    factor = spd_ldl(a, (t,))
+    f = ca.Function("d", [a], [factor.inverse(), factor.damped])
+    grid = np.linspace(0.0, 2 * t, 2001)
+    expected = grid + t * np.maximum(1 - (grid / t) ** 2, 0)
+    values = np.array([1 / float(f(d)[0]) for d in grid])
+    flags = np.array([float(f(d)[1]) for d in grid])
+    assert np.abs(values - expected).max() < 1e-14
+    assert values.min() >= t * (1 - 1e-15)
+    assert np.abs(np.diff(values)).max() < 3 * (grid[1] - grid[0])  # no jump at d = t
+    assert np.array_equal(flags == 1, grid < t)
+
+
+def _pivots(A):
+    """Pivots of the unpivoted LDLᵀ of A (numpy)."""
+    m = len(A)
+    return np.array([np.linalg.det(A[:j + 1, :j + 1]) / (np.linalg.det(A[:j, :j]) if j else 1.0) for j in range(m)])
 
 
 def _divisions(function: ca.Function) -> int:
@@ -69,7 +99,7 @@ def test_one_division_per_pivot_through_generated_function_cse():
     parents = (-1, 0, 1, 1, 3)  # a branch at DOF 1
     M, B = ca.SX.sym("M", n, n), ca.SX.sym("B", n, 3)
     A, b = ca.SX.sym("A", m, m), ca.SX.sym("b", m)
-    tree, dense = tree_ldl(M, parents), spd_ldl(A)
+    tree, dense = tree_ldl(M, parents), spd_ldl(A, (1e-9,) * m)
     spec = make_function("f", "test", [("M", M, ""), ("B", B, ""), ("A", A, ""), ("b", b, "")],
                          [("x", tree.solve(B), ""), ("y", dense.solve(b), ""), ("Ainv", dense.inverse(), "")])
     assert _divisions(spec.function) == n + m

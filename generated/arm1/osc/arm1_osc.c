@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: cb9bb018915b75fdbc816bf3e67136c9e8993946332209c56807b064d5838772
+ * spec sha256: 65d8373cec55378c0dcd008bceed63da171dc3bc5a6e708c4fefbc5970f878bc
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -49,6 +49,7 @@ extern "C" {
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -73,6 +74,8 @@ casadi_real casadi_fmax(casadi_real x, casadi_real y) {
   return fmax(x, y);
 #endif
 }
+
+casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void arm1_osc_casadi_version(int* major, int* minor, int* patch) {
@@ -155,17 +158,22 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   const casadi_real t33 = t22+t32;
   const casadi_real t36 = 1.934280873057015*t2;
   const casadi_real t37 = t3*t36;
-  const casadi_real t39 = 1e-12*t37;
-  const casadi_real t40 = (t37>t39 || t39!=t39 ? t37 : t39);
-  const casadi_real t41 = 1.0/t40;
-  const casadi_real t42 = t33*t41;
-  const casadi_real t43 = t3*t42;
-  const casadi_real t44 = t43-t30;
-  if (r0) r0[0] = t44;
-  const casadi_real t46 = t37<t39;
-  const casadi_real t47 = (0.0>t46 || t46!=t46 ? 0.0 : t46);
-  const casadi_real t48 = (0.0>t47 || t47!=t47 ? 0.0 : t47);
-  if (r1) r1[0] = t48;
+  const casadi_real t39 = (t37>0.0 || 0.0!=0.0 ? t37 : 0.0);
+  const casadi_real t42 = 1033057.8512396696*t39;
+  const casadi_real t43 = t42*t42;
+  const casadi_real t44 = 1.0-t43;
+  const casadi_real t45 = (t44>0.0 || 0.0!=0.0 ? t44 : 0.0);
+  const casadi_real t46 = 9.679999999999999e-07*t45;
+  const casadi_real t47 = t39+t46;
+  const casadi_real t48 = 1.0/t47;
+  const casadi_real t49 = t33*t48;
+  const casadi_real t50 = t3*t49;
+  const casadi_real t51 = t50-t30;
+  if (r0) r0[0] = t51;
+  const casadi_real t52 = t37<9.679999999999999e-07;
+  const casadi_real t53 = (0.0>t52 || t52!=t52 ? 0.0 : t52);
+  const casadi_real t54 = (0.0>t53 || t53!=t53 ? 0.0 : t53);
+  if (r1) r1[0] = t54;
   return 0;
 }
 
@@ -346,22 +354,27 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (r4) r4[0] = t11;
   const casadi_real t14 = 1.934280873057015*t4;
   const casadi_real t15 = t5*t14;
-  const casadi_real t17 = 1e-12*t15;
-  const casadi_real t18 = (t15>t17 || t17!=t17 ? t15 : t17);
-  const casadi_real t19 = 1.0/t18;
-  if (r5) r5[0] = t19;
-  const casadi_real t20 = t19*t10;
-  if (r6) r6[0] = t20;
-  const casadi_real t21 = t14*t19;
-  if (r8) r8[0] = t21;
-  if (r12) r12[0] = t21;
-  const casadi_real t22 = t5*t21;
-  const casadi_real t23 = 1.0-t22;
-  if (r10) r10[0] = t23;
-  const casadi_real t24 = t15<t17;
-  const casadi_real t25 = (0.0>t24 || t24!=t24 ? 0.0 : t24);
-  const casadi_real t26 = (0.0>t25 || t25!=t25 ? 0.0 : t25);
-  if (r13) r13[0] = t26;
+  const casadi_real t16 = (t15>0.0 || 0.0!=0.0 ? t15 : 0.0);
+  const casadi_real t19 = 1033057.8512396696*t16;
+  const casadi_real t20 = t19*t19;
+  const casadi_real t21 = 1.0-t20;
+  const casadi_real t22 = (t21>0.0 || 0.0!=0.0 ? t21 : 0.0);
+  const casadi_real t23 = 9.679999999999999e-07*t22;
+  const casadi_real t24 = t16+t23;
+  const casadi_real t25 = 1.0/t24;
+  if (r5) r5[0] = t25;
+  const casadi_real t26 = t25*t10;
+  if (r6) r6[0] = t26;
+  const casadi_real t27 = t14*t25;
+  if (r8) r8[0] = t27;
+  if (r12) r12[0] = t27;
+  const casadi_real t28 = t5*t27;
+  const casadi_real t29 = 1.0-t28;
+  if (r10) r10[0] = t29;
+  const casadi_real t30 = t15<9.679999999999999e-07;
+  const casadi_real t31 = (0.0>t30 || t30!=t30 ? 0.0 : t30);
+  const casadi_real t32 = (0.0>t31 || t31!=t31 ? 0.0 : t31);
+  if (r13) r13[0] = t32;
   if (r0) r0[0] = 0.258494;
   if (r1) r1[0] = 0.0;
   if (r2) r2[0] = 0.0;
@@ -477,7 +490,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) {
-  return "cb9bb018915b75fdbc816bf3e67136c9e8993946332209c56807b064d5838772";
+  return "65d8373cec55378c0dcd008bceed63da171dc3bc5a6e708c4fefbc5970f878bc";
 }
 
 CASADI_SYMBOL_EXPORT const char* arm1_osc_symosc_version(void) {
@@ -577,7 +590,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "cb9bb018915b75fdbc816bf3e67136c9e8993946332209c56807b064d5838772"; }
+CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "65d8373cec55378c0dcd008bceed63da171dc3bc5a6e708c4fefbc5970f878bc"; }
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
   const V t3 = (VSET(0.5)*trig[1]);
@@ -602,17 +615,22 @@ static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   const V t33 = (t22+t32);
   const V t36 = (VSET(1.934280873057015)*trig[1]);
   const V t37 = (t3*t36);
-  const V t39 = (VSET(1e-12)*t37);
-  const V t40 = VSEL(((t37) > (t39)) | ((t39) != (t39)), t37, t39);
-  const V t41 = (VSET(1.0)/t40);
-  const V t42 = (t33*t41);
-  const V t43 = (t3*t42);
-  const V t44 = (t43-t30);
-  y[0] = t44;
-  const V t46 = VBOOL((t37) < (t39));
-  const V t47 = VSEL(((VSET(0.0)) > (t46)) | ((t46) != (t46)), VSET(0.0), t46);
-  const V t48 = VSEL(((VSET(0.0)) > (t47)) | ((t47) != (t47)), VSET(0.0), t47);
-  y[1] = t48;
+  const V t39 = VSEL(((t37) > (VSET(0.0))) | ((VSET(0.0)) != (VSET(0.0))), t37, VSET(0.0));
+  const V t42 = (VSET(1033057.8512396696)*t39);
+  const V t43 = (t42*t42);
+  const V t44 = (VSET(1.0)-t43);
+  const V t45 = VSEL(((t44) > (VSET(0.0))) | ((VSET(0.0)) != (VSET(0.0))), t44, VSET(0.0));
+  const V t46 = (VSET(9.679999999999999e-07)*t45);
+  const V t47 = (t39+t46);
+  const V t48 = (VSET(1.0)/t47);
+  const V t49 = (t33*t48);
+  const V t50 = (t3*t49);
+  const V t51 = (t50-t30);
+  y[0] = t51;
+  const V t52 = VBOOL((t37) < (VSET(9.679999999999999e-07)));
+  const V t53 = VSEL(((VSET(0.0)) > (t52)) | ((t52) != (t52)), VSET(0.0), t52);
+  const V t54 = VSEL(((VSET(0.0)) > (t53)) | ((t53) != (t53)), VSET(0.0), t53);
+  y[1] = t54;
 }
 static void symosc_block0(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
   V x[13], trig[3], m[1], y[3];
@@ -693,22 +711,27 @@ static void symosc_block1_part0(const V* x, const V* trig, V* m, V* y) {
   y[4] = t11;
   const V t14 = (VSET(1.934280873057015)*trig[1]);
   const V t15 = (t5*t14);
-  const V t17 = (VSET(1e-12)*t15);
-  const V t18 = VSEL(((t15) > (t17)) | ((t17) != (t17)), t15, t17);
-  const V t19 = (VSET(1.0)/t18);
-  y[5] = t19;
-  const V t20 = (t19*t10);
-  y[6] = t20;
-  const V t21 = (t14*t19);
-  y[8] = t21;
-  y[12] = t21;
-  const V t22 = (t5*t21);
-  const V t23 = (VSET(1.0)-t22);
-  y[10] = t23;
-  const V t24 = VBOOL((t15) < (t17));
-  const V t25 = VSEL(((VSET(0.0)) > (t24)) | ((t24) != (t24)), VSET(0.0), t24);
-  const V t26 = VSEL(((VSET(0.0)) > (t25)) | ((t25) != (t25)), VSET(0.0), t25);
-  y[13] = t26;
+  const V t16 = VSEL(((t15) > (VSET(0.0))) | ((VSET(0.0)) != (VSET(0.0))), t15, VSET(0.0));
+  const V t19 = (VSET(1033057.8512396696)*t16);
+  const V t20 = (t19*t19);
+  const V t21 = (VSET(1.0)-t20);
+  const V t22 = VSEL(((t21) > (VSET(0.0))) | ((VSET(0.0)) != (VSET(0.0))), t21, VSET(0.0));
+  const V t23 = (VSET(9.679999999999999e-07)*t22);
+  const V t24 = (t16+t23);
+  const V t25 = (VSET(1.0)/t24);
+  y[5] = t25;
+  const V t26 = (t25*t10);
+  y[6] = t26;
+  const V t27 = (t14*t25);
+  y[8] = t27;
+  y[12] = t27;
+  const V t28 = (t5*t27);
+  const V t29 = (VSET(1.0)-t28);
+  y[10] = t29;
+  const V t30 = VBOOL((t15) < (VSET(9.679999999999999e-07)));
+  const V t31 = VSEL(((VSET(0.0)) > (t30)) | ((t30) != (t30)), VSET(0.0), t30);
+  const V t32 = VSEL(((VSET(0.0)) > (t31)) | ((t31) != (t31)), VSET(0.0), t31);
+  y[13] = t32;
 }
 static void symosc_block1(const double* const* in, const long* st, double* const* out, const long* ot, const long* idx) {
   V x[3], trig[3], m[1], y[15];

@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: cb9bb018915b75fdbc816bf3e67136c9e8993946332209c56807b064d5838772
+ * spec sha256: 65d8373cec55378c0dcd008bceed63da171dc3bc5a6e708c4fefbc5970f878bc
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -85,7 +85,7 @@ const char* arm1_osc_symosc_version(void);
 #endif
 /* symosc: bits of every function's status output (see meta.json status_bits). */
 #ifndef SYMOSC_STATUS_CLAMPED
-#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was clamped near a singularity (outputs finite, torque large) */
+#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was damped near a singularity (Λ bounded; the task is tracked less stiffly) */
 #define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
 #define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
 #define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */

@@ -3,7 +3,7 @@
  *
  * robot:       exo4 (description sha256 64283cf61475b3b0eaeeef5fd59707ef6c5ad2fc2a0faf0e47674bcb9db1dcb9)
  * controller:  osc
- * spec sha256: 281c1009a534f5a300320f80b4672839f7cb6d18eada0e4b6480f0d0b2968f9b
+ * spec sha256: 3cdda9af17fe35d3c2ddc68c2f02d5bd7b7e2dbb10bf9c5ef5cdb8ac64eb412a
  * regenerate:  symosc generate exo4 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -85,7 +85,7 @@ const char* exo4_osc_symosc_version(void);
 #endif
 /* symosc: bits of every function's status output (see meta.json status_bits). */
 #ifndef SYMOSC_STATUS_CLAMPED
-#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was clamped near a singularity (outputs finite, torque large) */
+#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was damped near a singularity (Λ bounded; the task is tracked less stiffly) */
 #define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
 #define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
 #define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */

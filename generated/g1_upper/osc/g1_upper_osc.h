@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 72e90844139da749a639d734e9124d22613d6d8657fe2f29ad4a3ece0eedbf23
+ * spec sha256: 484ab5481c8930c73f939ed4d2e78443f470147b79797dfb0d08981948f3b2c7
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -85,7 +85,7 @@ const char* g1_upper_osc_symosc_version(void);
 #endif
 /* symosc: bits of every function's status output (see meta.json status_bits). */
 #ifndef SYMOSC_STATUS_CLAMPED
-#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was clamped near a singularity (outputs finite, torque large) */
+#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was damped near a singularity (Λ bounded; the task is tracked less stiffly) */
 #define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
 #define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
 #define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */

@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: 001616e3d532e0d4c366a7e1c2023ef0860f2c527f161363a7ff2a71bcb2232c
+ * spec sha256: 6325c6a39ed2197db00b99fb9532a12ccafb56eaca274057d362271100d07f8d
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -85,7 +85,7 @@ const char* panda_osc_symosc_version(void);
 #endif
 /* symosc: bits of every function's status output (see meta.json status_bits). */
 #ifndef SYMOSC_STATUS_CLAMPED
-#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was clamped near a singularity (outputs finite, torque large) */
+#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was damped near a singularity (Λ bounded; the task is tracked less stiffly) */
 #define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
 #define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
 #define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */

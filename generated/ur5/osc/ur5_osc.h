@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: 4656c496cca31a8c0317b233523141c77f97e0910a28392d8238f6466564c574
+ * spec sha256: 3f97a179ebb8e4633d7f3ae04abbee4c24491a19d82d78e92e9a43603b365678
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -85,7 +85,7 @@ const char* ur5_osc_symosc_version(void);
 #endif
 /* symosc: bits of every function's status output (see meta.json status_bits). */
 #ifndef SYMOSC_STATUS_CLAMPED
-#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was clamped near a singularity (outputs finite, torque large) */
+#define SYMOSC_STATUS_CLAMPED 1  /* a task inertia was damped near a singularity (Λ bounded; the task is tracked less stiffly) */
 #define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
 #define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
 #define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */
