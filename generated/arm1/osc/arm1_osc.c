@@ -849,16 +849,17 @@ CASADI_SYMBOL_EXPORT int arm1_osc_batch_eval(int f, long n, const double** in, c
   long per = (blocks + threads - 1) / threads * SYMOSC_LANES;
   symosc_job jobs[64];
   pthread_t ids[64];
-  int started = 0;
+  int started[64] = {0};
   for (int t = 0; t < threads; ++t) {
     long start = t * per, stop = start + per < n ? start + per : n;
     symosc_job job = {table[f], start, stop, (const double* const*)in, in_strides, (double* const*)out, out_strides};
     jobs[t] = job;
   }
+  /* a thread that cannot be started runs its share here */
   for (int t = 1; t < threads; ++t)
-    if (pthread_create(&ids[t], 0, symosc_run, &jobs[t]) == 0) started = t; else { symosc_run(&jobs[t]); }
+    if (pthread_create(&ids[t], 0, symosc_run, &jobs[t]) == 0) started[t] = 1; else symosc_run(&jobs[t]);
   symosc_run(&jobs[0]);
-  for (int t = 1; t <= started; ++t) pthread_join(ids[t], 0);
+  for (int t = 1; t < threads; ++t) if (started[t]) pthread_join(ids[t], 0);
   return 0;
 }
 #endif /* SYMOSC_BATCH */
