@@ -127,7 +127,7 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = Non
     Args:
         name_or_path: built-in name (see :func:`builtin_robots`), folder holding a
             ``robot.toml``, or a ``.urdf`` / MJCF ``.xml`` file.
-        frame: task frame for a bare URDF/MJCF (default: the model's last frame); for a
+        frame: task frame for a bare URDF/MJCF (default: the last frame a joint moves); for a
             robot folder, replaces the first task's frame.
         floating_base: give a bare URDF a free-flyer root joint (nq = nv + 1); robot
             folders say ``floating_base = true`` in ``[robot]`` instead. MJCF files
@@ -329,11 +329,44 @@ def _default_q(model: pin.Model) -> np.ndarray:
 
 
 def _default_task(model: pin.Model, frame: str | None) -> dict:
+    """The task of a bare URDF/MJCF: the pose (nv >= 6) or position of ``frame``, by
+    default the model's last frame that a joint moves, keeping the rows its joints move
+    independently (at most nv; orientation rows if no position row moves), so that the
+    task inertia is not singular at every configuration."""
     if frame is None:
-        frame = model.frames[model.nframes - 1].name
-    rows = TASK_KINDS["pose"] if model.nv >= 6 else TASK_KINDS["position"][: min(3, model.nv)]
-    return {"name": "ee", "frame": frame, "kind": "pose" if len(rows) == 6 else "position",
-            "components": list(range(len(rows))) if len(rows) < 3 else None}
+        moving = [f for f in model.frames if f.parentJoint > 0] or list(model.frames)
+        frame = moving[-1].name
+    groups = [TASK_KINDS["pose"]] if model.nv >= 6 else [TASK_KINDS["position"], TASK_KINDS["orientation"]]
+    for candidates in groups:
+        rows = _independent_rows(model, frame, candidates)
+        if rows:
+            break
+    kind = "pose" if any(r < 3 for r in rows) and any(r >= 3 for r in rows) else \
+        "orientation" if rows and rows[0] >= 3 else "position"
+    components = [TASK_KINDS[kind].index(r) for r in rows]
+    return {"name": "ee", "frame": frame, "kind": kind,
+            "components": None if len(components) == len(TASK_KINDS[kind]) else components}
+
+
+def _independent_rows(model: pin.Model, frame: str, candidates: tuple[int, ...]) -> list[int]:
+    """The ``candidates`` rows of ``frame``'s Jacobian (LOCAL_WORLD_ALIGNED, linear rows
+    first) that are linearly independent, in order, at most nv: greedy rank test
+    (tolerance 1e-9 of the largest entry) at a random configuration of the joint-limit
+    box that :func:`symosc.opspace.task_scales` samples too (seed 0; generic with
+    probability one unless the box is a point)."""
+    from symosc.opspace import _box_configuration  # opspace imports this module
+
+    if not model.existFrame(frame):
+        return list(candidates)  # _assemble names the unknown frame
+    q = _box_configuration(model, np.random.default_rng(0))
+    J = np.reshape(pin.computeFrameJacobian(model, model.createData(), q, model.getFrameId(frame),
+                                            pin.LOCAL_WORLD_ALIGNED), (6, model.nv))
+    tolerance = 1e-9 * float(np.abs(J).max())
+    kept: list[int] = []
+    for row in candidates:
+        if len(kept) < model.nv and np.linalg.matrix_rank(J[kept + [row]], tol=tolerance) == len(kept) + 1:
+            kept.append(row)
+    return kept
 
 
 def _parse_task(entry: dict, model: pin.Model, where: str, index: int) -> Task:

@@ -281,3 +281,29 @@ def test_every_urdf_joint_type_matches_pinocchio():
     assert _worst_against_pinocchio(robot) < 1e-13
     with pytest.raises(InputError, match="joint 'plane': a Planar joint cannot be simulated"):
         build_plant(robot.model)  # MuJoCo has no planar joint: one line, not a traceback
+
+
+def test_default_task_is_the_last_moving_frame_and_its_independent_rows(tmp_path):
+    """A welded last frame (a1's imu_link, Tiago's rgbd_laser_link) is skipped; a planar
+    pendulum in the y-z plane keeps the y and z rows (x never moves)."""
+    welded = _one_link().replace("</robot>", '<link name="imu"/><joint name="i" type="fixed"><parent link="base"/>'
+                                             '<child link="imu"/></joint></robot>')
+    pendulum = ('<robot name="p"><link name="base"/>'
+                + "".join(f'<link name="l{k}"><inertial><origin xyz="0 0 -0.2"/><mass value="1"/><inertia ixx="0.01" '
+                          f'ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.001"/></inertial></link>' for k in (1, 2))
+                + '<link name="end"/>'
+                + "".join(f'<joint name="j{k}" type="revolute"><parent link="{p}"/><child link="l{k}"/>'
+                          f'<origin xyz="0 0 {o}"/><axis xyz="1 0 0"/><limit lower="-2" upper="2" effort="1" velocity="1"/>'
+                          '</joint>' for k, p, o in ((1, "base", 0), (2, "l1", -0.4)))
+                + '<joint name="e" type="fixed"><parent link="l2"/><child link="end"/><origin xyz="0 0 -0.4"/></joint>'
+                + '</robot>')
+    for name, text, frame, rows in (("welded", welded, "tip", (0,)), ("pendulum", pendulum, "end", (1, 2))):
+        (tmp_path / f"{name}.urdf").write_text(text)
+        robot = load_robot(tmp_path / f"{name}.urdf")
+        assert (robot.tasks[0].frame, robot.tasks[0].rows) == (frame, rows)
+        model = robot.model  # Pinocchio: the kept rows are independent at random states
+        rng = np.random.default_rng(2)
+        for _ in range(3):
+            q = random_state(model, rng)[0]
+            J = pin.computeFrameJacobian(model, model.createData(), q, model.getFrameId(frame), pin.LOCAL_WORLD_ALIGNED)
+            assert np.linalg.matrix_rank(np.reshape(J, (6, model.nv))[list(rows)]) == len(rows)

@@ -1,9 +1,11 @@
 """Every URDF that example-robot-data ships: generated, and checked against Pinocchio.
 
 Each file is loaded as ``symosc generate FILE.urdf --no-build`` loads it (fixed base,
-task: the model's last frame), its ``osc`` controller is built and its C rendered and
-written (the library is not compiled: 64 compilations would take most of the time
-budget). The ``opspace`` function that is emitted is then evaluated by CasADi at
+default task: the last frame a joint moves, the rows its joints move independently), its
+``osc`` controller is built and its C rendered and written. The libraries are not
+compiled: the 64 compilations took 323 s here (tiago_dual's 153 k lines alone 86 s), on
+top of the ~90 s this test takes. The ``opspace`` function that is emitted is then
+evaluated by CasADi at
 three seeded random states (q inside the joint limits, clipped to ±π, by
 ``pin.randomConfiguration`` after ``pin.seed``; v ~ U(−1, 1)) and compared with Pinocchio:
 M with ``crba``, h with ``rnea(q, v, 0)``, g with ``computeGeneralizedGravity`` and the
@@ -44,7 +46,7 @@ TOLERANCE = 1e-10
 REFUSED = {
     "hector_description/robots/quadrotor_base.urdf": "the model has no moving joint",
     "iris_description/robots/iris_simple.urdf": "the model has no moving joint",
-    "ur_description/urdf/ur3.urdf": "cannot be parsed: The file",
+    "ur_description/urdf/ur3.urdf": "cannot be parsed",
     # Massless finger joints (mimic tags, independent joints in Pinocchio's model):
     "romeo_description/urdf/romeo.urdf": "joint 'LFinger21' (revolute) moves no inertia",
     "romeo_description/urdf/romeo_laas_small.urdf":
