@@ -9,6 +9,7 @@ of every later stage, with the task list and default gains.
 from __future__ import annotations
 
 import hashlib
+import reprlib
 import tomllib
 import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass
@@ -20,7 +21,9 @@ import pinocchio as pin
 from symosc._paths import example_robot_data_dir, robots_dir
 from symosc.errors import InputError
 from symosc.inertia import check_model_inertias, check_urdf_inertials
+from symosc.metadata import check_config, check_robot_toml
 from symosc.mjcf import model_from_mjcf
+from symosc.urdf import distinct_frame_names, parse_urdf
 
 TASK_KINDS = {"pose": (0, 1, 2, 3, 4, 5), "position": (0, 1, 2), "orientation": (3, 4, 5)}
 DEFAULT_ROBOT = "panda"
@@ -145,6 +148,23 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = Non
         InputError: missing/malformed file, unknown robot or frame, invalid inertia, bad
             metadata field.
     """
+    try:
+        return _load(name_or_path, frame, floating_base, config)
+    except InputError as error:  # names from the files may hold line breaks: one line
+        raise InputError(_one_line(str(error))) from None
+
+
+#: Characters at which ``str.splitlines`` breaks a line, and their escapes.
+_LINE_BREAKS = {ord(c): repr(c)[1:-1] for c in "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"}
+
+
+def _one_line(message: str) -> str:
+    """``message`` with its line breaks (names in a file may hold them) escaped."""
+    return message.translate(_LINE_BREAKS)
+
+
+def _load(name_or_path: str | Path, frame: str | None, floating_base: bool,
+          config: str | Path | None) -> RobotModel:
     text = str(name_or_path)
     path = Path(text)
     overrides = _read_config(Path(config)) if config is not None else None
@@ -180,19 +200,10 @@ def _read_toml(path: Path) -> tuple[dict, bytes]:
         raise InputError(f"{path}: malformed TOML: {error}") from None
 
 
-CONFIG_ROBOT_FIELDS = {"q_rest", "q_start", "control_dt", "effort_limits", "armature"}
-
-
 def _read_config(path: Path) -> tuple[dict, bytes, Path]:
     """A --config file: validated overrides of the robot metadata."""
     config, raw = _read_toml(path)
-    unknown = set(config) - {"robot", "tasks", "posture"}
-    if unknown:
-        raise InputError(f"{path}: unknown table(s) {sorted(unknown)} (allowed: robot, tasks, posture)")
-    bad = set(config.get("robot", {})) - CONFIG_ROBOT_FIELDS
-    if bad:
-        raise InputError(f"{path}: field robot.{sorted(bad)[0]} cannot be overridden "
-                         f"(allowed: {', '.join(sorted(CONFIG_ROBOT_FIELDS))})")
+    check_config(config, path)
     return config, raw, path
 
 
@@ -213,9 +224,9 @@ def _finish(meta: dict, source: Path, model: pin.Model, frame: str | None, raw: 
 def _load_folder(folder: Path, frame: str | None, overrides: tuple | None = None) -> RobotModel:
     toml_path = folder / "robot.toml"
     meta, raw = _read_toml(toml_path)
-    robot = meta.get("robot")
-    if not isinstance(robot, dict) or "source" not in robot:
-        raise InputError(f"{toml_path}: missing [robot] table with field 'source'")
+    check_robot_toml(meta, toml_path)
+    robot = meta["robot"]
+    name = robot.get("name", folder.resolve().name)
     source = robot["source"]
     prefix = "example-robot-data:"
     if source.startswith(prefix):
@@ -225,11 +236,10 @@ def _load_folder(folder: Path, frame: str | None, overrides: tuple | None = None
     if not description.is_file():
         raise InputError(f"{toml_path}: field robot.source: no such file {description}")
     tasks = overrides[0].get("tasks", meta.get("tasks", [])) if overrides is not None else meta.get("tasks", [])
-    locked = list(robot.get("locked_joints", []))
-    model, description_raw = _parse_description(description, bool(robot.get("floating_base", False)),
-                                                _task_names(tasks, frame),
-                                                (locked, robot.get("locked_values", {}), toml_path))
-    meta = dict(meta, robot=dict(robot, name=robot.get("name", folder.name), _toml=toml_path))
+    locked, values = robot.get("locked_joints", []), robot.get("locked_values", {})
+    model, description_raw = _parse_description(description, robot.get("floating_base", False),
+                                                _task_names(tasks, frame), (locked, values, toml_path))
+    meta = dict(meta, robot=dict(robot, name=name, _toml=toml_path))
     return _finish(meta, description, model, frame, description_raw + raw, overrides, locked)
 
 
@@ -261,32 +271,61 @@ def _parse_description(path: Path, floating_base: bool = False, keep: tuple[str,
     """
     raw = path.read_bytes()
     try:
+        raw.decode("utf-8")
+    except UnicodeDecodeError as error:  # whatever the XML declaration says
+        raise InputError(f"{path}: not UTF-8 text (byte {error.start}); the URDF and MJCF parsers read UTF-8") from None
+    try:
         root = ElementTree.fromstring(raw)
     except ElementTree.ParseError as error:
         raise InputError(f"{path}: malformed XML: {error}") from None
     if root.tag == "mujoco":
+        if floating_base:
+            raise InputError(f"{path}: floating_base applies to URDF files (an MJCF robot floats on a <freejoint>)")
         names, values, _ = lock or ((), {}, None)
-        model, raw = model_from_mjcf(path, keep, {name: values.get(name, 0.0) for name in names})
-        check_model_inertias(path, model)
-        return model, raw
-    if root.tag == "robot":
+        try:
+            model, raw = model_from_mjcf(path, keep, {name: values.get(name, 0.0) for name in names})
+        except UnicodeDecodeError:  # a name in an <include>d file
+            raise InputError(f"{path}: a name in the model is not UTF-8 text (an included file?)") from None
+    elif root.tag == "robot":
         check_urdf_inertials(path, root, floating_base)
-        builder = pin.buildModelFromUrdf
+        model = parse_urdf(path, floating_base)
+        if lock is not None:
+            model = _lock_joints(model, *lock)
+        distinct_frame_names(model)
     else:
         raise InputError(f"{path}: root element <{root.tag}> is neither <robot> (URDF) nor <mujoco> (MJCF)")
-    try:
-        if floating_base:
-            model = builder(str(path), pin.JointModelFreeFlyer())
-        else:
-            model = builder(str(path))
-    except Exception as error:  # Pinocchio raises bare RuntimeError/ValueError
-        message = " ".join(str(error).split())
-        message = message.split("message: ", 1)[-1]  # drop Pinocchio's C++ source location
-        raise InputError(f"{path}: cannot be parsed: {message}") from None
-    if lock is not None:
-        model = _lock_joints(model, *lock)
+    _check_numbers(path, model)
     check_model_inertias(path, model)  # on the model symosc uses: locked joints are gone
     return model, raw
+
+
+def _check_numbers(path: Path, model: pin.Model) -> None:
+    """Refuse non-finite numbers where they enter the kinematics or dynamics (joint
+    placements and axes, inertias, frames, gravity; MuJoCo compiles NaN positions, axes
+    and gravity without complaint), negative armature, position limits that are not a
+    range (lower > upper, NaN), and numbers so large that M or g overflow at q = neutral.
+    The joint or frame is named."""
+    if not np.all(np.isfinite(model.gravity.linear)):
+        raise InputError(f"{path}: gravity is not finite: {model.gravity.linear.tolist()}")
+    data, q = model.createData(), pin.neutral(model)
+    pin.forwardKinematics(model, data, q)
+    for j in range(1, model.njoints):
+        name, dofs = model.names[j], slice(model.idx_vs[j], model.idx_vs[j] + model.nvs[j])
+        positions = slice(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])
+        for what, value in (("placement", model.jointPlacements[j].homogeneous), ("axis", data.joints[j].S),
+                            ("inertia", model.inertias[j].matrix()), ("armature", model.armature[dofs])):
+            if not np.all(np.isfinite(np.asarray(value))):
+                raise InputError(f"{path}: joint '{name}': its {what} is not finite")
+        if np.any(model.armature[dofs] < 0.0):
+            raise InputError(f"{path}: joint '{name}': armature must be non-negative, got {model.armature[dofs].tolist()}")
+        lower, upper = model.lowerPositionLimit[positions], model.upperPositionLimit[positions]
+        if np.any(np.isnan(lower) | np.isnan(upper) | (lower > upper)):
+            raise InputError(f"{path}: joint '{name}': position limits {lower.tolist()} .. {upper.tolist()} are not a range")
+    for frame in model.frames:
+        if not np.all(np.isfinite(frame.placement.homogeneous)):
+            raise InputError(f"{path}: frame '{frame.name}': its placement is not finite")
+    if not (np.all(np.isfinite(pin.crba(model, data, q))) and np.all(np.isfinite(pin.computeGeneralizedGravity(model, data, q)))):
+        raise InputError(f"{path}: M or g overflows at the neutral configuration (masses, inertias or lengths too large)")
 
 
 def _lock_joints(model: pin.Model, locked: list[str], values: dict, toml_path: Path) -> pin.Model:
@@ -300,21 +339,31 @@ def _lock_joints(model: pin.Model, locked: list[str], values: dict, toml_path: P
         joint_id = model.getJointId(name)
         ids.append(joint_id)
         if name in values:
-            q_ref[model.idx_qs[joint_id]] = float(values[name])
+            iq, nq = model.idx_qs[joint_id], model.nqs[joint_id]
+            if nq > 2:
+                raise InputError(f"{toml_path}: field robot.locked_values: joint '{name}' has {nq} coordinates; "
+                                 "it is locked at its neutral configuration (give no value)")
+            angle = float(values[name])  # rad or m; a continuous joint's q is (cos, sin)
+            q_ref[iq:iq + nq] = (np.cos(angle), np.sin(angle)) if nq == 2 else angle
     return pin.buildReducedModel(model, ids, q_ref)
 
 
-def _vector(value, size: int, field: str, where: Path | str, default=None) -> np.ndarray:
+def _vector(value, size: int, field: str, where: Path | str, default=None, lower: float = -np.inf,
+            strict: bool = False) -> np.ndarray:
+    """A number (broadcast to ``size``) or ``size`` numbers, finite, ≥ ``lower`` (> if strict)."""
     if value is None:
         value = default
     try:
-        array = np.atleast_1d(np.asarray(value, dtype=float))
+        array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise InputError(f"{where}: field {field}: expected {size} finite numbers, got {value!r}") from None
-    if array.size == 1:
-        array = np.full(size, float(array[0]))
+        raise InputError(f"{where}: field {field}: expected {size} finite numbers, got {reprlib.repr(value)}") from None
+    if array.ndim == 0:
+        array = np.full(size, float(array))
     if array.shape != (size,) or not np.all(np.isfinite(array)):
-        raise InputError(f"{where}: field {field}: expected {size} finite numbers, got {list(np.ravel(value))}")
+        raise InputError(f"{where}: field {field}: expected {size} finite numbers, got {reprlib.repr(value)}")
+    if np.any(array < lower) or (strict and np.any(array <= lower)):
+        raise InputError(f"{where}: field {field}: must be {'positive' if strict else 'non-negative'}, "
+                         f"got {reprlib.repr(value)}")
     return array
 
 
@@ -375,6 +424,8 @@ def _parse_task(entry: dict, model: pin.Model, where: str, index: int) -> Task:
     name = entry.get("name", f"task{index + 1}")
     if kind == "joints":
         joints = entry.get("joints") or []
+        if not joints or len(set(joints)) != len(joints):
+            raise InputError(f"{where}: field {field}.joints: expected distinct joint names, got {reprlib.repr(joints)}")
         rows = []
         for joint in joints:
             if not model.existJointName(joint):
@@ -392,7 +443,7 @@ def _parse_task(entry: dict, model: pin.Model, where: str, index: int) -> Task:
             rows = list(base)
         else:
             valid = range(len(base))
-            if any(c not in valid for c in components) or len(set(components)) != len(components):
+            if not components or any(c not in valid for c in components) or len(set(components)) != len(components):
                 raise InputError(f"{where}: field {field}.components: {components} must be distinct "
                                  f"indices in 0..{len(base) - 1} (x y z{' linear, then x y z angular' if kind == 'pose' else ''})")
             rows = [base[c] for c in sorted(components)]
@@ -400,8 +451,8 @@ def _parse_task(entry: dict, model: pin.Model, where: str, index: int) -> Task:
         raise InputError(f"{where}: field {field}.kind: unknown task kind '{kind}' (pose, position, orientation, joints)")
     if not rows:
         raise InputError(f"{where}: field {field}: the task has no rows")
-    kp = _vector(entry.get("kp"), len(rows), f"{field}.kp", where, default=100.0)
-    kd = _vector(entry.get("kd"), len(rows), f"{field}.kd", where, default=2.0 * np.sqrt(kp))
+    kp = _vector(entry.get("kp"), len(rows), f"{field}.kp", where, default=100.0, lower=0.0)
+    kd = _vector(entry.get("kd"), len(rows), f"{field}.kd", where, default=2.0 * np.sqrt(kp), lower=0.0)
     return Task(name=name, kind=kind, frame=frame, rows=tuple(int(r) for r in rows),
                 kp=tuple(kp.tolist()), kd=tuple(kd.tolist()))
 
@@ -422,13 +473,10 @@ def _assemble(meta: dict, source: Path, model: pin.Model, tasks: list, frame: st
     q_start = _vector(meta.get("q_start"), model.nq, "robot.q_start", where, default=q_rest)
     effort = np.asarray(model.effortLimit, dtype=float).copy()
     effort[(effort <= 0.0) | (effort > 1e10)] = np.inf
-    effort = _vector(meta.get("effort_limits"), model.nv, "robot.effort_limits", where, default=effort) \
-        if meta.get("effort_limits") is not None else effort
+    if meta.get("effort_limits") is not None:
+        effort = _vector(meta["effort_limits"], model.nv, "robot.effort_limits", where, lower=0.0, strict=True)
     if meta.get("armature") is not None:  # rotor inertia added to diag(M) (kg·m² or kg)
-        armature = _vector(meta["armature"], model.nv, "robot.armature", where)
-        if np.any(armature < 0.0):
-            raise InputError(f"{where}: field robot.armature: must be non-negative, got {armature.tolist()}")
-        model.armature = armature
+        model.armature = _vector(meta["armature"], model.nv, "robot.armature", where, lower=0.0)
     posture = posture or {}
     control_dt = float(meta.get("control_dt", 1e-3))
     if not (0.0 < control_dt < 1.0):
@@ -441,8 +489,8 @@ def _assemble(meta: dict, source: Path, model: pin.Model, tasks: list, frame: st
         tasks=parsed,
         q_rest=q_rest,
         q_start=q_start,
-        posture_kp=_vector(posture.get("kp"), model.nv, "posture.kp", where, default=10.0),
-        posture_kd=_vector(posture.get("kd"), model.nv, "posture.kd", where, default=2.0),
+        posture_kp=_vector(posture.get("kp"), model.nv, "posture.kp", where, default=10.0, lower=0.0),
+        posture_kd=_vector(posture.get("kd"), model.nv, "posture.kd", where, default=2.0, lower=0.0),
         control_dt=control_dt,
         effort_limits=effort,
         locked_joints=tuple(locked or ()),

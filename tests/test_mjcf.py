@@ -106,7 +106,7 @@ def test_locked_joints_of_a_robot_folder(tmp_path):
         load_robot(tmp_path)
     (tmp_path / "robot.toml").write_text('[robot]\nsource = "features_arm.xml"\nlocked_joints = ["wrist"]\n'
                                          'locked_values = { wrist = "up" }\n')
-    with pytest.raises(InputError, match="joint 'wrist': the locked value must be a finite number"):
+    with pytest.raises(InputError, match=r"field robot.locked_values: expected a table of numbers, got \{'wrist'"):
         load_robot(tmp_path)
 
 
@@ -251,3 +251,35 @@ def test_rebuilt_plant_is_the_files_dynamics(path):
         worst["M"] = max(worst["M"], np.linalg.norm(M_plant - M_file) / np.linalg.norm(M_file))
         worst["bias"] = max(worst["bias"], np.linalg.norm(bias_plant - bias_file) / np.linalg.norm(bias_file))
     assert max(worst.values()) <= TOLERANCE, worst
+
+
+# Found by fuzzing the loaders (tests/fuzz): MuJoCo compiles these without complaint and the
+# model was built with NaN or infinite placements, axes, armature or gravity.
+
+@pytest.mark.parametrize("body, joint, option, message", [
+    ('pos="nan 0 0"', "", "", "joint 'j': its placement is not finite"),
+    ('pos="inf 0 0"', "", "", "joint 'j': its placement is not finite"),
+    ('quat="nan 0 0 1"', "", "", "joint 'j': its placement is not finite"),
+    ("", 'axis="nan 0 1"', "", "joint 'j': its placement is not finite"),
+    ("", 'ref="nan"', "", "joint 'j': its placement is not finite"),
+    ("", 'armature="nan"', "", "joint 'j': its armature is not finite"),
+    ("", 'armature="-1"', "", "joint 'j': armature must be non-negative, got [-1.0]"),  # was "moves no inertia"
+    ("", "", '<option gravity="0 nan -9.81"/>', "gravity is not finite: [0.0, nan, -9.81]"),
+])
+def test_non_finite_numbers_that_mujoco_compiles_are_refused(tmp_path, body, joint, option, message):
+    path = tmp_path / "bad.xml"
+    joint = joint or 'axis="0 0 1"'
+    path.write_text(f'<mujoco>{option}<worldbody><body name="b" {body}><joint name="j" {joint}/>'
+                    '<geom size="0.1" pos="0.2 0 0"/></body></worldbody></mujoco>')
+    with pytest.raises(InputError) as error:
+        load_robot(path)
+    assert str(error.value) == f"{path}: {message}"
+
+
+def test_floating_base_is_refused_for_an_mjcf(tmp_path):
+    """It was ignored: an MJCF robot floats on its own free joint."""
+    shutil.copy(DATA / "arm.xml", tmp_path / "arm.xml")
+    (tmp_path / "robot.toml").write_text('[robot]\nsource = "arm.xml"\nfloating_base = true\n')
+    for call in (lambda: load_robot(tmp_path), lambda: load_robot(DATA / "arm.xml", floating_base=True)):
+        with pytest.raises(InputError, match=r"arm.xml: floating_base applies to URDF files"):
+            call()

@@ -3,6 +3,8 @@ joint types, errors."""
 
 from __future__ import annotations
 
+import shutil
+
 import casadi as ca
 import numpy as np
 import pinocchio as pin
@@ -307,3 +309,131 @@ def test_default_task_is_the_last_moving_frame_and_its_independent_rows(tmp_path
             q = random_state(model, rng)[0]
             J = pin.computeFrameJacobian(model, model.createData(), q, model.getFrameId(frame), pin.LOCAL_WORLD_ALIGNED)
             assert np.linalg.matrix_rank(np.reshape(J, (6, model.nv))[list(rows)]) == len(rows)
+
+
+# Found by fuzzing the loaders (tests/fuzz): each was a traceback, a silently wrong model
+# or an error of several lines before.
+
+def test_urdf_parser_errors_are_one_line_with_urdfdoms_cause_and_nothing_on_stderr(tmp_path, capfd):
+    """urdfdom printed "Error: ..." and "at line ... model.cpp" lines on the process's
+    stderr, and the InputError said only "does not contain a valid URDF model"."""
+    (tmp_path / "r.urdf").write_text(_one_link().replace('type="revolute"', 'type="spherical"'))
+    with pytest.raises(InputError) as error:
+        load_robot(tmp_path / "r.urdf")
+    assert str(error.value) == f"{tmp_path / 'r.urdf'}: cannot be parsed: Joint [j] has no known type [spherical]"
+    assert capfd.readouterr().err == ""
+
+
+def test_an_inertial_without_inertia_that_urdfdom_refuses_is_refused(tmp_path):
+    """urdfdom logs an error; Pinocchio went on and built the link as a point mass."""
+    (tmp_path / "r.urdf").write_text(_one_link().replace(
+        '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>', "", 1).replace(
+        '<link name="tip"/>', '<link name="tip"><inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" '
+                              'iyy="0.1" iyz="0" izz="0.1"/></inertial></link>'))
+    with pytest.raises(InputError, match="r.urdf: cannot be parsed: Inertial element must have inertia element"):
+        load_robot(tmp_path / "r.urdf")
+
+
+def test_a_line_break_in_a_name_gives_one_line(tmp_path):
+    massless = _one_link().replace('name="j"', 'name="j&#10;k"').replace('<mass value="1"/>', '<mass value="0"/>')
+    (tmp_path / "r.urdf").write_text(massless.replace('"0.1"', '"0"'))
+    with pytest.raises(InputError) as error:
+        load_robot(tmp_path / "r.urdf")
+    assert "joint 'j\\nk' (revolute) moves no inertia" in str(error.value) and len(str(error.value).splitlines()) == 1
+
+
+@pytest.mark.parametrize("suffix, text", [
+    (".urdf", _one_link().replace('"arm"', '"arm\xe9"')),
+    (".xml", '<mujoco><worldbody><body name="b\xe9"><joint/><geom size="0.1"/></body></worldbody></mujoco>')])
+def test_a_description_that_is_not_utf8_is_refused(tmp_path, suffix, text):
+    """A latin-1 file (its XML declaration says so): the parsers read UTF-8, and reading
+    the names of the model raised UnicodeDecodeError."""
+    path = tmp_path / f"r{suffix}"
+    path.write_bytes(('<?xml version="1.0" encoding="latin-1"?>' + text).encode("latin-1"))
+    with pytest.raises(InputError, match=r"r\.(urdf|xml): not UTF-8 text \(byte \d+\)"):
+        load_robot(path)
+
+
+def test_inverted_joint_limits_are_refused(tmp_path):
+    (tmp_path / "r.urdf").write_text(_one_link().replace('lower="-1" upper="1"', 'lower="1" upper="-1"'))
+    with pytest.raises(InputError, match=r"joint 'j': position limits \[1.0\] .. \[-1.0\] are not a range"):
+        load_robot(tmp_path / "r.urdf")
+
+
+def test_a_joint_named_like_a_link(tmp_path):
+    """Pinocchio's getFrameId("arm") raised "Several frames match the filter" (the task
+    frame lookup of the default task, opspace): the joint's frame is now arm_joint."""
+    (tmp_path / "r.urdf").write_text(_one_link().replace('name="j"', 'name="arm"').replace('name="t"', 'name="tip"'))
+    robot = load_robot(tmp_path / "r.urdf", frame="arm")
+    model = robot.model
+    assert {"arm", "arm_joint", "tip", "tip_joint"} <= {f.name for f in model.frames}
+    assert model.frames[model.getFrameId("arm")].type == pin.FrameType.BODY and robot.tasks[0].frame == "arm"
+    assert robot.joint_names == ("arm",) and _worst_against_pinocchio(robot) < 1e-13
+
+
+def test_a_locked_continuous_joint_is_locked_at_its_angle(tmp_path):
+    """locked_values wrote the angle into cos θ of a continuous joint's q = (cos θ, sin θ)
+    with sin θ = 0, so the joint was locked at θ = 0 whatever the value."""
+    shutil.copy(DATA / "branchy.urdf", tmp_path / "branchy.urdf")
+    (tmp_path / "robot.toml").write_text('[robot]\nsource = "branchy.urdf"\nlocked_joints = ["yaw"]\n'
+                                         'locked_values = { yaw = 0.5 }\n')
+    robot = load_robot(tmp_path)
+    full = pin.buildModelFromUrdf(str(DATA / "branchy.urdf"))
+    q_full = np.r_[np.cos(0.5), np.sin(0.5), robot.q_rest]  # yaw is the first joint
+    hands = []
+    for model, q in ((robot.model, robot.q_rest), (full, q_full)):
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, q)
+        hands.append(data.oMf[model.getFrameId("right_hand")].homogeneous)
+    np.testing.assert_allclose(hands[0], hands[1], atol=1e-15)
+
+
+@pytest.mark.parametrize("robot_fields, tables, message", [
+    ('source = 5', "", "field robot.source: expected a string, got 5"),  # AttributeError
+    ('control_dt = "abc"', "", "field robot.control_dt: expected a number, got 'abc'"),  # ValueError
+    ('control_dt = [0.001]', "", "field robot.control_dt: expected a number"),  # TypeError
+    ('control_dt = "0.001"', "", "field robot.control_dt: expected a number"),  # accepted as 1 ms
+    ('q_rest = [[0.5]]', "", "field robot.q_rest: expected a number or a list of numbers"),  # TypeError
+    ('q_rest = true', "", "field robot.q_rest: expected a number or a list of numbers, got True"),  # q = 1
+    ('q_rest = ["0.5"]', "", "field robot.q_rest: expected a number or a list of numbers"),  # q = 0.5
+    ('floating_base = "no"', "", "field robot.floating_base: expected true or false"),  # a free base
+    ('locked_joints = [5]', "", "field robot.locked_joints: expected a list of names"),  # ArgumentError
+    ('locked_joints = ["j", "j"]', "", "field robot.locked_joints: 'j' is listed twice"),  # ValueError
+    ('locked_joints = ["t"]\nlocked_values = { t = "x" }', "", "field robot.locked_values: expected a table of numbers"),
+    ('locked_joints = ["t"]\nlocked_values = { j = 0.1 }', "", "field robot.locked_values.j: 0.1 is not the finite"),
+    ('name = "../../elsewhere"', "", "field robot.name: '../../elsewhere' is not a folder name"),  # written there
+    ('name = ""', "", "field robot.name: '' is not a folder name"),
+    ('effort_limits = [-1]', "", "field robot.effort_limits: must be positive, got [-1]"),
+    ('q_rest = [' + ", ".join(["0.0"] * 100000) + ']', "", "expected 1 finite numbers, got [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, ...]"),
+    ('bogus = 1', "", "unknown field robot.bogus"),
+    ("", '[[tasks]]\nframe = "tip"\nkind = [1]\n', "field tasks[0].kind: expected a string, got [1]"),  # TypeError
+    ("", '[[tasks]]\nframe = 5\nkind = "position"\n', "field tasks[0].frame: expected a string, got 5"),
+    ("", '[[tasks]]\nframe = "tip"\nkind = "position"\ncomponents = [1.0]\n', "tasks[0].components: expected a list of integers"),
+    ("", '[[tasks]]\nframe = "tip"\nkind = "position"\ncomponents = [true]\n', "tasks[0].components: expected a list of integers"),
+    ("", '[[tasks]]\nkind = "joints"\njoints = ["j", "j"]\n', "field tasks[0].joints: expected distinct joint names"),
+    ("", '[[tasks]]\nframe = "tip"\nkind = "position"\nkp = -1\n', "field tasks[0].kp: must be non-negative"),  # named kd
+    ("", '[[tasks]]\nframe = "tip"\nkind = "position"\nkpp = [1, 1, 1]\n', "unknown field tasks[0].kpp"),  # ignored
+    ("", '[[tasks]]\nkind = "joints"\njoints = ["j"]\nframe = "tip"\n', "unknown field tasks[0].frame"),
+    ("", '[tasks]\nframe = "tip"\n', "field tasks: expected [[tasks]] tables"),  # AttributeError
+    ("", 'POSTURE', "[posture] must be a table, got 5"),  # AttributeError
+    ("", '[posture]\nkp = -5.0\n', "field posture.kp: must be non-negative, got -5.0"),
+    ("", '[postur]\nkp = 5.0\n', "unknown table(s) ['postur']"),
+])
+def test_metadata_of_a_wrong_type_or_value_names_the_field(tmp_path, robot_fields, tables, message):
+    (tmp_path / "r.urdf").write_text(_one_link())
+    top, tables = ("posture = 5\n", "") if tables == "POSTURE" else ("", tables)  # a key before [robot]
+    source = "" if robot_fields.startswith("source") else 'source = "r.urdf"\n'
+    (tmp_path / "robot.toml").write_text(f"{top}[robot]\n{source}{robot_fields}\n{tables}")
+    with pytest.raises(InputError) as error:
+        load_robot(tmp_path)
+    assert message in str(error.value) and len(str(error.value).splitlines()) == 1 and len(str(error.value)) < 300
+
+
+def test_a_one_element_list_is_not_broadcast(tmp_path):
+    """Only a number broadcasts (posture kp = 10.0): q_rest = [0.5] of a 5-DOF robot was."""
+    shutil.copy(DATA / "branchy.urdf", tmp_path / "branchy.urdf")
+    (tmp_path / "robot.toml").write_text('[robot]\nsource = "branchy.urdf"\neffort_limits = [5.0]\n')
+    with pytest.raises(InputError, match=r"field robot.effort_limits: expected 5 finite numbers, got \[5.0\]"):
+        load_robot(tmp_path)
+    (tmp_path / "robot.toml").write_text('[robot]\nsource = "branchy.urdf"\neffort_limits = 5.0\n')
+    np.testing.assert_array_equal(load_robot(tmp_path).effort_limits, np.full(5, 5.0))
