@@ -172,8 +172,8 @@ def schur_condition(kp: float, kv: float, k: float, sigma: float, alpha: float) 
     beta, c, holds = _schur_inequalities(kp, kv, k, sigma, alpha)
     margin = _schur_margin(kp, c, beta)
     details = {"beta": beta, "inequalities": {"kp > beta": kp - beta, "(kv-1)(kp-beta) - kp^2/4": c * (kp - beta) - kp * kp / 4},
-               "premises": {"k > 0": k, "alpha != 0": alpha,
-                            "sigma": "the attained supremum (sampled + refined: an estimate from below)"},
+               "premises": {"k > 0": k, "alpha != 0": alpha},
+               "premise_sigma": "σ must be the attained supremum (sampled + refined here: an estimate from below)",
                "margin_units": "λ_min(M1 - β 11ᵀ), 1/s² (SI)",
                "kp_interval_for_kv": _kp_interval(c, 0.0, beta),
                "min_kv_for_kp": 1.0 + kp * kp / (4.0 * (kp - beta)) if kp > beta else None,
