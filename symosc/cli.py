@@ -1,7 +1,8 @@
 """The ``symosc`` command line: each subcommand is a few lines over the public API.
 
 Exit codes: 0 success, 1 a check or condition failed, 2 bad input or usage. Errors are
-one line on stderr naming the file, element or field.
+one line on stderr naming the file, element or field; warnings (MuJoCo's compiler, the
+URDF parser) one line each.
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 from pathlib import Path
 
 from symosc.api import DEFAULT_OUT
@@ -172,8 +174,14 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _warning_line(message, category, filename, lineno, line=None) -> str:
+    """A warning as one ``symosc: warning:`` line (not Python's two, with a source line)."""
+    return "symosc: warning: " + "; ".join(str(message).splitlines()) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``symosc`` console script."""
+    warnings.formatwarning = _warning_line
     parser = _parser()
     args = parser.parse_args(argv)
     try:

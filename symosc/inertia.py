@@ -1,6 +1,7 @@
 """Inertial validation of robot descriptions (part of stage 1, :mod:`symosc.robot`).
 
-Two rules. Data must be physical where it enters the dynamics: finite numbers, mass
+Two rules. Data must be physical where it enters the dynamics: finite numbers (inertias,
+joint placements and axes, frames, armature, gravity; :func:`check_model_numbers`), mass
 m ≥ 0, rotational inertia positive semi-definite (to rounding). And M(q) must be
 positive definite: zero or semi-definite inertia is fine (optical frames fused by fixed
 joints, a legged robot's dummy base link on a fixed base, massless feet) unless a joint
@@ -27,6 +28,48 @@ PIVOT_RTOL = 1e-12
 #: Seeded random configurations at which the pivots are evaluated (see _singular_joint).
 PIVOT_SAMPLES = 3
 _INERTIAL_FIELDS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+#: Most joints and degrees of freedom of a description: Pinocchio's Data of a model takes
+#: ~ 64 · njoints · nv² bytes (0.5 GB for a chain of 200 revolute joints, 24 GB for 1000).
+MAX_DOF = 200
+
+
+def check_model_size(path: Path, model: pin.Model) -> pin.Model:
+    """``model``, unless it has more than :data:`MAX_DOF` joints or degrees of freedom."""
+    if max(model.nv, model.njoints - 1) > MAX_DOF:
+        raise InputError(f"{path}: {model.njoints - 1} joints, {model.nv} degrees of freedom: symosc loads at "
+                         f"most {MAX_DOF}")
+    return model
+
+
+def check_model_numbers(path: Path, model: pin.Model) -> None:
+    """Refuse non-finite numbers where they enter the kinematics or dynamics (joint
+    placements and axes, inertias, frames, gravity; MuJoCo compiles NaN positions, axes
+    and gravity without complaint), negative armature, position limits that are not a
+    range (lower > upper, NaN), and numbers so large that M or g overflow at q = neutral.
+    The joint or frame is named."""
+    if not np.all(np.isfinite(model.gravity.linear)):
+        raise InputError(f"{path}: gravity is not finite: {model.gravity.linear.tolist()}")
+    data, q = model.createData(), pin.neutral(model)
+    pin.forwardKinematics(model, data, q)
+    for j in range(1, model.njoints):
+        name, dofs = model.names[j], slice(model.idx_vs[j], model.idx_vs[j] + model.nvs[j])
+        positions = slice(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])
+        for what, value in (("placement", model.jointPlacements[j].homogeneous), ("axis", data.joints[j].S),
+                            ("inertia", model.inertias[j].matrix()), ("armature", model.armature[dofs])):
+            if not np.all(np.isfinite(np.asarray(value))):
+                raise InputError(f"{path}: joint '{name}': its {what} is not finite")
+        if np.any(model.armature[dofs] < 0.0):
+            raise InputError(f"{path}: joint '{name}': armature must be non-negative, got {model.armature[dofs].tolist()}")
+        lower, upper = model.lowerPositionLimit[positions], model.upperPositionLimit[positions]
+        if np.any(np.isnan(lower) | np.isnan(upper) | (lower > upper)):
+            raise InputError(f"{path}: joint '{name}': position limits {lower.tolist()} .. {upper.tolist()} are not a range")
+    for frame in model.frames:
+        if not np.all(np.isfinite(frame.placement.homogeneous)):
+            raise InputError(f"{path}: frame '{frame.name}': its placement is not finite")
+    if not (np.all(np.isfinite(pin.crba(model, data, q))) and np.all(np.isfinite(pin.computeGeneralizedGravity(model, data, q)))):
+        raise InputError(f"{path}: M or g overflows at the neutral configuration (masses, inertias or lengths too large)")
 
 
 def check_urdf_inertials(path: Path, root: ElementTree.Element, floating_base: bool = False) -> None:

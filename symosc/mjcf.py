@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import threading
 import warnings
+import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 from typing import Callable, Iterable, Mapping
 
@@ -96,6 +97,7 @@ def compile_mjcf(path: Path, edit: Callable[[mujoco.MjSpec, mujoco.MjModel], Non
     Raises:
         InputError: MuJoCo refuses the file (or the edit raises it).
     """
+    _refuse_special_files(path)
     messages: list[str] = []
     with _COMPILE_LOCK:
         previous = mujoco.get_mju_user_warning()
@@ -112,6 +114,32 @@ def compile_mjcf(path: Path, edit: Callable[[mujoco.MjSpec, mujoco.MjModel], Non
     for message in messages:
         warnings.warn(f"{path}: MuJoCo: {message.strip()}", stacklevel=2)
     return mj
+
+
+def _refuse_special_files(path: Path) -> None:
+    """Refuse a file that an MJCF (or a file it includes) names and that exists but is not
+    a regular file: MuJoCo's read of a named pipe never returns, and a device or folder is
+    no model. Paths are tried as MuJoCo resolves them: absolute, or relative to the main
+    file's folder and to its compiler ``meshdir``/``texturedir``/``assetdir``."""
+    pending, seen = [path], set()
+    while pending:
+        current = pending.pop()
+        seen.add(current)
+        try:
+            root = ElementTree.parse(current).getroot()
+        except (ElementTree.ParseError, OSError):
+            continue  # MuJoCo reports it
+        folders = [path.parent] + [path.parent / c.get(key) for c in root.iter("compiler")
+                                   for key in ("meshdir", "texturedir", "assetdir") if c.get(key)]
+        for element in root.iter():
+            for key, value in element.attrib.items():
+                if not key.startswith("file"):
+                    continue
+                for candidate in {Path(value) if Path(value).is_absolute() else f / value for f in folders}:
+                    if candidate.exists() and not candidate.is_file():
+                        raise InputError(f"{path}: <{element.tag} {key}={value!r}>: not a regular file")
+                    if element.tag == "include" and candidate.is_file() and candidate not in seen:
+                        pending.append(candidate)
 
 
 def _refusing(path: Path, compile_step: Callable):

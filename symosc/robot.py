@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from symosc._paths import example_robot_data_dir, robots_dir
 from symosc.errors import InputError
-from symosc.inertia import check_model_inertias, check_urdf_inertials
+from symosc.inertia import check_model_inertias, check_model_numbers, check_model_size, check_urdf_inertials
 from symosc.metadata import check_config, check_robot_toml
 from symosc.mjcf import model_from_mjcf
 from symosc.urdf import distinct_frame_names, parse_urdf
@@ -284,48 +284,20 @@ def _parse_description(path: Path, floating_base: bool = False, keep: tuple[str,
         names, values, _ = lock or ((), {}, None)
         try:
             model, raw = model_from_mjcf(path, keep, {name: values.get(name, 0.0) for name in names})
+            check_model_size(path, model)
         except UnicodeDecodeError:  # a name in an <include>d file
             raise InputError(f"{path}: a name in the model is not UTF-8 text (an included file?)") from None
     elif root.tag == "robot":
         check_urdf_inertials(path, root, floating_base)
-        model = parse_urdf(path, floating_base)
+        model = check_model_size(path, parse_urdf(path, floating_base))
         if lock is not None:
             model = _lock_joints(model, *lock)
         distinct_frame_names(model)
     else:
         raise InputError(f"{path}: root element <{root.tag}> is neither <robot> (URDF) nor <mujoco> (MJCF)")
-    _check_numbers(path, model)
+    check_model_numbers(path, model)
     check_model_inertias(path, model)  # on the model symosc uses: locked joints are gone
     return model, raw
-
-
-def _check_numbers(path: Path, model: pin.Model) -> None:
-    """Refuse non-finite numbers where they enter the kinematics or dynamics (joint
-    placements and axes, inertias, frames, gravity; MuJoCo compiles NaN positions, axes
-    and gravity without complaint), negative armature, position limits that are not a
-    range (lower > upper, NaN), and numbers so large that M or g overflow at q = neutral.
-    The joint or frame is named."""
-    if not np.all(np.isfinite(model.gravity.linear)):
-        raise InputError(f"{path}: gravity is not finite: {model.gravity.linear.tolist()}")
-    data, q = model.createData(), pin.neutral(model)
-    pin.forwardKinematics(model, data, q)
-    for j in range(1, model.njoints):
-        name, dofs = model.names[j], slice(model.idx_vs[j], model.idx_vs[j] + model.nvs[j])
-        positions = slice(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])
-        for what, value in (("placement", model.jointPlacements[j].homogeneous), ("axis", data.joints[j].S),
-                            ("inertia", model.inertias[j].matrix()), ("armature", model.armature[dofs])):
-            if not np.all(np.isfinite(np.asarray(value))):
-                raise InputError(f"{path}: joint '{name}': its {what} is not finite")
-        if np.any(model.armature[dofs] < 0.0):
-            raise InputError(f"{path}: joint '{name}': armature must be non-negative, got {model.armature[dofs].tolist()}")
-        lower, upper = model.lowerPositionLimit[positions], model.upperPositionLimit[positions]
-        if np.any(np.isnan(lower) | np.isnan(upper) | (lower > upper)):
-            raise InputError(f"{path}: joint '{name}': position limits {lower.tolist()} .. {upper.tolist()} are not a range")
-    for frame in model.frames:
-        if not np.all(np.isfinite(frame.placement.homogeneous)):
-            raise InputError(f"{path}: frame '{frame.name}': its placement is not finite")
-    if not (np.all(np.isfinite(pin.crba(model, data, q))) and np.all(np.isfinite(pin.computeGeneralizedGravity(model, data, q)))):
-        raise InputError(f"{path}: M or g overflows at the neutral configuration (masses, inertias or lengths too large)")
 
 
 def _lock_joints(model: pin.Model, locked: list[str], values: dict, toml_path: Path) -> pin.Model:

@@ -12,6 +12,7 @@ body sharing a joint's name crashed the frame lookup.
 from __future__ import annotations
 
 import importlib.util
+import os
 import json
 import shutil
 import subprocess
@@ -283,3 +284,13 @@ def test_floating_base_is_refused_for_an_mjcf(tmp_path):
     for call in (lambda: load_robot(tmp_path), lambda: load_robot(DATA / "arm.xml", floating_base=True)):
         with pytest.raises(InputError, match=r"arm.xml: floating_base applies to URDF files"):
             call()
+
+
+def test_an_include_that_is_a_named_pipe_is_refused_not_waited_for(tmp_path):
+    """MuJoCo's read of a named pipe never returned (found investigating hangs)."""
+    os.mkfifo(tmp_path / "pipe.xml")
+    path = tmp_path / "robot.xml"
+    path.write_text('<mujoco><include file="pipe.xml"/><worldbody><body><joint/><geom size="0.1"/></body>'
+                    '</worldbody></mujoco>')
+    with pytest.raises(InputError, match=r"robot.xml: <include file='pipe.xml'>: not a regular file"):
+        load_robot(path)

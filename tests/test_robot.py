@@ -437,3 +437,15 @@ def test_a_one_element_list_is_not_broadcast(tmp_path):
         load_robot(tmp_path)
     (tmp_path / "robot.toml").write_text('[robot]\nsource = "branchy.urdf"\neffort_limits = 5.0\n')
     np.testing.assert_array_equal(load_robot(tmp_path).effort_limits, np.full(5, 5.0))
+
+
+def test_a_description_with_too_many_joints_is_refused_before_pinocchio_allocates(tmp_path):
+    """Pinocchio's Data takes ~64 njoints nv² bytes: a 1000-link chain took 24 GB (the
+    process was killed), 300 links 1.9 GB and 8 s."""
+    inertial = '<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>'
+    links = "".join(f'<link name="l{i}">{inertial}</link>' for i in range(1002))
+    joints = "".join(f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/><axis xyz="0 0 1"/>'
+                     '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>' for i in range(1001))
+    (tmp_path / "chain.urdf").write_text(f'<robot name="chain">{links}{joints}</robot>')
+    with pytest.raises(InputError, match="chain.urdf: 1001 joints, 1001 degrees of freedom: symosc loads at most 200"):
+        load_robot(tmp_path / "chain.urdf")
