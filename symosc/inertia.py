@@ -61,15 +61,19 @@ def check_model_numbers(path: Path, model: pin.Model) -> None:
             if not np.all(np.isfinite(np.asarray(value))):
                 raise InputError(f"{path}: joint '{name}': its {what} is not finite")
         if np.any(model.armature[dofs] < 0.0):
-            raise InputError(f"{path}: joint '{name}': armature must be non-negative, got {model.armature[dofs].tolist()}")
+            raise InputError(f"{path}: joint '{name}': armature must be non-negative, "
+                             f"got {model.armature[dofs].tolist()}")
         lower, upper = model.lowerPositionLimit[positions], model.upperPositionLimit[positions]
         if np.any(np.isnan(lower) | np.isnan(upper) | (lower > upper)):
-            raise InputError(f"{path}: joint '{name}': position limits {lower.tolist()} .. {upper.tolist()} are not a range")
+            raise InputError(f"{path}: joint '{name}': position limits {lower.tolist()} .. {upper.tolist()} "
+                             "are not a range")
     for frame in model.frames:
         if not np.all(np.isfinite(frame.placement.homogeneous)):
             raise InputError(f"{path}: frame '{frame.name}': its placement is not finite")
-    if not (np.all(np.isfinite(pin.crba(model, data, q))) and np.all(np.isfinite(pin.computeGeneralizedGravity(model, data, q)))):
-        raise InputError(f"{path}: M or g overflows at the neutral configuration (masses, inertias or lengths too large)")
+    M, g = pin.crba(model, data, q), pin.computeGeneralizedGravity(model, data, q)
+    if not (np.all(np.isfinite(M)) and np.all(np.isfinite(g))):
+        raise InputError(f"{path}: M or g overflows at the neutral configuration (masses, inertias or lengths "
+                         "too large)")
 
 
 def check_urdf_inertials(path: Path, root: ElementTree.Element, floating_base: bool = False) -> None:

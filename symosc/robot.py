@@ -397,7 +397,8 @@ def _parse_task(entry: dict, model: pin.Model, where: str, index: int) -> Task:
     if kind == "joints":
         joints = entry.get("joints") or []
         if not joints or len(set(joints)) != len(joints):
-            raise InputError(f"{where}: field {field}.joints: expected distinct joint names, got {reprlib.repr(joints)}")
+            raise InputError(f"{where}: field {field}.joints: expected distinct joint names, "
+                             f"got {reprlib.repr(joints)}")
         rows = []
         for joint in joints:
             if not model.existJointName(joint):

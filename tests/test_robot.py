@@ -3,6 +3,7 @@ joint types, errors."""
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import casadi as ca
@@ -10,8 +11,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import symosc
 from conftest import DATA, pinocchio_quantities, random_state
-from symosc._paths import example_robot_data_dir
+from symosc._paths import example_robot_data_dir, robots_dir
 from symosc.bench import talos_robot
 from symosc.errors import InputError
 from symosc.inertia import _pivots
@@ -449,3 +451,16 @@ def test_a_description_with_too_many_joints_is_refused_before_pinocchio_allocate
     (tmp_path / "chain.urdf").write_text(f'<robot name="chain">{links}{joints}</robot>')
     with pytest.raises(InputError, match="chain.urdf: 1001 joints, 1001 degrees of freedom: symosc loads at most 200"):
         load_robot(tmp_path / "chain.urdf")
+
+
+@pytest.mark.parametrize("name, prefix", [("名前", "osc"), ("two__underscores", "two_underscores_osc"),
+                                          ("_leading", "leading_osc")])
+def test_any_robot_name_gives_a_valid_function_prefix(tmp_path, name, prefix):
+    """CasADi refused the function name '___osc_tau' (RuntimeError at generate) that a
+    robot called 名前 got: a C identifier made of one letter, then letters, digits and
+    single underscores, is what it accepts (found fuzzing symosc generate)."""
+    shutil.copy(robots_dir() / "arm1/arm1.urdf", tmp_path / "arm1.urdf")
+    (tmp_path / "robot.toml").write_text(f'[robot]\nname = "{name}"\nsource = "arm1.urdf"\n')
+    folder = symosc.generate(load_robot(tmp_path), "osc", out=tmp_path / "out", build=False)
+    assert folder == tmp_path / "out" / name / "osc"
+    assert {f["name"] for f in json.loads((folder / "meta.json").read_text())["functions"]} >= {f"{prefix}_tau"}

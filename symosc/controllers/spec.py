@@ -100,9 +100,11 @@ class ControllerSpec:
 
 
 def identifier(text: str) -> str:
-    """A C identifier made from ``text`` (non-alphanumerics become ``_``)."""
-    name = re.sub(r"[^0-9A-Za-z_]", "_", text)
-    return name if name and not name[0].isdigit() else "r_" + name
+    """A C identifier made from ``text`` that CasADi accepts as a function name too (a
+    letter, then letters, digits and single underscores): every run of other characters
+    and underscores becomes one ``_``, none at the ends, ``r_`` before a leading digit."""
+    name = re.sub(r"[^0-9A-Za-z]+", "_", text).strip("_")
+    return name if name and name[0].isalpha() else "r_" + name
 
 
 def _cse_function(name: str, inputs: list, outputs: list) -> ca.Function:
