@@ -289,7 +289,7 @@ def _parse_description(path: Path, floating_base: bool = False, keep: tuple[str,
             raise InputError(f"{path}: a name in the model is not UTF-8 text (an included file?)") from None
     elif root.tag == "robot":
         check_urdf_inertials(path, root, floating_base)
-        model = check_model_size(path, parse_urdf(path, floating_base))
+        model = check_model_size(path, parse_urdf(path, floating_base, unnamed=not root.get("name")))
         if lock is not None:
             model = _lock_joints(model, *lock)
         distinct_frame_names(model)

@@ -21,18 +21,26 @@ from symosc.errors import InputError
 _STDERR_LOCK = threading.Lock()  # the process's file descriptor 2 is redirected while parsing
 
 
-def parse_urdf(path: Path, floating_base: bool) -> pin.Model:
+def parse_urdf(path: Path, floating_base: bool, unnamed: bool = False) -> pin.Model:
     """Pinocchio's URDF parser, with the console output of urdfdom (console_bridge writes
     it to file descriptor 2) captured: its first error line, which says what is wrong,
     becomes the one-line message; its warnings become Python warnings. An error logged
     by urdfdom refuses the file even when Pinocchio builds a model (an ``<inertial>``
-    without ``<inertia>`` becomes a point mass): the two parsers disagree on the file."""
+    without ``<inertia>`` becomes a point mass): the two parsers disagree on the file.
+
+    ``unnamed``: the ``<robot>`` element has no ``name`` (urdfdom refuses such a file, as
+    example-robot-data's ur3.urdf): it is parsed from its text with the file's stem as
+    the name, nothing else changed."""
     with _STDERR_LOCK, tempfile.TemporaryFile() as captured:
         sys.stderr.flush()
         saved = os.dup(2)
         os.dup2(captured.fileno(), 2)
         try:
-            model = pin.buildModelFromUrdf(str(path), *([pin.JointModelFreeFlyer()] if floating_base else []))
+            root_joint = [pin.JointModelFreeFlyer()] if floating_base else []
+            if unnamed:
+                model = pin.buildModelFromXML(_named(path), *root_joint)
+            else:
+                model = pin.buildModelFromUrdf(str(path), *root_joint)
             error = None
         except Exception as raised:  # Pinocchio raises bare RuntimeError/ValueError
             model, error = None, raised
@@ -49,6 +57,15 @@ def parse_urdf(path: Path, floating_base: bool) -> pin.Model:
         return model
     fallback = " ".join(str(error).split()).split("message: ", 1)[-1]  # Pinocchio's, without its C++ location
     raise InputError(f"{path}: cannot be parsed: {(causes or [fallback])[0]}")
+
+
+def _named(path: Path) -> str:
+    """The URDF text of ``path`` with ``name="<stem>"`` added to its ``<robot>`` element."""
+    import xml.etree.ElementTree as ElementTree
+
+    root = ElementTree.fromstring(path.read_bytes())
+    root.set("name", path.stem)
+    return ElementTree.tostring(root, encoding="unicode")
 
 
 def distinct_frame_names(model: pin.Model) -> None:

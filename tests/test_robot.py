@@ -464,3 +464,23 @@ def test_any_robot_name_gives_a_valid_function_prefix(tmp_path, name, prefix):
     folder = symosc.generate(load_robot(tmp_path), "osc", out=tmp_path / "out", build=False)
     assert folder == tmp_path / "out" / name / "osc"
     assert {f["name"] for f in json.loads((folder / "meta.json").read_text())["functions"]} >= {f"{prefix}_tau"}
+
+
+def test_a_robot_element_without_name_is_read_with_the_file_stem(tmp_path):
+    """urdfdom refuses a <robot> without name; symosc reads it as named by the file (ur3.urdf
+    of example-robot-data has no name, and no link either: it still gets the true cause)."""
+    text = (DATA / "branchy.urdf").read_text()
+    start = text.index("<robot")
+    end = text.index(">", start)
+    unnamed = tmp_path / "nameless_arm.urdf"
+    unnamed.write_text(text[:start] + "<robot" + text[end:])
+    robot = load_robot(unnamed)
+    reference = load_robot(DATA / "branchy.urdf")
+    assert robot.name == "nameless_arm" and robot.nv == reference.nv
+    q = reference.q_rest
+    M = pin.crba(robot.model, robot.model.createData(), q)
+    assert np.array_equal(M, pin.crba(reference.model, reference.model.createData(), q))
+    empty = tmp_path / "empty.urdf"
+    empty.write_text('<robot xmlns:xacro="http://wiki.ros.org/xacro">\n</robot>\n')
+    with pytest.raises(InputError, match="No link elements found"):
+        load_robot(empty)

@@ -46,7 +46,7 @@ TOLERANCE = 1e-10
 REFUSED = {
     "hector_description/robots/quadrotor_base.urdf": "the model has no moving joint",
     "iris_description/robots/iris_simple.urdf": "the model has no moving joint",
-    "ur_description/urdf/ur3.urdf": "cannot be parsed",
+    "ur_description/urdf/ur3.urdf": "No link elements found",  # a xacro leftover: no <link>, no name
     # Massless finger joints (mimic tags, independent joints in Pinocchio's model):
     "romeo_description/urdf/romeo.urdf": "joint 'LFinger21' (revolute) moves no inertia",
     "romeo_description/urdf/romeo_laas_small.urdf":
