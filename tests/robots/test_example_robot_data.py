@@ -103,9 +103,8 @@ def check_urdf(relative_path: str, out) -> dict:
 def confirm_refusal(relative_path: str, message: str) -> None:
     """An independent reason for a refusal, from Pinocchio or the file itself."""
     path = ROOT / relative_path
-    if "cannot be parsed" in message:
-        with pytest.raises(Exception):
-            pin.buildModelFromUrdf(str(path))
+    if "No link elements found" in message:  # the file itself: no <link> at all
+        assert not list(ElementTree.parse(path).getroot().iter("link"))
         return
     model = pin.buildModelFromUrdf(str(path))
     if "no moving joint" in message:
