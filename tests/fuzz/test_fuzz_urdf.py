@@ -12,6 +12,7 @@ without defects must load.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -299,13 +300,24 @@ def _coordinates(robot, q: np.ndarray) -> dict:
     return out
 
 
+def _reference_parse(path: Path, floating_base: bool) -> pin.Model:
+    """Pinocchio's own parse of ``path``; a ``<robot>`` without the name urdfdom requires
+    (symosc reads it under the file's stem) gets one here by plain text insertion."""
+    root = [pin.JointModelFreeFlyer()] if floating_base else []
+    text = path.read_text()
+    match = re.search(r"<robot\b[^>]*>", text)
+    if match and not re.search(r"\bname\s*=", match.group(0)):
+        text = text[:match.start()] + '<robot name="reference"' + text[match.start() + len("<robot"):]
+        return pin.buildModelFromXML(text, *root)
+    return pin.buildModelFromUrdf(str(path), *root)
+
+
 def check_urdf_model(robot, path: Path, floating_base: bool, spec: Spec | None = None) -> None:
     """The loaded model against an independent Pinocchio parse and, for a generated
     robot, the numpy oracle: at q_rest and at a seeded random configuration."""
     check_finite_model(robot)
     model = robot.model
-    reference = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer()) if floating_base \
-        else pin.buildModelFromUrdf(str(path))
+    reference = _reference_parse(path, floating_base)
     rng = np.random.default_rng(0)
     q_random = pin.integrate(model, robot.q_rest, rng.uniform(-1.0, 1.0, model.nv))
     assert_positive_definite(symmetric_M(model, robot.q_rest))

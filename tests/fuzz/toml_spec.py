@@ -183,17 +183,17 @@ def _document(check: _Check, document: dict, base: Base, folder_name: str | None
             joints = entry.get("kind") == "joints"
             check.known(entry, JOINT_TASK_KEYS if joints else FRAME_TASK_KEYS, f"tasks[{i}].")
     robot = document.get("robot")
+    expected = {}
+    if folder_name is not None and isinstance(robot, dict):  # checked before the source, as the loader does
+        expected["name"] = robot.get("name", folder_name)
+        if not _folder_name(expected["name"]):
+            check.refuse("robot.name")
     if not isinstance(robot, dict) or "source" not in robot:
         check.refuse("[robot]")
         return {}
     if robot["source"] != base.source:
         check.refuse("robot.source")
         return {}
-    expected = {}
-    if folder_name is not None:
-        expected["name"] = robot.get("name", folder_name)
-        if not _folder_name(expected["name"]):
-            check.refuse("robot.name")
     for key in ("description", "provenance"):
         if key in robot and not isinstance(robot[key], str):
             check.refuse(f"robot.{key}")
