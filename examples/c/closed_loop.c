@@ -37,7 +37,7 @@
 #define TAU(suffix) CAT(CAT(SYMOSC_PREFIX, _tau), suffix)
 #define SPEC_SHA256 CAT(SYMOSC_PREFIX, _spec_sha256)
 
-/* Status bit 0 (value 1): a task inertia was clamped near a singularity; the torque is still
+/* Status bit 0 (value 1): a task inertia was damped near a singularity; the torque is still
  * usable. Every other bit (see meta.json "status_bits") is a fault: stop the robot. */
 #define STATUS_USABLE 1L
 
