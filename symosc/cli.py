@@ -14,7 +14,7 @@ import warnings
 from pathlib import Path
 
 from symosc.api import DEFAULT_OUT
-from symosc.errors import SymoscError
+from symosc.errors import SymoscError, one_line
 from symosc.robot import DEFAULT_ROBOT
 
 
@@ -187,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.run(args)
     except SymoscError as error:
-        print(f"symosc: error: {error}", file=sys.stderr)
+        print(f"symosc: error: {one_line(str(error))}", file=sys.stderr)  # one line, whatever a name holds
         return error.exit_code
     except KeyboardInterrupt:
         print("symosc: interrupted", file=sys.stderr)

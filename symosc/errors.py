@@ -17,3 +17,12 @@ class InputError(SymoscError, ValueError):
 
     Also a :class:`ValueError`, so API users' ``except ValueError`` catches it.
     """
+
+
+#: Characters at which ``str.splitlines`` breaks a line, and their escapes.
+_LINE_BREAKS = {ord(c): repr(c)[1:-1] for c in "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"}
+
+
+def one_line(message: str) -> str:
+    """``message`` with its line breaks escaped (names from a user's files may hold them)."""
+    return message.translate(_LINE_BREAKS)

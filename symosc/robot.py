@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from symosc._paths import example_robot_data_dir, robots_dir
-from symosc.errors import InputError
+from symosc.errors import InputError, one_line
 from symosc.inertia import check_model_inertias, check_model_numbers, check_model_size, check_urdf_inertials
 from symosc.metadata import check_config, check_robot_toml
 from symosc.mjcf import model_from_mjcf
@@ -151,16 +151,7 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = Non
     try:
         return _load(name_or_path, frame, floating_base, config)
     except InputError as error:  # names from the files may hold line breaks: one line
-        raise InputError(_one_line(str(error))) from None
-
-
-#: Characters at which ``str.splitlines`` breaks a line, and their escapes.
-_LINE_BREAKS = {ord(c): repr(c)[1:-1] for c in "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"}
-
-
-def _one_line(message: str) -> str:
-    """``message`` with its line breaks (names in a file may hold them) escaped."""
-    return message.translate(_LINE_BREAKS)
+        raise InputError(one_line(str(error))) from None
 
 
 def _load(name_or_path: str | Path, frame: str | None, floating_base: bool,

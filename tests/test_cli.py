@@ -118,3 +118,16 @@ def test_bad_config_exits_2(tmp_path, text, message):
     result = run("generate", "panda", "--config", str(config), "--out", str(tmp_path / "out"))
     assert result.returncode == 2 and message in result.stderr and str(config) in result.stderr, result.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_an_error_from_a_later_stage_is_one_line_whatever_a_name_holds(tmp_path):
+    """A controller stage's error quoting a joint name with a line break (found by the
+    CLI fuzzer: a ball joint named 'line\\nbreak') is printed on one line."""
+    model = tmp_path / "ball.xml"
+    model.write_text('<mujoco><worldbody><body name="b"><joint name="line&#10;break" type="ball"/>'
+                     '<inertial pos="0 0 0.1" mass="1" diaginertia="0.01 0.01 0.01"/></body></worldbody></mujoco>')
+    result = run("generate", str(model), "--no-build", "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "line\\nbreak" in lines[0], result.stderr
+    assert not (tmp_path / "out").exists()

@@ -47,12 +47,24 @@ cases = st.one_of(
     st.tuples(st.just("config"), st.integers(0, len(TARGETS) - 1), st.integers(0, 2**32 - 1), st.integers(0, 2)))
 
 
+def _same_symosc() -> dict:
+    """The environment of child processes, so that they import the symosc this process
+    imported (a source checkout on the path, or the installed package): its file paths,
+    e.g. of the built-in robots, appear in the messages that are compared."""
+    import os
+
+    import symosc
+
+    root = str(Path(symosc.__file__).resolve().parents[1])
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([root, *filter(None, [os.environ.get("PYTHONPATH")])])}
+
+
 class Runner:
     """The fork server (:mod:`cli_runner`) of this module."""
 
     def __init__(self):
         self.process = subprocess.Popen([sys.executable, str(RUNNER)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                        text=True, cwd=RUNNER.parent)
+                                        text=True, cwd=RUNNER.parent, env=_same_symosc())
 
     def __call__(self, argv: list[str]) -> dict:
         self.process.stdin.write(json.dumps({"argv": argv, "timeout": TIMEOUT}) + "\n")
@@ -175,7 +187,8 @@ def test_the_fork_server_behaves_as_the_command(folder, cli):
                                            ("arm1",)]):
         out = folder / "real" / f"out{k}"
         argv = ["generate", robot, *options, "--no-build", "--out", str(out)]
-        real = subprocess.run([sys.executable, "-m", "symosc.cli", *argv], capture_output=True, text=True, timeout=300)
+        real = subprocess.run([sys.executable, "-m", "symosc.cli", *argv], capture_output=True, text=True, timeout=300,
+                              env=_same_symosc())
         shutil.rmtree(out, ignore_errors=True)
         forked = cli(argv)
         assert (forked["code"], forked["stderr"], forked["stdout"]) == (real.returncode, real.stderr, real.stdout)
