@@ -4,7 +4,7 @@
 generated controller) needs to run :func:`symosc.sim.run.simulate`'s loop bit for bit:
 
 * ``plant.mjb``: the MuJoCo plant that ``simulate`` builds in memory from the Pinocchio
-  model (:func:`symosc.sim.plant.build_plant`, same options), saved with
+  model (:func:`symosc.sim.run.rebuilt_plant`, the one simulate uses), saved with
   ``mujoco.mj_saveModel``. Binary MJB keeps every number exact; an MJCF would round them to
   6 digits.
 * ``closed_loop.txt``: one ``key values…`` line per parameter (``#`` starts a comment;
@@ -46,8 +46,7 @@ import pinocchio as pin
 from symosc.errors import InputError
 from symosc.robot import DEFAULT_ROBOT, RobotModel, load_robot
 from symosc.sim.loop import MAX_SPEED, StateMap, start_poses
-from symosc.sim.plant import PlantOptions, build_plant
-from symosc.sim.run import controller_folder, default_timestep
+from symosc.sim.run import controller_folder, default_timestep, rebuilt_plant
 from symosc.sim.scenario import Scenario, load_scenario
 from symosc.sim.trajectory import build_references
 
@@ -161,10 +160,8 @@ def export_closed_loop(out: str | Path, robot: str | Path | RobotModel = DEFAULT
     _supported(nominal, spec)
     control_dt = control_dt or nominal.control_dt
     step = timestep or spec.plant.timestep or default_timestep(control_dt)
-    options = PlantOptions(timestep=step, integrator=spec.plant.integrator, joint_damping=spec.plant.joint_damping,
-                           joint_frictionloss=spec.plant.joint_frictionloss)
+    mj_model = rebuilt_plant(nominal, spec, step)
     try:
-        mj_model = build_plant(nominal.model, options)
         states = StateMap(nominal.model, mj_model)
     except (ValueError, NotImplementedError) as error:
         raise InputError(f"plant of robot '{nominal.name}': {error}") from None

@@ -77,6 +77,21 @@ def default_timestep(control_dt: float) -> float:
     return control_dt / max(1, math.ceil(control_dt / MAX_TIMESTEP - 1e-9))
 
 
+def rebuilt_plant(robot: RobotModel, spec: Scenario, step: float):
+    """The MuJoCo plant rebuilt from ``robot``'s Pinocchio model with ``spec``'s plant
+    options (integrator, joint damping and frictionloss) and physics step ``step`` (s).
+
+    Raises:
+        InputError: MuJoCo cannot build it (e.g. a joint type it has no counterpart for).
+    """
+    try:
+        return build_plant(robot.model, PlantOptions(
+            timestep=step, integrator=spec.plant.integrator, joint_damping=spec.plant.joint_damping,
+            joint_frictionloss=spec.plant.joint_frictionloss))
+    except (ValueError, NotImplementedError) as error:
+        raise InputError(f"plant of robot '{robot.name}': {error}") from None
+
+
 def controller_folder(robot: RobotModel, controller: str, folder: str | Path | None = None) -> Path:
     """Generate ``controller`` for ``robot`` into the sim cache, or check a given folder.
 
@@ -220,12 +235,7 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
     if file_plant is not None:
         mj_model = file_plant.model
     else:
-        try:
-            mj_model = build_plant(nominal.model, PlantOptions(
-                timestep=step, integrator=spec.plant.integrator, joint_damping=spec.plant.joint_damping,
-                joint_frictionloss=spec.plant.joint_frictionloss))
-        except ValueError as error:
-            raise InputError(f"plant of robot '{nominal.name}': {error}") from None
+        mj_model = rebuilt_plant(nominal, spec, step)
     states = StateMap(nominal.model, mj_model, None if file_plant is None else file_plant.drive)
 
     generated = None

@@ -21,6 +21,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from symosc.errors import InputError
 from symosc.robot import RobotModel, load_robot
@@ -146,3 +147,14 @@ def check_finite_model(robot: RobotModel) -> None:
     assert robot.posture_kp.shape == robot.posture_kd.shape == robot.effort_limits.shape == (model.nv,)
     assert all(np.all(np.isfinite(v)) for v in (robot.q_rest, robot.q_start, robot.posture_kp, robot.posture_kd))
     assert Path(robot.source).is_file() and len(robot.source_sha256) == 64
+
+
+@pytest.fixture(scope="module")
+def folder(request, tmp_path_factory):
+    """The fuzz module's folder for its files (``symosc_<module>_*``, in RAM where there is
+    one), after the module's ``prepare_folder(path)`` if it has one. Modules import it."""
+    with fuzz_folder(tmp_path_factory, request.module.__name__.removeprefix("test_")) as path:
+        prepare = getattr(request.module, "prepare_folder", None)
+        if prepare is not None:
+            prepare(path)
+        yield path

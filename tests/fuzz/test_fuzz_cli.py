@@ -25,7 +25,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from oracles import fuzz_folder, load_or_refuse
+from oracles import folder  # noqa: F401 (the module's folder fixture)
+from oracles import load_or_refuse
 from strategies import ALLOCATING, FUZZ, mutate_bytes, mutate_tree, mutated_xml, mutations, toml_document
 from test_fuzz_mjcf import FAMILIES, TEXTS, mjcf_models
 from test_fuzz_toml import FOLDERS, TARGETS, generate
@@ -74,12 +75,6 @@ class Runner:
     def close(self) -> None:
         self.process.stdin.close()
         self.process.wait(timeout=60)
-
-
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    with fuzz_folder(tmp_path_factory, "fuzz_cli") as path:
-        yield path
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import DATA
-from oracles import (assert_positive_definite, check_finite_model, fuzz_folder, load_or_refuse,
+from oracles import folder  # noqa: F401 (the module's folder fixture)
+from oracles import (assert_positive_definite, check_finite_model, load_or_refuse,
                      mujoco_compile, relative, symmetric_M)
 from strategies import ALLOCATING, FUZZ, Digits, element, mutate_bytes, mutate_tree, mutations
 
@@ -269,12 +270,6 @@ def check_mjcf_model(robot, path: Path) -> None:
         scale = max(np.abs(g).max(), np.abs(g_mujoco).max(), np.abs(M_mujoco).max())
         floor = 1e-12 * np.abs(M_mujoco).max() / scale * model.nv * max(np.linalg.norm(model.gravity.linear), 1.0)
         assert np.linalg.norm((g - g_mujoco) / scale) <= TOLERANCE * np.linalg.norm(g_mujoco / scale) + floor
-
-
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    with fuzz_folder(tmp_path_factory, "fuzz_mjcf") as path:
-        yield path
 
 
 @pytest.mark.slow

@@ -26,7 +26,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import DATA
-from oracles import check_finite_model, fuzz_folder, load_or_refuse, mujoco_compile
+from oracles import folder  # noqa: F401 (the module's folder fixture)
+from oracles import check_finite_model, load_or_refuse, mujoco_compile
 from strategies import FUZZ, decode, mutate_bytes, toml_document
 from symosc._paths import example_robot_data_dir, robots_dir
 from toml_spec import Base, config, robot_toml
@@ -268,11 +269,8 @@ def prepare(path: Path) -> None:
                 shutil.copy(file, path / f"builtin_{name}" / file.name)
 
 
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    with fuzz_folder(tmp_path_factory, "fuzz_toml") as path:
-        prepare(path)
-        yield path
+#: Called by the module's ``folder`` fixture (tests/fuzz/conftest.py) on its new folder.
+prepare_folder = prepare
 
 
 @pytest.mark.slow

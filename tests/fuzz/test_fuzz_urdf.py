@@ -23,7 +23,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import DATA
-from oracles import (assert_positive_definite, check_finite_model, fuzz_folder, load_or_refuse, relative,
+from oracles import folder  # noqa: F401 (the module's folder fixture)
+from oracles import (assert_positive_definite, check_finite_model, load_or_refuse, relative,
                      symmetric_M)
 from strategies import FUZZ, Digits, element, mutated_xml, mutations
 from symosc._paths import example_robot_data_dir, robots_dir
@@ -330,12 +331,6 @@ def check_urdf_model(robot, path: Path, floating_base: bool, spec: Spec | None =
             order = [model.idx_vs[model.getJointId(name)] for name in names]
             error = relative(M[np.ix_(order, order)], M_np)
             assert error <= TOLERANCE, error
-
-
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    with fuzz_folder(tmp_path_factory, "fuzz_urdf") as path:
-        yield path
 
 
 @pytest.mark.slow
