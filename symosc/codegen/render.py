@@ -73,13 +73,18 @@ def _port(port: Port) -> dict:
 
 
 def _function_meta(function: FunctionSpec) -> dict:
-    return {
+    """The function's meta.json entry: name, role, size, ports, then its own ``meta``."""
+    entry = {
         "name": function.name,
         "role": function.role,
         "instructions": int(function.function.n_instructions()),
         "inputs": [_port(p) for p in function.inputs],
         "outputs": [_port(p) for p in function.outputs],
     }
+    clash = sorted(set(entry) & set(function.meta))
+    if clash:
+        raise ValueError(f"function {function.name}: meta keys {clash} would replace its meta.json entries")
+    return {**entry, **function.meta}
 
 
 def spec_digest(spec: ControllerSpec, body: str) -> str:

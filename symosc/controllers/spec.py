@@ -69,7 +69,8 @@ class FunctionSpec:
     """A CasADi SX function to generate, with its role and documented ports.
 
     ``lanes``: the same function built in lock-step over mirrored subtrees (2-lane
-    single-call code, :mod:`symosc.codegen.lanes`), or None.
+    single-call code, :mod:`symosc.codegen.lanes`), or None. ``meta``: extra JSON-ready
+    entries of the function in meta.json (e.g. a regressor's ``theta``), none by default.
     """
 
     name: str
@@ -78,6 +79,7 @@ class FunctionSpec:
     outputs: tuple[Port, ...]
     function: ca.Function
     lanes: LaneFunction | None = None
+    meta: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,11 +129,12 @@ def _cse_function(name: str, inputs: list, outputs: list) -> ca.Function:
 
 def make_function(name: str, role: str, inputs: list[tuple[str, ca.SX, str]],
                   outputs: list[tuple[str, ca.SX, str]], defaults: dict | None = None,
-                  lanes: LaneFunction | None = None) -> FunctionSpec:
+                  lanes: LaneFunction | None = None, meta: dict | None = None) -> FunctionSpec:
     """Build a :class:`FunctionSpec` from (name, SX, doc) triples, with CSE.
 
     Outputs are densified so every generated output is a plain column-major array.
-    ``lanes``: its lock-step build (:func:`lane_function`), if any.
+    ``lanes``: its lock-step build (:func:`lane_function`), if any. ``meta``: extra
+    meta.json entries of the function (:attr:`FunctionSpec.meta`).
     """
     defaults = defaults or {}
     return FunctionSpec(
@@ -141,6 +144,7 @@ def make_function(name: str, role: str, inputs: list[tuple[str, ca.SX, str]],
         outputs=tuple(Port(n, tuple(y.shape), d) for n, y, d in outputs),
         function=_cse_function(name, inputs, outputs),
         lanes=lanes,
+        meta=dict(meta or {}),
     )
 
 
@@ -154,6 +158,7 @@ class Draft:
         inputs: (name, SX, doc) triples.
         outputs: (name, SX, doc) triples.
         defaults: default values of inputs, by name.
+        meta: extra JSON-ready entries of the function in meta.json, by key.
     """
 
     name: str
@@ -161,6 +166,7 @@ class Draft:
     inputs: list
     outputs: list
     defaults: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
 
 
 def make_functions(robot: RobotModel, drafts) -> tuple[FunctionSpec, ...]:
@@ -183,7 +189,8 @@ def make_functions(robot: RobotModel, drafts) -> tuple[FunctionSpec, ...]:
     from symosc.symbolic import symbolic_model
     from symosc.symbolic.lanes import lane_pairs
 
-    made = [make_function(d.name, d.role, d.inputs, d.outputs, d.defaults) for d in drafts(symbolic_model(robot))]
+    made = [make_function(d.name, d.role, d.inputs, d.outputs, d.defaults, meta=d.meta)
+            for d in drafts(symbolic_model(robot))]
     if not lane_pairs(robot.model):
         return tuple(made)
     sym = symbolic_model(robot, lanes=True)
