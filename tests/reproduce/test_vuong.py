@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from symosc.reproduce import PAPER_LIMIT, fig2, fig4
+from symosc.reproduce.vuong import PAPER_LIMIT, fig2, fig4
 
 
 def test_fig2_predicted_limits_bracket_mujoco_within_2_percent(tmp_path):

@@ -15,7 +15,6 @@ and ``.png``).
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,10 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from symosc.gains.discrete import period_for_limit, pi_k_max, w_max_closed_form
+from symosc.plotting import pyplot
+from symosc.reproduce import common
 from symosc.robot import RobotModel, load_robot
 from symosc.sim.metrics import position_angle_norms
-from symosc.plotting import pyplot
-from symosc.sim.run import controller_folder, controller_robot, simulate
+from symosc.sim.run import simulate
 from symosc.sim.scenario import load_scenario
 
 #: Fig. 2: the paper's limit w < 200 rad/s (Vuong eq. 24).
@@ -70,22 +70,6 @@ class StabilityCheck:
         return self.stable_below and self.diverged_above
 
 
-def _folders(robot: RobotModel, errors: dict, controllers, seed: int = 0) -> dict:
-    """One generated controller per (model error, controller), for all the runs that use it.
-
-    Args:
-        robot: the nominal robot.
-        errors: {key: ``model_error`` of :func:`~symosc.sim.run.simulate`}.
-        controllers: controller names.
-        seed: seed of random mass factors.
-
-    Returns:
-        {(key, controller): generated folder}, to pass as ``folder`` with that model error.
-    """
-    return {(key, controller): controller_folder(controller_robot(robot, error, seed)[1], controller)
-            for key, error in errors.items() for controller in controllers}
-
-
 def _late_error(result) -> tuple[float, float]:
     """(initial error, largest error over the last quarter of the run): norm of task 1's
     position rows (m), or of its angle rows for an orientation-only task
@@ -121,7 +105,7 @@ def fig2(out: Path | None = None, robots: tuple[str, ...] = ("arm1", "pa10")) ->
     for name in robots:
         nominal = _unlimited(load_robot(name))
         errors = {"exact": None, "heavier": {joint: 1.2 for joint in nominal.joint_names}}  # Â = 1.2 A: Ω = 1.2 I
-        folders = _folders(nominal, errors, FIG2_CONTROLLERS)
+        folders = common.folders(nominal, errors, FIG2_CONTROLLERS)
         cases = [("exact model", "exact", step, w_max_closed_form(1.0, T)),
                  ("Â = 1.2 A", "heavier", step, w_max_closed_form(1.2, T)),
                  ("one-step delay", "exact", dataclasses.replace(step, delay_steps=1),
@@ -275,7 +259,7 @@ def fig4(out: Path | None = None, mass_error: float = 0.2, seed: int = 0, dampin
               ("multi-rate OSC, outer 250 Hz, inner 1 kHz", "mrosc", inner(dt), dt, 4 * dt),
               ("conventional OSC, 1 kHz", "osc", {}, dt, None),
               ("multi-rate OSC, outer 1 kHz, inner 4 kHz", "mrosc", inner(dt / 4), dt / 4, dt)]
-    folders = _folders(robot, {"mass error": mass_error}, ("osc", "mrosc"), seed)
+    folders = common.folders(robot, {"mass error": mass_error}, ("osc", "mrosc"), seed)
     runs = []
     for label, controller, extra, control_dt, outer_dt in setups:
         def run(w, controller=controller, extra=extra, control_dt=control_dt, outer_dt=outer_dt):
@@ -359,17 +343,3 @@ Reproduce: `python -m symosc.reproduce fig4 --out DIR`.
     path = out / "vuong_fig4.md"
     path.write_text(text)
     return path
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m symosc.reproduce", description=__doc__.split("\n\n")[0])
-    parser.add_argument("figure", choices=("fig2", "fig4"))
-    parser.add_argument("--out", type=Path, default=Path("reports"), help="report folder (default: reports/)")
-    args = parser.parse_args(argv)
-    _, path = (fig2 if args.figure == "fig2" else fig4)(args.out)
-    print(path)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
