@@ -21,11 +21,13 @@ import pinocchio as pin
 from symosc._paths import example_robot_data_dir, robots_dir
 from symosc.errors import InputError, one_line
 from symosc.inertia import check_model_inertias, check_model_numbers, check_model_size, check_urdf_inertials
-from symosc.metadata import check_config, check_robot_toml
+from symosc.metadata import WRENCH_AXES, AdmittanceSpec, check_config, check_robot_toml, parse_admittance  # noqa: F401
+from symosc.metadata import vector_field as _vector
 from symosc.mjcf import model_from_mjcf
 from symosc.urdf import distinct_frame_names, parse_urdf
 
-TASK_KINDS = {"pose": (0, 1, 2, 3, 4, 5), "position": (0, 1, 2), "orientation": (3, 4, 5)}
+#: Frame task kinds → the rows they keep of the 6-row frame Jacobian; ``euler``: of (α, β, γ).
+TASK_KINDS = {"pose": (0, 1, 2, 3, 4, 5), "position": (0, 1, 2), "orientation": (3, 4, 5), "euler": (0, 1, 2)}
 DEFAULT_ROBOT = "panda"
 
 
@@ -35,12 +37,16 @@ class Task:
 
     Attributes:
         name: task name (used in input names and reports).
-        kind: ``pose``, ``position``, ``orientation`` or ``joints``.
+        kind: ``pose``, ``position``, ``orientation``, ``euler`` or ``joints``.
         frame: Pinocchio frame name (frame tasks), else ``""``.
         rows: for frame tasks, the rows kept of the 6-row frame Jacobian (0-2 linear, 3-5
-            angular, world axes, origin of the frame); for joint tasks, velocity indices.
+            angular, world axes, origin of the frame); for ``euler`` tasks, the kept
+            angles of O = (α, β, γ) (0-2, :mod:`symosc.symbolic.euler`); for joint tasks,
+            velocity indices.
         kp: diagonal stiffness per row (1/s²), acceleration-level gain.
         kd: diagonal damping per row (1/s).
+        convention: Euler convention of an ``euler`` task (``xyz``: R = Rz(γ)Ry(β)Rx(α),
+            or ``zyz``); unused by other kinds.
     """
 
     name: str
@@ -49,6 +55,7 @@ class Task:
     rows: tuple[int, ...]
     kp: tuple[float, ...]
     kd: tuple[float, ...]
+    convention: str = "xyz"
 
     @property
     def dim(self) -> int:
@@ -57,13 +64,14 @@ class Task:
 
     @property
     def has_orientation(self) -> bool:
-        """True when some kept row is angular (needs a rotation reference)."""
-        return self.kind != "joints" and any(r >= 3 for r in self.rows)
+        """True when some kept row is angular (needs a rotation reference; an ``euler``
+        task takes angles instead)."""
+        return self.kind not in ("joints", "euler") and any(r >= 3 for r in self.rows)
 
     @property
     def has_position(self) -> bool:
         """True when some kept row is linear (needs a position reference)."""
-        return self.kind != "joints" and any(r < 3 for r in self.rows)
+        return self.kind not in ("joints", "euler") and any(r < 3 for r in self.rows)
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,6 +92,7 @@ class RobotModel:
         effort_limits: |tau| limits per velocity index (N·m or N; inf when unknown).
         locked_joints: joints of the description fixed by ``buildReducedModel``.
         provenance: where the numbers come from.
+        admittance: the ``[admittance]`` table, or None.
     """
 
     name: str
@@ -99,6 +108,7 @@ class RobotModel:
     effort_limits: np.ndarray
     locked_joints: tuple[str, ...]
     provenance: str = ""
+    admittance: AdmittanceSpec | None = None
 
     @property
     def nq(self) -> int:
@@ -139,7 +149,8 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, frame: str | None = Non
             task frame are not part of the robot.
         config: a TOML file overriding the metadata: ``[robot]`` fields ``q_rest``,
             ``q_start``, ``control_dt``, ``effort_limits``, ``armature``; ``[[tasks]]``
-            (replaces the task list); ``[posture]``. Same schema as ``robots/README.md``.
+            (replaces the task list); ``[posture]``; ``[admittance]`` (updates the
+            robot's fields, or is the whole table). Same schema as ``robots/README.md``.
 
     Returns:
         The validated :class:`RobotModel`.
@@ -203,13 +214,17 @@ def _finish(meta: dict, source: Path, model: pin.Model, frame: str | None, raw: 
     """Apply --config overrides, then assemble the RobotModel."""
     robot = dict(meta.get("robot", {}))
     tasks, posture = meta.get("tasks", []), meta.get("posture", {})
+    admittance = (meta["admittance"], robot.get("_toml", source)) if "admittance" in meta else None
     if overrides is not None:
         config, config_raw, config_path = overrides
         robot.update(config.get("robot", {}), _toml=config_path)
         tasks = config.get("tasks", tasks)
         posture = {**posture, **config.get("posture", {})}
+        if "admittance" in config:
+            admittance = ({**(admittance[0] if admittance else {}), **config["admittance"]}, config_path)
         raw = raw + b"\0config\0" + config_raw
-    return _assemble(robot, source, model, tasks, frame, _sha256(raw), posture=posture, locked=locked)
+    return _assemble(robot, source, model, tasks, frame, _sha256(raw), posture=posture, locked=locked,
+                     admittance=admittance)
 
 
 def _load_folder(folder: Path, frame: str | None, overrides: tuple | None = None) -> RobotModel:
@@ -311,25 +326,6 @@ def _lock_joints(model: pin.Model, locked: list[str], values: dict, toml_path: P
     return pin.buildReducedModel(model, ids, q_ref)
 
 
-def _vector(value, size: int, field: str, where: Path | str, default=None, lower: float = -np.inf,
-            strict: bool = False) -> np.ndarray:
-    """A number (broadcast to ``size``) or ``size`` numbers, finite, ≥ ``lower`` (> if strict)."""
-    if value is None:
-        value = default
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{where}: field {field}: expected {size} finite numbers, got {reprlib.repr(value)}") from None
-    if array.ndim == 0:
-        array = np.full(size, float(array))
-    if array.shape != (size,) or not np.all(np.isfinite(array)):
-        raise InputError(f"{where}: field {field}: expected {size} finite numbers, got {reprlib.repr(value)}")
-    if np.any(array < lower) or (strict and np.any(array <= lower)):
-        raise InputError(f"{where}: field {field}: must be {'positive' if strict else 'non-negative'}, "
-                         f"got {reprlib.repr(value)}")
-    return array
-
-
 def _default_q(model: pin.Model) -> np.ndarray:
     """Neutral configuration, moved to mid-range where zero is outside the limits."""
     q = pin.neutral(model)
@@ -382,9 +378,17 @@ def _independent_rows(model: pin.Model, frame: str, candidates: tuple[int, ...])
 
 
 def _parse_task(entry: dict, model: pin.Model, where: str, index: int) -> Task:
+    from symosc.symbolic.euler import CONVENTIONS  # symosc.symbolic imports this module
+
     field = f"tasks[{index}]"
     kind = entry.get("kind", "pose")
     name = entry.get("name", f"task{index + 1}")
+    convention = entry.get("convention", "xyz")
+    if "convention" in entry and kind != "euler":
+        raise InputError(f"{where}: field {field}.convention: only kind = \"euler\" tasks have one (kind is '{kind}')")
+    if convention not in CONVENTIONS:
+        raise InputError(f"{where}: field {field}.convention: unknown Euler convention '{convention}' "
+                         f"({', '.join(CONVENTIONS)})")
     if kind == "joints":
         joints = entry.get("joints") or []
         if not joints or len(set(joints)) != len(joints):
@@ -407,22 +411,24 @@ def _parse_task(entry: dict, model: pin.Model, where: str, index: int) -> Task:
             rows = list(base)
         else:
             valid = range(len(base))
+            names = {"pose": "x y z linear, then x y z angular", "euler": "α β γ"}.get(kind, "x y z")
             if not components or any(c not in valid for c in components) or len(set(components)) != len(components):
                 raise InputError(f"{where}: field {field}.components: {components} must be distinct "
-                                 f"indices in 0..{len(base) - 1} (x y z{' linear, then x y z angular' if kind == 'pose' else ''})")
+                                 f"indices in 0..{len(base) - 1} ({names})")
             rows = [base[c] for c in sorted(components)]
     else:
-        raise InputError(f"{where}: field {field}.kind: unknown task kind '{kind}' (pose, position, orientation, joints)")
+        raise InputError(f"{where}: field {field}.kind: unknown task kind '{kind}' ({', '.join(TASK_KINDS)}, joints)")
     if not rows:
         raise InputError(f"{where}: field {field}: the task has no rows")
     kp = _vector(entry.get("kp"), len(rows), f"{field}.kp", where, default=100.0, lower=0.0)
     kd = _vector(entry.get("kd"), len(rows), f"{field}.kd", where, default=2.0 * np.sqrt(kp), lower=0.0)
     return Task(name=name, kind=kind, frame=frame, rows=tuple(int(r) for r in rows),
-                kp=tuple(kp.tolist()), kd=tuple(kd.tolist()))
+                kp=tuple(kp.tolist()), kd=tuple(kd.tolist()), convention=convention)
 
 
 def _assemble(meta: dict, source: Path, model: pin.Model, tasks: list, frame: str | None,
-              digest: str, posture: dict | None = None, locked: list | None = None) -> RobotModel:
+              digest: str, posture: dict | None = None, locked: list | None = None,
+              admittance: tuple[dict, Path] | None = None) -> RobotModel:
     where = meta.get("_toml", source)
     if frame is not None and not model.existFrame(frame):
         names = [f.name for f in model.frames if f.type in (pin.BODY, pin.OP_FRAME)]
@@ -459,4 +465,5 @@ def _assemble(meta: dict, source: Path, model: pin.Model, tasks: list, frame: st
         effort_limits=effort,
         locked_joints=tuple(locked or ()),
         provenance=str(meta.get("provenance", "")),
+        admittance=parse_admittance(admittance[0], model, parsed, admittance[1]) if admittance else None,
     )

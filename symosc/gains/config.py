@@ -33,7 +33,7 @@ from symosc.robot import RobotModel
 CONTROLLERS = ("osc", "ct_task", "ct_joint", "mrosc")
 GAIN_FIELDS = ("kp", "kv", "k", "alpha", "inner_dt", "outer_dt")
 VERIFY_FIELDS = ("samples", "seed", "mass_error")
-ROBOT_TABLES = ("robot", "tasks", "posture")
+ROBOT_TABLES = ("robot", "tasks", "posture", "admittance")
 
 
 @dataclass(frozen=True)
@@ -117,7 +117,7 @@ class VerifyConfig:
         path: the file.
         gains: gain overrides (``[gains]`` then ``[mrosc]``).
         options: ``[verify]`` fields.
-        robot_tables: robot/tasks/posture tables for :func:`symosc.load_robot`, or None.
+        robot_tables: robot/tasks/posture/admittance tables for :func:`symosc.load_robot`, or None.
     """
 
     path: Path
@@ -175,7 +175,7 @@ def _toml_value(value) -> str:
 def load_configured_robot(name_or_path: str | Path, config: VerifyConfig | None, frame: str | None = None):
     """:func:`symosc.load_robot` with the robot tables of a verify config applied.
 
-    ``load_robot``'s ``--config`` accepts only robot/tasks/posture; those tables are
+    ``load_robot``'s ``--config`` accepts only robot/tasks/posture/admittance; those tables are
     written to a temporary TOML (errors name the original file).
     """
     from symosc.robot import load_robot
