@@ -17,11 +17,15 @@ kinematic tree (:func:`symosc.linalg.tree_ldl`); Λ_i by a dense LDLᵀ of Λ_i�
 pivots are damped near singularities (:func:`symosc.linalg.spd_ldl`), with the thresholds
 t_j = ε s_j of :func:`damping_thresholds`: s_j = the largest (J_i M⁻¹ J_iᵀ)_jj over the
 joint-limit box (:func:`task_scales`, a robot constant), ε = :data:`TASK_DAMPING`.
+
+An ``euler`` task's J_i is the analytic Jacobian of its kept Euler angles, J_aω = T(O)⁻¹
+J_gω (admittance paper eq. 39), and J̇_i q̇ = J̇_aω q̇ (:mod:`symosc.symbolic.euler`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -31,6 +35,7 @@ from symosc.errors import InputError
 from symosc.linalg import DenseFactor, TreeFactor, dof_parents, spd_ldl, tree_ldl
 from symosc.robot import RobotModel, Task
 from symosc.symbolic import SymbolicModel
+from symosc.symbolic.euler import EULER_SINGULAR_BIT, EulerRows, analytic_jacobian, euler_angles, inverse_rate_map
 
 
 #: ε = λ₀²: a pivot d_j of Λ_i⁻¹ below ε s_j is damped (:func:`symosc.linalg.spd_ldl`).
@@ -66,12 +71,25 @@ def _box_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndarray
     return q
 
 
+@lru_cache(maxsize=None)
+def _scale_rate_map(convention: str) -> ca.Function:
+    """R ↦ T(O(R))⁻¹ with its divisor (cos β or sin β, in [0, 1]) set to 1, for
+    :func:`task_scales`."""
+    R = ca.SX.sym("R", 3, 3)
+    T_inv, _ = inverse_rate_map(euler_angles(R, convention), convention, floor=1.0)
+    return ca.Function("scale_rate_map", [R], [T_inv])
+
+
 def _numeric_jacobian(model: pin.Model, data: pin.Data, task: Task) -> np.ndarray:
-    """The task's J at the configuration of ``data`` (frame origin, world axes; or joint rows)."""
+    """The task's J at the configuration of ``data`` (frame origin, world axes; or joint
+    rows); for an ``euler`` task T⁻¹ J_gω with the 1/cos β (1/sin β) factor of T⁻¹ set to 1."""
     if task.kind == "joints":
         return np.eye(model.nv)[list(task.rows)]
-    J = pin.getFrameJacobian(model, data, model.getFrameId(task.frame), pin.LOCAL_WORLD_ALIGNED)
-    return np.reshape(J, (6, model.nv))[list(task.rows)]
+    frame = model.getFrameId(task.frame)
+    J = np.reshape(pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED), (6, model.nv))
+    if task.kind == "euler":
+        J = np.asarray(_scale_rate_map(task.convention)(data.oMf[frame].rotation)) @ J[3:6]
+    return J[list(task.rows)]
 
 
 def task_scales(robot: RobotModel, tasks: tuple[Task, ...] | None = None) -> tuple[tuple[float, ...], ...]:
@@ -83,6 +101,13 @@ def task_scales(robot: RobotModel, tasks: tuple[Task, ...] | None = None) -> tup
     not depend on the last bits of the sampling. The unprojected J_i M⁻¹ J_iᵀ is used for
     every priority level (the projected Λ_i⁻¹ = J_i M⁻¹ N_i J_iᵀ is smaller).
     Units: m²/kg for position rows, 1/(kg·m²) for angular rows.
+
+    ``euler`` tasks: their rows are scaled with T⁻¹ whose 1/cos β (xyz) or 1/sin β (zyz)
+    factor is set to 1, its smallest value. The true J_aω grows like 1/cos β near the
+    representation singularity, and its sup over a box that reaches it would be ~1/tol²
+    = 1e6 times the regular scale: the thresholds ε s_ij would then damp regular states.
+    With the factor at 1, the pivots of Λ_i⁻¹ of J_aω are at least those of this scale,
+    so damping still answers only to kinematic singularities of J_gω.
 
     Raises:
         InputError: a task row that no configuration in the box can move (s_ij = 0).
@@ -148,7 +173,11 @@ class OpspaceModel:
         p: p_i (m_i), task gravity force.
         projectors: N_1 … N_{k+1} (nv×nv), N_1 = I (Basso eq. 19).
         scales: s_ij of :func:`task_scales` per task.
-        status: 1 if a task inertia was damped near a singularity, else 0.
+        status: bit field: 1 if a task inertia was damped near a singularity, plus 16
+            (:data:`~symosc.symbolic.euler.EULER_SINGULAR_BIT`) if an ``euler`` task's
+            representation is singular.
+        euler: per task its :class:`~symosc.symbolic.euler.EulerRows` (all three angles;
+            ``euler`` tasks) or None.
     """
 
     sym: SymbolicModel
@@ -166,6 +195,7 @@ class OpspaceModel:
     projectors: tuple
     scales: tuple
     status: ca.SX
+    euler: tuple = ()
 
     def apply_N(self, i: int, x: ca.SX) -> ca.SX:
         """N_i x for i = 1..k+1 without forming N_i (Basso eq. 19b, N_i idempotent)."""
@@ -189,8 +219,9 @@ class OpspaceModel:
         return ca.vertcat(*rows), ca.horzcat(*self.Jbar)
 
 
-def task_jacobian(sym: SymbolicModel, task: Task) -> tuple[ca.SX, ca.SX]:
-    """J_i and J̇_i q̇ of one task: kept rows of the frame quantities, or joint rows."""
+def task_jacobian(sym: SymbolicModel, task: Task, euler: EulerRows | None = None) -> tuple[ca.SX, ca.SX]:
+    """J_i and J̇_i q̇ of one task: kept rows of the frame quantities, joint rows, or for an
+    ``euler`` task the kept rows of J_aω and J̇_aω q̇ (of ``euler``, computed if None)."""
     nv = sym.robot.nv
     if task.kind == "joints":
         J = ca.SX.zeros(task.dim, nv)
@@ -198,6 +229,9 @@ def task_jacobian(sym: SymbolicModel, task: Task) -> tuple[ca.SX, ca.SX]:
             J[r, column] = 1
         return J, ca.SX.zeros(task.dim, 1)
     rows = list(task.rows)
+    if task.kind == "euler":
+        euler = euler or analytic_jacobian(sym, task.frame, task.convention)
+        return euler.Ja[rows, :], euler.dJadq[rows]
     return sym.frame_jacobian(task.frame)[rows, :], sym.frame_dJdq(task.frame)[rows]
 
 
@@ -217,11 +251,15 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None, scales=No
     thresholds = damping_thresholds(scales)
     factor = tree_ldl(sym.M, dof_parents(sym.robot.model))
     b = sym.h - sym.g  # C(q, q̇) q̇, N·m
-    Js, dJdqs, Ys, Minv_JTs, factors, Lambdas, Jbars, mus, ps = ([] for _ in range(9))
-    status = ca.SX(0)
+    Js, dJdqs, Ys, Minv_JTs, factors, Lambdas, Jbars, mus, ps, eulers = ([] for _ in range(10))
+    damped, singular = ca.SX(0), ca.SX(0)
     projectors = [ca.SX.eye(sym.robot.nv)]  # N_1 = I
     for i, task in enumerate(tasks):
-        J, dJdq = task_jacobian(sym, task)
+        euler = analytic_jacobian(sym, task.frame, task.convention) if task.kind == "euler" else None
+        if euler is not None:
+            singular = ca.fmax(singular, euler.singular)
+        eulers.append(euler)
+        J, dJdq = task_jacobian(sym, task, euler)
         Y = factor.solve_lt(J.T)  # L⁻ᵀ Jᵀ
         scaled = factor.scale(Y)  # D⁻¹ L⁻ᵀ Jᵀ
         Minv_JT = factor.solve_l(scaled)
@@ -235,7 +273,7 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None, scales=No
             Lambda_inv = 0.5 * (Lambda_inv + Lambda_inv.T)
         Lambda_factor = spd_ldl(Lambda_inv, thresholds[i])
         Lambda = Lambda_factor.inverse()
-        status = ca.fmax(status, Lambda_factor.damped)
+        damped = ca.fmax(damped, Lambda_factor.damped)
         Jbar = ca.mtimes(Z, Lambda)
         Js.append(J)
         dJdqs.append(dJdq)
@@ -248,5 +286,7 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None, scales=No
         ps.append(ca.mtimes(Lambda, ca.mtimes(Minv_JT.T, sym.g)))
         N_i = projectors[i]
         projectors.append(N_i - ca.mtimes(ca.mtimes(N_i, J.T), Jbar.T))  # N_{i+1}, Basso eq. 19
+    status = damped + EULER_SINGULAR_BIT * singular if any(e is not None for e in eulers) else damped  # bits 1, 16
     return OpspaceModel(sym, tasks, factor, tuple(Js), tuple(dJdqs), tuple(Ys), tuple(Minv_JTs), tuple(factors),
-                        tuple(Lambdas), tuple(Jbars), tuple(mus), tuple(ps), tuple(projectors), scales, status)
+                        tuple(Lambdas), tuple(Jbars), tuple(mus), tuple(ps), tuple(projectors), scales, status,
+                        tuple(eulers))

@@ -11,9 +11,12 @@ meta.json and ``<prefix>.h``):
   absurd gains); every other output is set to 0;
 - bit 3 (8): a rotation input is not a rotation: max |R_dᵀR_d − I| > 1e-6 or
   det R_d < 0 (:func:`symosc.symbolic.rotation.not_rotation`); the outputs are computed
-  from R_d as given.
+  from R_d as given;
+- bit 4 (16): an Euler-angle task's representation is singular, |cos β| (xyz) or
+  |sin β| (zyz) below :data:`symosc.symbolic.euler.SINGULARITY_TOLERANCE`; its Euler
+  outputs use a bounded T⁻¹ and stay finite.
 
-Bits 0 and 3 are computed by the symbolic function itself; bits 1 and 2 by the C guard
+Bits 0, 3 and 4 are computed by the symbolic function itself; bits 1 and 2 by the C guard
 that wraps it (:data:`GUARD_C`): the exported ``<name>(arg, res, iw, w, mem)`` calls
 ``symosc_guarded`` around CasADi's ``casadi_fK`` body. The test is on the bits of each
 double (exponent all ones), not on floating-point comparisons, so it holds under any
@@ -27,13 +30,16 @@ from __future__ import annotations
 import re
 
 from symosc.controllers.spec import ControllerSpec
+from symosc.symbolic.euler import EULER_SINGULAR_BIT
 
-#: The status bits: name → (value, meaning). Bits 0 and 3 come from the symbolic law.
+#: The status bits: name → (value, meaning). Bits 0, 3 and 4 come from the symbolic law.
 STATUS_BITS = {
     "CLAMPED": (1, "a task inertia was damped near a singularity (Λ bounded; the task is tracked less stiffly)"),
     "NONFINITE_INPUT": (2, "an input holds NaN or ±inf: nothing computed, every other output is 0"),
     "NONFINITE_OUTPUT": (4, "an output came out NaN or ±inf from finite inputs: every other output is set to 0"),
     "NOT_ROTATION": (8, "a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given"),
+    "EULER_SINGULAR": (EULER_SINGULAR_BIT, "Euler-angle representation singular (|cos β| or |sin β| below "
+                       "tolerance); Euler outputs use a bounded T⁻¹"),
 }
 
 #: The guard, emitted once per C file before the function wrappers.

@@ -11,7 +11,8 @@ references, u_x as in Vuong eq. 26):
 N_{k+1} g completes the gravity compensation: for one task Jᵀp + N_2 g = g exactly, so
 the posture is not pulled by gravity; N_{k+1} leaves every task's dynamics unchanged
 (J_i M⁻¹ N_{k+1} = 0). Position errors are x_d − x (m, world axes); orientation errors
-log3(R_d Rᵀ) (rad, world axes); joint errors q_d − q.
+log3(R_d Rᵀ) (rad, world axes); joint errors q_d − q; Euler-angle errors O_d − O wrapped
+to (−π, π] (rad), with J_i = J_aω of the kept angles (admittance paper eq. 39).
 """
 
 from __future__ import annotations
@@ -76,6 +77,12 @@ def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
             x_d = ca.SX.sym(f"x{i}_d", m)
             error = x_d - joint_coordinates[list(task.rows)]
             inputs.append((f"x{i}_d", x_d, f"task {i}: desired joint positions (rad or m)"))
+        elif task.kind == "euler":
+            O_d = ca.SX.sym(f"O{i}_d", m)
+            difference = O_d - ops.euler[i - 1].O[list(task.rows)]
+            error = ca.atan2(ca.sin(difference), ca.cos(difference))  # wrapped to (−π, π]
+            inputs.append((f"O{i}_d", O_d, f"task {i}: desired {task.convention} Euler angles, rows "
+                           f"{list(task.rows)} of (α, β, γ) of frame '{task.frame}' (rad)"))
         else:
             R, p = sym.frame_placement(task.frame)
             full = ca.SX.zeros(6, 1)
@@ -91,9 +98,11 @@ def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
             error = full[list(task.rows)]
         velocity = ca.mtimes(ops.J[i - 1], sym.dq)
         rows = f"rows {list(task.rows)}"
+        units = ("(rad/s, Euler-angle rates)", "(rad/s²)") if task.kind == "euler" else ("(m/s, rad/s, world)",
+                                                                                         "(m/s², rad/s²)")
         inputs += [
-            (f"v{i}_d", v_d, f"task {i}: desired task velocity, {rows} (m/s, rad/s, world)"),
-            (f"a{i}_d", a_d, f"task {i}: desired task acceleration, {rows} (m/s², rad/s²)"),
+            (f"v{i}_d", v_d, f"task {i}: desired task velocity, {rows} {units[0]}"),
+            (f"a{i}_d", a_d, f"task {i}: desired task acceleration, {rows} {units[1]}"),
             (f"kp{i}", kp, f"task {i}: diagonal stiffness K_p (1/s²), Vuong eq. 26"),
             (f"kd{i}", kd, f"task {i}: diagonal damping K_v (1/s), Vuong eq. 26"),
         ]

@@ -19,7 +19,8 @@ STATE_DOCS = {"q": "joint configuration (rad or m), Pinocchio joint order",
               "dq": "joint velocity (rad/s or m/s)"}
 #: Doc of the ``status`` outputs (bits: :data:`symosc.codegen.guard.STATUS_BITS`).
 STATUS_DOC = ("bit field (meta.json status_bits): 1 task inertia damped near a singularity, 2 non-finite input "
-              "(outputs 0), 4 non-finite output (outputs 0), 8 rotation input not orthonormal")
+              "(outputs 0), 4 non-finite output (outputs 0), 8 rotation input not orthonormal, 16 Euler-angle "
+              "representation singular (bounded T⁻¹)")
 
 
 @dataclass(frozen=True)
@@ -253,7 +254,8 @@ def state_inputs(sym: SymbolicModel) -> list:
 
 
 def opspace_draft(prefix: str, ops: OpspaceModel) -> Draft:
-    """The ``opspace`` role: q, dq → M, h, g and per task J, J̇q̇, Λ, μ, p, J̄, N (Basso 11-19)."""
+    """The ``opspace`` role: q, dq → M, h, g and per task J, J̇q̇, Λ, μ, p, J̄, N (Basso 11-19);
+    an ``euler`` task i adds O<i>, Ja<i> (T⁻¹ J_gω, admittance paper eq. 39) and dJadq<i>."""
     sym = ops.sym
     inputs = state_inputs(sym)
     outputs = [("M", sym.M, "joint-space inertia matrix (kg·m²), Basso eq. 5"),
@@ -271,6 +273,14 @@ def opspace_draft(prefix: str, ops: OpspaceModel) -> Draft:
             (f"Jbar{i}", ops.Jbar[k], f"dynamically consistent pseudoinverse J̄_{i}, Basso eq. 18"),
             (f"N{i}", ops.N(i), f"null-space projector N_{i} applied to task {i}'s torque, Basso eq. 19"),
         ]
+        euler = ops.euler[k] if ops.euler else None
+        if euler is not None:
+            angles = f"{task.convention} Euler angles (α, β, γ) of frame '{task.frame}'"
+            outputs += [
+                (f"O{i}", euler.O, f"{angles} (rad)"),
+                (f"Ja{i}", euler.Ja, f"analytic Jacobian T(O)⁻¹ J_gω of the {angles}, admittance paper eq. 39"),
+                (f"dJadq{i}", euler.dJadq, f"dJa/dt dq of the {angles} (rad/s²)"),
+            ]
     count = len(ops.tasks)
     stacked, stacked_inverse = ops.stacked_jacobian()
     outputs += [
