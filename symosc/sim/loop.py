@@ -13,6 +13,12 @@ Divergence: the run stops early (``diverged = True``) when the state is not fini
 MuJoCo reports a bad acceleration, |q̇| exceeds 1e3, or a task error exceeds the
 scenario's thresholds (m, rad).
 
+Operator (optional, :mod:`symosc.sim.operator`): its wrench acts on the plant at every
+physics step (``xfrc_applied``, with the scenario's [wrench] if both are given), and at
+every control step its F/T sensor reading is the controller input ``wrench`` (6: N, N·m,
+world axes at the handle), recorded in ``SimRecord.wrench``. A policy that reports
+per-step ``signals`` (e.g. the admittance references ``q_r``) has them recorded by name.
+
 Null-space probe (optional): at each step the controller is evaluated a second time with
 K_np = K_nd = 0, giving τ_0 = τ − N_(k+1) τ_null. MuJoCo's accelerations
 q̈ = ``mj_forward`` with ctrl τ and with ctrl τ_0 at the true state differ by Δq̈ =
@@ -24,7 +30,7 @@ dynamically consistent projector, O(1) for an inconsistent one.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -33,6 +39,7 @@ import pinocchio as pin
 from symosc.robot import RobotModel
 from symosc.sim.plant import (frame_site, joint_mapping, mujoco_state_from_pinocchio, pinocchio_state_from_mujoco,
                               task_sites)
+from symosc.sim.operator import OperatorWrench
 from symosc.sim.scenario import DivergenceSpec, WrenchSpec
 from symosc.sim.trajectory import References
 
@@ -52,6 +59,7 @@ class LoopOptions:
         noise_seed: seed of the noise generator.
         effort_limits: |τ| limits per velocity index (inf: none), or None.
         wrench: external wrench, or None.
+        operator: the operator's wrench and F/T sensor, or None.
         divergence: early-stop thresholds.
         probe_null_space: record the null-space probe (see module docstring).
     """
@@ -64,6 +72,7 @@ class LoopOptions:
     noise_seed: int = 0
     effort_limits: tuple[float, ...] | None = None
     wrench: WrenchSpec | None = None
+    operator: OperatorWrench | None = None
     divergence: DivergenceSpec = DivergenceSpec()
     probe_null_space: bool = False
 
@@ -93,6 +102,9 @@ class SimRecord:
             needs this >= PROBE_RESOLUTION (else torque rounding dominates).
         diverged: the run stopped early; reason says why.
         wall_time: wall-clock time of the loop (s).
+        wrench: the operator's F/T sensor reading per control step (K, 6), N and N·m,
+            world axes at the handle; None without an operator.
+        signals: per-step outputs the policy reported, {name: (K, size)}.
     """
 
     t: np.ndarray
@@ -115,6 +127,8 @@ class SimRecord:
     timestep: float
     control_dt: float
     wall_time: float
+    wrench: np.ndarray | None = None
+    signals: dict = field(default_factory=dict)
 
 
 class StateMap:
@@ -231,6 +245,22 @@ def _too_large(robot: RobotModel, errors: list[np.ndarray], limits: DivergenceSp
     return ""
 
 
+def _site_body(robot: RobotModel, mj_model: mujoco.MjModel, frame: str, what: str) -> tuple[int, int]:
+    """(site, body) of a frame where a wrench acts ("task": task 1's frame)."""
+    frame = robot.tasks[0].frame if frame == "task" else frame
+    site = frame_site(mj_model, frame)
+    if site < 0:
+        raise ValueError(f"{what} frame '{frame}' is not a site of the plant")
+    return site, int(mj_model.site_bodyid[site])
+
+
+def _wrench_at_body(d: mujoco.MjData, site: int, body: int, wrench: np.ndarray) -> np.ndarray:
+    """The ``xfrc_applied`` row (force, torque about the body's COM) of ``wrench`` =
+    (force N, torque N·m, world axes) acting at the site's origin."""
+    lever = d.site_xpos[site] - d.xipos[body]  # m, world
+    return np.r_[wrench[:3], wrench[3:] + np.cross(lever, wrench[:3])]
+
+
 def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: References,
              options: LoopOptions, shadow=None, extra_inputs: dict | None = None,
              states: StateMap | None = None) -> SimRecord:
@@ -276,14 +306,15 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
     probe = options.probe_null_space
     null_ratio, null_task, null_acc, null_total, null_torque = (np.zeros((5, steps)) if probe else (None,) * 5)
     scratch = mujoco.MjData(mj_model) if probe else None
-    wrench = options.wrench
-    wrench_site = -1
+    wrench, operator = options.wrench, options.operator
     if wrench is not None:
-        frame = robot.tasks[0].frame if wrench.frame == "task" else wrench.frame
-        wrench_site = frame_site(mj_model, frame)
-        if wrench_site < 0:
-            raise ValueError(f"wrench frame '{frame}' is not a site of the plant")
-        wrench_body = int(mj_model.site_bodyid[wrench_site])
+        wrench_site, wrench_body = _site_body(robot, mj_model, wrench.frame, "wrench")
+        wrench_value = np.r_[wrench.force, wrench.torque]
+    sensor, wrench_log = None, None
+    if operator is not None:
+        operator_site, operator_body = _site_body(robot, mj_model, operator.frame, "operator")
+        sensor, wrench_log = operator.sensor(), np.zeros((steps, 6))
+    signals = {}
     bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
     fixed = {name: np.asarray(value, dtype=float) for name, value in (extra_inputs or {}).items()}
@@ -315,8 +346,13 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
             dq_m = dq + options.dq_std * rng.standard_normal(nv)
             noise = options.q_std * rng.standard_normal(nv)
             q_m = pin.integrate(robot.model, q, noise) if not states.simple else q + noise
+        if sensor is not None:
+            inputs["wrench"] = wrench_log[k] = sensor.read(t[k])
         out = policy(q=q_m, dq=dq_m, **inputs)
         tau_cmd[k], status[k] = out["tau"], float(np.max(out["status"]))
+        for name, value in out.get("signals", {}).items():
+            value = np.asarray(value, dtype=float).reshape(-1)
+            signals.setdefault(name, np.zeros((steps, value.size)))[k] = value
         if shadow is not None:
             shadow_tau[k] = shadow(q=q_m, dq=dq_m, **inputs)["tau"]
         if probe:
@@ -330,15 +366,17 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
         tau_log[k] = np.clip(applied, -limits, limits)
         states.set_ctrl(d, tau_log[k])
         for s in range(substeps):
-            if wrench is not None:
-                time_now = t[k] + s * timestep
-                d.xfrc_applied[wrench_body] = 0.0
-                if wrench.start <= time_now < wrench.end:
-                    if s > 0:
-                        mujoco.mj_kinematics(mj_model, d)
-                    lever = d.site_xpos[wrench_site] - d.xipos[wrench_body]  # m, world
-                    force = np.asarray(wrench.force)
-                    d.xfrc_applied[wrench_body] = np.r_[force, np.asarray(wrench.torque) + np.cross(lever, force)]
+            time_now = t[k] + s * timestep
+            pushed = wrench is not None and wrench.start <= time_now < wrench.end
+            if wrench is not None or operator is not None:
+                d.xfrc_applied[:] = 0.0
+                if s > 0 and (pushed or operator is not None):
+                    mujoco.mj_kinematics(mj_model, d)
+                if pushed:
+                    d.xfrc_applied[wrench_body] += _wrench_at_body(d, wrench_site, wrench_body, wrench_value)
+                if operator is not None:
+                    d.xfrc_applied[operator_body] += _wrench_at_body(d, operator_site, operator_body,
+                                                                     operator(time_now))
             mujoco.mj_step(mj_model, d)
     wall = time.perf_counter() - start
     n = k if diverged else steps  # control steps taken
@@ -351,7 +389,8 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
         null_acc=None if not probe else null_acc[:n], null_total_acc=None if not probe else null_total[:n],
         null_torque_rel=None if not probe else null_torque[:n],
         diverged=diverged, reason=reason,
-        timestep=timestep, control_dt=options.control_dt, wall_time=wall)
+        timestep=timestep, control_dt=options.control_dt, wall_time=wall,
+        wrench=None if wrench_log is None else wrench_log[:n], signals={key: v[:n] for key, v in signals.items()})
 
 
 def _null_probe(mj_model, d, scratch, states: StateMap, site: int, task, tau: np.ndarray,

@@ -5,6 +5,19 @@ norm, m) and its angle part (kept angular rows of log3(R_d Rᵀ), norm, rad); RM
 sqrt(mean of the squared norms over all samples t_0..t_K), max the largest norm, final
 the norm at the last sample. Joint tasks report the norm of q_d − q as ``*_pos_rad``.
 The posture (null-space) error is ‖q ⊖ q_rest(t)‖ (rad) over all joints.
+
+Chattering index (every run): the RMS of the applied torque's step-to-step change,
+sqrt(mean over steps k and joints j of (τ_j,k+1 − τ_j,k)²) (N·m), and per joint; a smooth
+law moves its torque by little per control step, a sign-switching one (the first-order
+sliding mode of the admittance paper, eq. 33) by about twice its switching gain.
+
+Admittance runs (a policy reporting the references ``q_r``, and ``O_r`` with an orientation
+model): the joint tracking error q_k − q_r,k against the reference the law tracks at step
+k (norm over joints and per joint; RMS and peak over steps, rad) and the orientation error
+β_k − β_r,k, β the Euler angle of the robot's euler task (convention ``xyz`` of the
+admittance paper, R = Rz(γ) Ry(β) Rx(α), unless the task says ``zyz``; frame of that task,
+else of task 1) computed from the plant state by Pinocchio's forward kinematics, β_r the
+β row of ``O_r`` (rad).
 """
 
 from __future__ import annotations
@@ -12,6 +25,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+import pinocchio as pin
 
 from symosc.robot import RobotModel
 from symosc.sim.loop import PROBE_RESOLUTION, SimRecord
@@ -82,6 +97,60 @@ def relative_difference(a: np.ndarray, b: np.ndarray, floor: float = 0.0) -> np.
     return np.linalg.norm(a - b, axis=1) / scale
 
 
+def chattering(tau: np.ndarray) -> tuple[float, list[float]]:
+    """Chattering index of a torque series (steps × nv): RMS of Δτ over steps and joints, and
+    per joint (N·m); 0 for fewer than two steps."""
+    if tau.shape[0] < 2:
+        return 0.0, [0.0] * tau.shape[1]
+    delta = np.diff(tau, axis=0)
+    return float(np.sqrt(np.mean(delta**2))), np.sqrt(np.mean(delta**2, axis=0)).tolist()
+
+
+def euler_beta(R: np.ndarray, convention: str = "xyz") -> float:
+    """β of a rotation: xyz (R = Rz(γ) Ry(β) Rx(α)) β = atan2(−R20, √(R00² + R10²)) ∈ [−π/2, π/2];
+    zyz (R = Rz(α) Ry(β) Rz(γ)) β = atan2(√(R02² + R12²), R22) ∈ [0, π]."""
+    if convention == "zyz":
+        return float(np.arctan2(np.hypot(R[0, 2], R[1, 2]), R[2, 2]))
+    return float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))
+
+
+def orientation_task(robot: RobotModel) -> tuple[str, str]:
+    """(frame, convention) of β in the admittance metrics: the first euler task, else task 1."""
+    for task in robot.tasks:
+        if task.kind == "euler":
+            return task.frame, getattr(task, "convention", "xyz")
+    return robot.tasks[0].frame, "xyz"
+
+
+def _error_stats(error: np.ndarray) -> dict:
+    """RMS and peak of per-sample norms (rows), and per column."""
+    norms = np.linalg.norm(error, axis=1)
+    return {"rms": float(np.sqrt(np.mean(norms**2))), "max": float(np.max(norms)),
+            "rms_per_row": np.sqrt(np.mean(error**2, axis=0)).tolist(), "max_per_row": np.abs(error).max(0).tolist()}
+
+
+def admittance_metrics(robot: RobotModel, record: SimRecord) -> dict | None:
+    """Tracking of the admittance references (module docstring), or None without ``q_r``."""
+    if "q_r" not in record.signals or not record.signals["q_r"].size:
+        return None
+    n = record.signals["q_r"].shape[0]
+    q = record.q[:n]
+    doc = {"joints_rad": _error_stats(np.array([pin.difference(robot.model, q_r, q_k)
+                                                for q_k, q_r in zip(q, record.signals["q_r"])]))}
+    if "O_r" in record.signals:
+        frame, convention = orientation_task(robot)
+        model, data = robot.model, robot.model.createData()
+        fid = model.getFrameId(frame)
+        beta = np.zeros(n)
+        for k in range(n):
+            pin.framesForwardKinematics(model, data, q[k])
+            beta[k] = euler_beta(data.oMf[fid].rotation, convention)
+        error = beta - record.signals["O_r"][:, 1]
+        doc["beta_rad"] = {"rms": float(np.sqrt(np.mean(error**2))), "max": float(np.max(np.abs(error))),
+                           "frame": frame, "convention": convention}
+    return doc
+
+
 def summarize(robot: RobotModel, record: SimRecord, *, controller: str, scenario: str,
               duration: float) -> dict:
     """The JSON document of a run (DESIGN contract 4, plus extra fields).
@@ -91,7 +160,8 @@ def summarize(robot: RobotModel, record: SimRecord, *, controller: str, scenario
     (N·m or N, applied torque), ``tasks``. Extra: ``simulated_time``, ``steps``,
     ``diverged_reason``, ``saturation_count`` ((step, joint) pairs clipped),
     ``saturated_steps``, ``max_abs_tau_per_joint``, ``posture`` (rad), ``status_max``,
-    ``wall_time_s``, and when recorded ``reference_agreement`` and ``null_space``.
+    ``wall_time_s``, ``chattering_index_Nm`` and ``chattering_per_joint_Nm``, and when
+    recorded ``reference_agreement``, ``null_space`` and ``admittance`` (module docstring).
     """
     posture_norms = np.linalg.norm(record.posture_error, axis=1)
     rms, mx, final = _stats(posture_norms)
@@ -116,6 +186,10 @@ def summarize(robot: RobotModel, record: SimRecord, *, controller: str, scenario
         "status_max": float(np.max(record.status)) if record.status.size else 0.0,
         "wall_time_s": record.wall_time,
     }
+    doc["chattering_index_Nm"], doc["chattering_per_joint_Nm"] = chattering(tau)
+    admittance = admittance_metrics(robot, record)
+    if admittance is not None:
+        doc["admittance"] = admittance
     if record.shadow_tau is not None and tau.size:
         rel = relative_difference(record.tau_cmd, record.shadow_tau, TORQUE_FLOOR)
         raw = relative_difference(record.tau_cmd, record.shadow_tau)
@@ -296,7 +370,15 @@ def summary_text(doc: dict) -> str:
     posture = doc["posture"]
     lines.append(f"  posture error rms {posture['rms_rad']:.4g} rad, final {posture['final_rad']:.4g} rad")
     lines.append(f"  max |tau| {doc['max_abs_tau']:.4g} N·m, saturations {doc['saturation_count']}"
-                 f" ({doc['saturated_steps']} steps)")
+                 f" ({doc['saturated_steps']} steps), chattering index {doc['chattering_index_Nm']:.4g} N·m")
+    if "admittance" in doc:
+        adm = doc["admittance"]
+        line = (f"  admittance: q - q_r rms {1e3 * adm['joints_rad']['rms']:.4g} mrad, peak "
+                f"{1e3 * adm['joints_rad']['max']:.4g} mrad")
+        if "beta_rad" in adm:
+            line += (f"; beta - beta_r rms {1e3 * adm['beta_rad']['rms']:.4g} mrad, peak "
+                     f"{1e3 * adm['beta_rad']['max']:.4g} mrad")
+        lines.append(line)
     if "reference_agreement" in doc:
         lines.append(f"  generated vs numpy reference: max relative torque difference "
                      f"{doc['reference_agreement']['max_rel_tau_diff']:.3g}")

@@ -8,6 +8,10 @@
 - multi-rate laws (roles ``outer_loop``, ``inner_loop``, Vuong eqs. 25-30): the outer loop
   every ``outer_every`` calls, the inner loop at every call, the integral state z kept
   here. Such a policy has state: call it once per control step.
+- admittance laws (role ``admittance`` beside ``tau``, the admittance paper): the
+  admittance function turns the measured wrench into references, the ``tau`` law tracks
+  them; the filter state, the integrated joint reference and the law's state are kept
+  here (:class:`AdmittancePolicy`).
 """
 
 from __future__ import annotations
@@ -132,6 +136,85 @@ class MultiRatePolicy:
         return {"tau": out["tau"], "status": self.last["status"]}
 
 
+class AdmittancePolicy:
+    """Admittance control (the admittance paper, Fig. 1): outer admittance model, inner law.
+
+    Each control step:
+
+    1. ``admittance(wrench, state, q_ref)`` → x_r, ẋ_r, ẍ_r, ``state_next`` and the
+       references ``q_r, dq_r, ddq_r`` (eq. 7 read as an increment per step: q_r = q_ref +
+       S x_r) and, with an orientation model, ``O_r, dO_r, ddO_r`` (eqs. 8-10);
+    2. ``tau(q, dq, ...)``: every input of the law is fed by name, first from the
+       admittance outputs, then from the law's state, then from the scenario's inputs
+       and gain overrides; an input still missing without a default is taken from the
+       output of the same name of the ``regressor`` or ``opspace`` function at (q, q̇);
+    3. state: ``state_next`` → ``state``, ``q_r`` → ``q_ref``, and the generic rule for the
+       law: an output named ``X_next`` feeds its input ``X`` at the next call.
+
+    Initial state: q_ref = the first measured q; the filter state 0 (at rest); a law state
+    input X its meta.json default if it has one, else the regressor's nominal ``theta``
+    (meta.json) when X starts with ``theta`` and has its size, else 0.
+
+    The policy reports per-step ``signals``: the admittance outputs ``x_r``, ``q_r``,
+    ``dq_r`` and, when present, ``O_r``, ``dO_r`` (recorded by the loop).
+    """
+
+    stateful = True
+    SIGNALS = ("x_r", "q_r", "dq_r", "O_r", "dO_r")
+
+    def __init__(self, controller):
+        self.admittance, self.tau = controller.admittance, controller.tau
+        roles = controller.roles
+        self.helpers = [getattr(controller, role) for role in ("regressor", "opspace") if role in roles]
+        self._helpers = [_filtered(function) for function in self.helpers]
+        self.admittance_outputs = {p["name"] for p in self.admittance.outputs}
+        tau_in = {p["name"]: p for p in self.tau.inputs}
+        tau_out = {p["name"] for p in self.tau.outputs}
+        self.law_state = {name: self._initial(tau_in[name], controller) for name in tau_in
+                          if f"{name}_next" in tau_out}
+        helper_outputs = {p["name"] for f in self.helpers for p in f.outputs}
+        self.from_helpers = [name for name, p in tau_in.items() if "default" not in p
+                             and name not in self.admittance_outputs | set(self.law_state) | {"q", "dq"}
+                             and name in helper_outputs]
+        provided = self.admittance_outputs | set(self.law_state) | set(self.from_helpers) | {"state", "q_ref"}
+        self.inputs = ([p for p in self.admittance.inputs if p["name"] not in provided]
+                       + [p for p in self.tau.inputs if p["name"] not in provided])
+        self._admittance, self._tau = _filtered(self.admittance), _filtered(self.tau)
+        self.state = np.zeros(int(np.prod(next(p["shape"] for p in self.admittance.inputs if p["name"] == "state"))))
+        self.q_ref = None
+
+    @staticmethod
+    def _initial(port: dict, controller) -> np.ndarray:
+        size = int(np.prod(port["shape"]))
+        if "default" in port:
+            return np.asarray(port["default"], dtype=float).reshape(-1)
+        if port["name"].startswith("theta") and "regressor" in controller.roles:
+            entry = next(e for e in controller.meta["functions"] if e["role"] == "regressor")
+            theta = np.asarray(entry.get("theta", []), dtype=float)
+            if theta.size == size:
+                return theta.copy()
+        return np.zeros(size)
+
+    def __call__(self, q, dq, **values) -> dict:
+        if self.q_ref is None:
+            self.q_ref = np.array(q, dtype=float)
+        adm = self._admittance(**{**values, "state": self.state, "q_ref": self.q_ref})
+        feed = {**values, **{name: adm[name] for name in self.admittance_outputs if name != "status"},
+                **self.law_state}
+        if self.from_helpers:
+            helped = {}
+            for function in self._helpers:
+                helped.update(function(q=q, dq=dq, **values))
+            feed.update({name: helped[name] for name in self.from_helpers})
+        out = self._tau(q=q, dq=dq, **feed)
+        self.state, self.q_ref = adm["state_next"], adm["q_r"]
+        for name in self.law_state:
+            self.law_state[name] = out[f"{name}_next"]
+        bits = int(np.max(out.get("status", 0.0))) | int(np.max(adm.get("status", 0.0)))  # bit fields
+        return {"tau": out["tau"], "status": np.array([float(bits)]),
+                "signals": {name: adm[name] for name in self.SIGNALS if name in adm}}
+
+
 def make_policy(controller, robot: RobotModel, control_dt: float, outer_dt: float | None = None):
     """The closed-loop policy of a loaded generated controller.
 
@@ -148,6 +231,8 @@ def make_policy(controller, robot: RobotModel, control_dt: float, outer_dt: floa
         if every < 1 or abs(every * control_dt - outer_dt) > 1e-9 * outer_dt:
             raise InputError(f"mrosc: outer period {outer_dt} s is not a multiple of the control period {control_dt} s")
         return MultiRatePolicy(controller.outer_loop, controller.inner_loop, control_dt, every)
+    if "admittance" in roles and "tau" in roles:
+        return AdmittancePolicy(controller)
     if "tau" not in roles:
         raise InputError(f"controller has no 'tau' or outer/inner loop functions (roles: {', '.join(roles)})")
     names = {p["name"] for p in controller.tau.inputs}

@@ -24,6 +24,7 @@ from symosc.robot import DEFAULT_ROBOT, RobotModel, load_robot
 from symosc.sim.loop import LoopOptions, SimRecord, StateMap, run_loop, start_poses
 from symosc.sim.metrics import plant_model_error, summarize, summary_text
 from symosc.sim.mjcf_plant import FilePlant, applied_torque, build_file_plant, dynamics_difference, is_mjcf
+from symosc.sim.operator import operator_wrench
 from symosc.sim.perturb import MassPerturbation, apply_perturbation, link_factors
 from symosc.sim.plant import PlantOptions, build_plant
 from symosc.sim.policies import make_policy
@@ -253,17 +254,19 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
     poses = start_poses(nominal, mj_model, states)
     q0 = pin.difference(nominal.model, pin.neutral(nominal.model), np.asarray(nominal.q_start, float))
     references = build_references(nominal, spec, poses, q0)
+    operator = None if spec.operator is None else operator_wrench(spec.operator, nominal)
     if implementation == "generated":
-        provided = {"q", "dq", *references.at(0.0)[0], *(gains or {})}
+        provided = {"q", "dq", *references.at(0.0)[0], *(gains or {}), *(["wrench"] if operator else [])}
         missing = [p["name"] for p in policy.inputs if "default" not in p and p["name"] not in provided]
         if missing:
-            raise InputError(f"controller '{controller}' needs input(s) {', '.join(missing)} that the "
-                             f"scenarios do not provide (they give task references x/R/v/a_d and q_rest)")
+            raise InputError(f"controller '{controller}' needs input(s) {', '.join(missing)} that scenario "
+                             f"'{spec.name}' does not provide (scenarios give task references x/R/v/a_d, q_rest, "
+                             f"and with an [operator] table the F/T sensor's 'wrench')")
     options = LoopOptions(
         duration=spec.duration, control_dt=control_dt, delay_steps=spec.delay_steps,
         q_std=spec.noise.q_std, dq_std=spec.noise.dq_std, noise_seed=spec.noise.seed,
         effort_limits=tuple(np.asarray(nominal.effort_limits, float).tolist()), wrench=spec.wrench,
-        divergence=spec.divergence, probe_null_space=probe_null_space)
+        operator=operator, divergence=spec.divergence, probe_null_space=probe_null_space)
     overrides = _gains(nominal, gains, getattr(policy, "inputs", None))
     try:
         record = run_loop(nominal, mj_model, policy, references, options, shadow=shadow, extra_inputs=overrides,

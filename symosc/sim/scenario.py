@@ -34,6 +34,19 @@ onto a task's kept rows. Schema (units SI, vectors in world = base axes)::
     torque = [0, 0, 0]          # N·m, world axes
     start = 0.5                 # s
     end = 1.0                   # s (window [start, end))
+    [operator]                  # optional: the operator of an admittance experiment
+                                #   (symosc.sim.operator: seeded sums of sinusoids, ramped in)
+    frame = "handle"            # "handle" (the robot's [admittance] handle, else task 1's
+                                #   frame) or a frame (= plant site) name
+    amplitude = { tau_y = 1.5, tau_z = 1.5 }  # N or N·m per sensor axis f_x f_y f_z tau_x
+                                #   tau_y tau_z (world axes at the frame origin); only the
+                                #   axes the robot's [admittance] reads are driven
+    band = [0.1, 0.5]           # Hz, frequencies of the sinusoids
+    components = 3              # sinusoids per axis
+    ramp_time = 1.0             # s, minimum-jerk ramp-in
+    seed = 0                    # frequencies, phases and sensor noise
+    force_noise_std = 0.0       # N, F/T sensor noise (the plant gets the noise-free wrench)
+    torque_noise_std = 0.0      # N·m
     [noise]
     q_std = 0.0                 # rad (or m), Gaussian sensor noise on q
     dq_std = 0.0                # rad/s (or m/s), on dq
@@ -59,6 +72,8 @@ from pathlib import Path
 
 from symosc.errors import InputError
 
+#: Sensor axes in wrench order (N, N, N, N·m, N·m, N·m), world axes at the handle origin.
+SENSOR_AXES = ("f_x", "f_y", "f_z", "tau_x", "tau_y", "tau_z")
 REFERENCE_TYPES = ("line", "hold", "sine")
 POSTURE_TYPES = ("line", "sine")
 
@@ -102,6 +117,31 @@ class WrenchSpec:
 
 
 @dataclass(frozen=True)
+class OperatorSpec:
+    """Scenario table ``[operator]`` (the signal: :mod:`symosc.sim.operator`).
+
+    Attributes:
+        frame: "handle" (the robot's ``[admittance] handle``, else task 1's frame) or a
+            frame name.
+        amplitude: A_a per sensor axis in :data:`SENSOR_AXES` order (N, N·m); 0: not driven.
+        band: (f_lo, f_hi) of the sinusoids' frequencies (Hz), 0 < f_lo ≤ f_hi.
+        components: K, sinusoids per axis.
+        ramp_time: T_ramp of the minimum-jerk ramp-in (s).
+        seed: seed of the frequencies and phases (and, with [seed, 1], of the sensor noise).
+        force_noise_std, torque_noise_std: sensor noise standard deviations (N, N·m).
+    """
+
+    frame: str = "handle"
+    amplitude: tuple[float, ...] = (0.0,) * 6
+    band: tuple[float, float] = (0.1, 0.5)
+    components: int = 3
+    ramp_time: float = 1.0
+    seed: int = 0
+    force_noise_std: float = 0.0
+    torque_noise_std: float = 0.0
+
+
+@dataclass(frozen=True)
 class NoiseSpec:
     """Gaussian sensor noise (standard deviations) and its seed."""
 
@@ -138,6 +178,7 @@ class Scenario:
     reference: ReferenceSpec
     posture: PostureSpec | None = None
     wrench: WrenchSpec | None = None
+    operator: OperatorSpec | None = None
     noise: NoiseSpec = NoiseSpec()
     plant: PlantSpec = PlantSpec()
     divergence: DivergenceSpec = DivergenceSpec()
@@ -255,6 +296,29 @@ def _wrench(t: _Table) -> WrenchSpec:
     return spec
 
 
+def _operator(t: _Table) -> OperatorSpec:
+    d = OperatorSpec()
+    amplitude = t.table("amplitude")
+    values = dict.fromkeys(SENSOR_AXES, 0.0)
+    if amplitude is not None:
+        for axis in amplitude.data:
+            if axis not in SENSOR_AXES:
+                amplitude._fail(axis, f"unknown sensor axis (expected {', '.join(SENSOR_AXES)})")
+            values[axis] = amplitude.number(axis, 0.0, 0.0)
+        amplitude.done()
+    band = t.vector("band", d.band, 2)
+    if not 0.0 < band[0] <= band[1]:
+        t._fail("band", f"expected 0 < low <= high (Hz), got {list(band)}")
+    spec = OperatorSpec(frame=t.text("frame", d.frame), amplitude=tuple(values.values()), band=band,
+                        components=t.number("components", d.components, 1, integer=True),
+                        ramp_time=t.number("ramp_time", d.ramp_time, 0.0, strict=True),
+                        seed=t.number("seed", d.seed, 0, integer=True),
+                        force_noise_std=t.number("force_noise_std", d.force_noise_std, 0.0),
+                        torque_noise_std=t.number("torque_noise_std", d.torque_noise_std, 0.0))
+    t.done()
+    return spec
+
+
 def _simple(t: _Table | None, cls, fields: dict):
     if t is None:
         return cls()
@@ -281,7 +345,7 @@ def parse_scenario(data: dict, where: str, name: str) -> Scenario:
     reference = root.table("reference")
     if reference is None:
         raise InputError(f"{where}: missing [reference] table")
-    posture, wrench = root.table("posture"), root.table("wrench")
+    posture, wrench, operator = root.table("posture"), root.table("wrench"), root.table("operator")
     scenario = Scenario(
         name=root.text("name", name),
         description=root.text("description", ""),
@@ -290,6 +354,7 @@ def parse_scenario(data: dict, where: str, name: str) -> Scenario:
         reference=_reference(reference),
         posture=None if posture is None else _posture(posture),
         wrench=None if wrench is None else _wrench(wrench),
+        operator=None if operator is None else _operator(operator),
         noise=_simple(root.table("noise"), NoiseSpec, {"q_std": "nonneg", "dq_std": "nonneg", "seed": "int"}),
         plant=_simple(root.table("plant"), PlantSpec, {
             "joint_damping": "nonneg", "joint_frictionloss": "nonneg", "timestep": "positive",
