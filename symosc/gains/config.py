@@ -17,6 +17,17 @@ Config file (all optional; other tables are the robot overrides of ``robots/READ
     samples = 10000    # sampled states of the joint-limit box
     seed = 0
     mass_error = 0.2   # controller model Â with random per-link factors in [0.8, 1.2]
+
+Admittance laws (``adm_*``, the admittance paper): default gains are its Tables 1-4
+(:func:`symosc.controllers.admittance_gains.paper_gains`); ``[gains]`` may override the
+scalar diagonal entries ``Kp``/``kp``, ``Kv``/``kv``, ``Lambda``, ``Ks``, ``Km``,
+``K_theta``, ``Ki``, ``k1``, ``k2`` and Theorem 3's constant ``p`` (0 < p < 1, default 0.5).
+``[verify]`` adds the set of the semi-global results (:mod:`symosc.gains.admittance`)::
+
+    wrench_max = 5.0   # F̄: |F_i| ≤ F̄ per filtered F/T axis (N or N·m), number or list
+    e_max = 0.05       # tracking ball ‖q − q_r‖ ≤ e_max (rad)
+    v_max = 5.2        # ‖q̇‖ ≤ v_max (rad/s); default ‖velocity limits‖ of the robot
+    d_max = 0.0        # ‖d‖ ≤ d̄ of eq. (19) (N·m): 0 = exact gravity regressor
 """
 
 from __future__ import annotations
@@ -30,9 +41,14 @@ from pathlib import Path
 from symosc.errors import InputError
 from symosc.robot import RobotModel
 
-CONTROLLERS = ("osc", "ct_task", "ct_joint", "mrosc")
-GAIN_FIELDS = ("kp", "kv", "k", "alpha", "inner_dt", "outer_dt")
-VERIFY_FIELDS = ("samples", "seed", "mass_error")
+ADM_CONTROLLERS = ("adm_pd", "adm_model", "adm_adaptive", "adm_sliding", "adm_task_model", "adm_task_pid",
+                   "adm_twisting")
+CONTROLLERS = ("osc", "ct_task", "ct_joint", "mrosc", *ADM_CONTROLLERS)
+#: [gains] key → Gains field of the admittance laws (names of the generated inputs).
+ADM_FIELDS = {"Kp": "kp", "Kv": "kv", "Lambda": "lam", "Ks": "ks", "Km": "km", "K_theta": "k_theta", "Ki": "ki",
+              "k1": "k1", "k2": "k2", "p": "p"}
+GAIN_FIELDS = ("kp", "kv", "k", "alpha", "inner_dt", "outer_dt", *(k for k in ADM_FIELDS if k not in ("Kp", "Kv")))
+VERIFY_FIELDS = ("samples", "seed", "mass_error", "wrench_max", "e_max", "v_max", "d_max")
 ROBOT_TABLES = ("robot", "tasks", "posture", "admittance")
 
 
@@ -45,6 +61,10 @@ class Gains:
             (ct_joint), 1/s² and 1/s.
         k, alpha: mrosc inner loop, ``K = kI``, ``K_I = αK`` (None otherwise).
         inner_dt, outer_dt: mrosc periods (s), None otherwise.
+        lam, ks, km, k_theta, ki, k1, k2: diagonal entries of Λ (1/s), K_s (N·m·s/rad),
+            K_m (N·m), K_Θ, K_i, k1, k2 of the admittance laws (None where a law has none);
+            for the laws written with Ω (24), kp, kv are the equivalent PD gains K_sΛ, K_s.
+        p: Theorem 3's constant of eq. (54), 0 < p < 1.
         source: where the values come from.
     """
 
@@ -54,6 +74,14 @@ class Gains:
     alpha: float | None = None
     inner_dt: float | None = None
     outer_dt: float | None = None
+    lam: float | None = None
+    ks: float | None = None
+    km: float | None = None
+    k_theta: float | None = None
+    ki: float | None = None
+    k1: float | None = None
+    k2: float | None = None
+    p: float | None = None
     source: str = ""
 
     @property
@@ -66,6 +94,10 @@ class Gains:
         if self.k is not None:
             out.update(k=self.k, alpha=self.alpha, ki=self.alpha * self.k, inner_dt=self.inner_dt,
                        outer_dt=self.outer_dt)
+        for key in ADM_FIELDS:
+            value = getattr(self, ADM_FIELDS[key])
+            if value is not None and key not in ("Kp", "Kv"):
+                out[key] = value
         return out
 
 
@@ -77,6 +109,8 @@ def default_gains(robot: RobotModel, controller: str, dt: float) -> Gains:
     """
     if controller not in CONTROLLERS:
         raise InputError(f"unknown controller '{controller}' for verify (available: {', '.join(CONTROLLERS)})")
+    if controller in ADM_CONTROLLERS:
+        return admittance_gains(robot, controller)
     task = robot.tasks[0]
     kp, kv = max(task.kp), max(task.kd)
     source = f"robot metadata tasks[0] ('{task.name}') kp, kd"
@@ -91,9 +125,26 @@ def default_gains(robot: RobotModel, controller: str, dt: float) -> Gains:
                  source=source + f"; k, alpha, outer_dt = {multiple} dt: symosc.controllers.mrosc defaults")
 
 
+def admittance_gains(robot: RobotModel, controller: str) -> Gains:
+    """The admittance paper's Tables 1-4 gains of ``controller`` (scalar diagonals)."""
+    from symosc.controllers.admittance_gains import paper_gains
+
+    cells = paper_gains(robot.name, controller)
+    values = {ADM_FIELDS[name]: cell.value for name, cell in cells.items()}
+    source = "; ".join(f"{name} = {cell.value:g}: {cell.source}" for name, cell in cells.items())
+    if "ks" in values:  # Ω-form laws: τ = −K_sΩ = −K_sΛ(q − q_r) − K_s(q̇ − q̇_r)
+        values.update(kp=values["ks"] * values.get("lam", 0.0), kv=values["ks"])
+        source += "; kp = Ks·Lambda, kv = Ks (the equivalent PD of −K_sΩ)"
+    if controller == "adm_twisting":
+        values["p"] = 0.5
+        source += "; p = 0.5 (eq. (54), chosen)"
+    return Gains(values.pop("kp"), values.pop("kv"), **values, source=source)
+
+
 def with_overrides(gains: Gains, values: dict, where: str) -> Gains:
     """Apply ``values`` (subset of :data:`GAIN_FIELDS`) to ``gains``, validated."""
     changes = {}
+    values = {("kp" if k == "Kp" else "kv" if k == "Kv" else k): v for k, v in values.items()}
     for key, value in values.items():
         if key not in GAIN_FIELDS:
             raise InputError(f"{where}: unknown gain '{key}' (allowed: {', '.join(GAIN_FIELDS)})")
@@ -101,12 +152,20 @@ def with_overrides(gains: Gains, values: dict, where: str) -> Gains:
             raise InputError(f"{where}: field {key}: expected a finite number, got {value!r}")
         if key.endswith("_dt") and not 0.0 < value < 1.0:
             raise InputError(f"{where}: field {key}: must be in (0, 1) s, got {value}")
-        changes[key] = float(value)
+        if key == "p" and not 0.0 < value < 1.0:
+            raise InputError(f"{where}: field p: must be in (0, 1), got {value}")
+        changes[ADM_FIELDS.get(key, key)] = float(value)
     if not changes:
         return gains
     if gains.k is None and ({"k", "alpha", "inner_dt", "outer_dt"} & set(changes)):
         raise InputError(f"{where}: fields k, alpha, inner_dt, outer_dt apply to --controller mrosc only")
-    return replace(gains, **changes, source=f"{gains.source}; overridden by {where}: {', '.join(sorted(changes))}")
+    unused = sorted(k for k, f in ADM_FIELDS.items() if f in changes and f not in ("kp", "kv") and getattr(gains, f) is None)
+    if unused:
+        raise InputError(f"{where}: field {unused[0]}: not a gain of this controller")
+    out = replace(gains, **changes, source=f"{gains.source}; overridden by {where}: {', '.join(sorted(changes))}")
+    if out.ks is not None and ({"ks", "lam"} & set(changes)):
+        out = replace(out, kp=out.ks * (out.lam or 0.0), kv=out.ks)
+    return out
 
 
 @dataclass(frozen=True)
@@ -150,8 +209,13 @@ def read_config(path: str | Path) -> VerifyConfig:
     if bad:
         raise InputError(f"{path}: field verify.{sorted(bad)[0]} unknown (allowed: {', '.join(VERIFY_FIELDS)})")
     for key, value in options.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(f"{path}: field verify.{key}: expected a number, got {value!r}")
+        values = value if key == "wrench_max" and isinstance(value, list) and value else [value]
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in values):
+            raise InputError(f"{path}: field verify.{key}: expected a finite number, got {value!r}")
+        if key in ("wrench_max", "e_max", "v_max") and min(values) <= 0:
+            raise InputError(f"{path}: field verify.{key}: must be > 0, got {value!r}")
+        if key == "d_max" and value < 0:
+            raise InputError(f"{path}: field verify.d_max: must be ≥ 0, got {value!r}")
     if "samples" in options and not (100 <= options["samples"] <= 10**7):
         raise InputError(f"{path}: field verify.samples: must be in [100, 1e7], got {options['samples']}")
     robot_tables = {k: data[k] for k in ROBOT_TABLES if k in data} or None

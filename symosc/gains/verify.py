@@ -31,7 +31,7 @@ import numpy as np
 from symosc.errors import InputError
 from symosc.gains import discrete as dsc
 from symosc.gains.conditions import Condition, condition_dict, lyapunov_conditions
-from symosc.gains.config import Gains, default_gains, with_overrides
+from symosc.gains.config import ADM_CONTROLLERS, Gains, default_gains, with_overrides
 from symosc.gains.constants import Constant, robot_constants
 from symosc.gains.sampling import Evaluator, model_robot, sample_states, with_model
 from symosc.robot import RobotModel
@@ -165,7 +165,7 @@ def _limits_from_samples(samples, label: str, dt: float) -> tuple[dsc.DiscreteLi
 def verify(robot: RobotModel, controller: str, gains: Gains | dict | None = None, dt: float | None = None,
            model: RobotModel | None = None, mass_error: float | None = None, seed: int = 0,
            samples: int = 10_000, evaluator: Evaluator | None = None, model_evaluator: Evaluator | None = None,
-           optimise: bool = True, sensitivity: bool = True,
+           optimise: bool = True, sensitivity: bool = True, options: dict | None = None,
            progress: Callable[[str], None] | None = None) -> VerificationResult:
     """Verify the gain conditions of ``controller`` on ``robot``.
 
@@ -182,6 +182,7 @@ def verify(robot: RobotModel, controller: str, gains: Gains | dict | None = None
         evaluator, model_evaluator: ``q ↦ (M, J)`` for A and Â (default Pinocchio).
         optimise: refine sampled sup/inf by local optimisation.
         sensitivity: add the ±20 % model-error cases to ``discrete``.
+        options: ``[verify]`` fields of the admittance laws (wrench_max, e_max, v_max, d_max).
         progress: callback for progress messages.
 
     Returns:
@@ -200,6 +201,8 @@ def verify(robot: RobotModel, controller: str, gains: Gains | dict | None = None
     elif gains:
         base = with_overrides(base, dict(gains), "gains")
     g = base
+    if controller in ADM_CONTROLLERS:
+        return _verify_admittance(robot, controller, g, dt, samples, seed, dict(options or {}), optimise, say)
     model_rob, label = model_robot(robot, model, mass_error, seed)
     say(f"sampling {samples} states of {robot.name}")
     states = sample_states(robot, samples, seed, model=None if model_rob is robot else model_rob,
@@ -275,6 +278,22 @@ def verify(robot: RobotModel, controller: str, gains: Gains | dict | None = None
     return VerificationResult(robot.name, controller, g, dt, label, constants, tuple(conditions), discrete, plots)
 
 
+def _verify_admittance(robot: RobotModel, controller: str, g: Gains, dt: float, samples: int, seed: int,
+                       options: dict, optimise: bool, say: Callable[[str], None]) -> VerificationResult:
+    """The admittance paper's conditions (:mod:`symosc.gains.admittance_conditions`), Â = A."""
+    from symosc.gains.admittance_conditions import admittance_conditions
+
+    say(f"sampling {samples} states of {robot.name}")
+    states = sample_states(robot, samples, seed)
+    constants, conditions, section = admittance_conditions(robot, controller, g, dt, states,
+                                                           options | {"samples": samples}, seed, optimise, say)
+    pd = next(c for c in conditions if c.id == "discrete_pd").details
+    discrete = {"dt": dt, "w_max": pd["w_max"], "w_max_delay": next(
+        c for c in conditions if c.id == "discrete_pd_delay").details["w_max"], "space": pd["space"],
+        "lambda_range": pd["lambda_range"], "model": "nominal (Â = A)", "admittance": section}
+    return VerificationResult(robot.name, controller, g, dt, "nominal (Â = A)", constants, tuple(conditions), discrete)
+
+
 def run_verify(robot: str | Path, controller: str, config: str | Path | None = None, dt: float | None = None,
                frame: str | None = None, mass_error: float | None = None, seed: int | None = None,
                report: str | Path | None = None, json_path: str | Path | None = None,
@@ -295,7 +314,7 @@ def run_verify(robot: str | Path, controller: str, config: str | Path | None = N
     result = verify(robot_model, controller, gains=gains, dt=dt,
                     mass_error=mass_error if mass_error is not None else options.get("mass_error"),
                     seed=int(seed if seed is not None else options.get("seed", 0)),
-                    samples=int(options.get("samples", 10_000)), progress=progress)
+                    samples=int(options.get("samples", 10_000)), options=options, progress=progress)
     if json_path is not None:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
         Path(json_path).write_text(json.dumps(result.to_json(), indent=2) + "\n")
