@@ -48,13 +48,32 @@ def euler_angles(R: ca.SX, convention: str) -> ca.SX:
 
     xyz: β = atan2(−R₂₀, √(R₀₀² + R₁₀²)), α = atan2(R₂₁, R₂₂), γ = atan2(R₁₀, R₀₀).
     zyz: β = atan2(√(R₀₂² + R₁₂²), R₂₂), α = atan2(R₁₂, R₀₂), γ = atan2(R₂₁, −R₂₀).
+
+    Near the lock (|cos β|, resp. |sin β| < :data:`SINGULARITY_TOLERANCE`) the entries
+    of γ's atan2 are of the size of that divisor, and 0/0 at the lock itself; there γ is
+    solved from α and the entries R₀₁, R₁₁ (xyz) or R₁₀, R₁₁ (zyz), which are
+    [cos γ, sin γ] turned by an angle-like 2×2 map of α and β (determinant ≥ cos² α):
+    the same γ wherever both apply, and R(O) = R also at the lock, where only α ± γ is
+    defined.
     """
     _check(convention)
     if convention == "xyz":
-        beta = ca.atan2(-R[2, 0], ca.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2))
-        return ca.vertcat(ca.atan2(R[2, 1], R[2, 2]), beta, ca.atan2(R[1, 0], R[0, 0]))
-    beta = ca.atan2(ca.sqrt(R[0, 2] ** 2 + R[1, 2] ** 2), R[2, 2])
-    return ca.vertcat(ca.atan2(R[1, 2], R[0, 2]), beta, ca.atan2(R[2, 1], -R[2, 0]))
+        c = ca.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2)  # |cos β|
+        s_b = -R[2, 0]
+        alpha = ca.atan2(R[2, 1], R[2, 2])
+        c_a, s_a = ca.cos(alpha), ca.sin(alpha)
+        # [R11, −R01] = [[c_a, s_b s_a], [−s_b s_a, c_a]] [cos γ, sin γ]
+        locked = ca.atan2(s_b * s_a * R[1, 1] - c_a * R[0, 1], c_a * R[1, 1] + s_b * s_a * R[0, 1])
+        gamma = ca.if_else(c < SINGULARITY_TOLERANCE, locked, ca.atan2(R[1, 0], R[0, 0]))
+        return ca.vertcat(alpha, ca.atan2(s_b, c), gamma)
+    s = ca.sqrt(R[0, 2] ** 2 + R[1, 2] ** 2)  # |sin β|
+    c_b = R[2, 2]
+    alpha = ca.atan2(R[1, 2], R[0, 2])
+    c_a, s_a = ca.cos(alpha), ca.sin(alpha)
+    # [R11, R10] = [[c_a, −s_a c_b], [s_a c_b, c_a]] [cos γ, sin γ]
+    locked = ca.atan2(c_a * R[1, 0] - s_a * c_b * R[1, 1], c_a * R[1, 1] + s_a * c_b * R[1, 0])
+    gamma = ca.if_else(s < SINGULARITY_TOLERANCE, locked, ca.atan2(R[2, 1], -R[2, 0]))
+    return ca.vertcat(alpha, ca.atan2(s, c_b), gamma)
 
 
 def rate_map(O: ca.SX, convention: str) -> ca.SX:
