@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from functools import partial
 
+from symosc.controllers.admittance import JOINT_LAWS, build_admittance_joint
+from symosc.controllers.admittance_task import TASK_LAWS, build_admittance_task
 from symosc.controllers.ct import build_ct_joint
 from symosc.controllers.mrosc import build_mrosc
 from symosc.controllers.osc import build_osc
@@ -11,9 +13,12 @@ from symosc.controllers.spec import ControllerSpec, FunctionSpec, Port
 from symosc.errors import InputError
 from symosc.robot import RobotModel
 
-#: Controller name → builder (Vuong eqs. 6, 7, 25-32; Khatib OSC).
+#: Controller name → builder (Vuong eqs. 6, 7, 25-32; Khatib OSC; the admittance paper's
+#: eqs. (6), (16), (24)-(29), (33) in joint space and (38), (50)-(53) in task space).
 CONTROLLERS = {"osc": partial(build_osc, controller="osc"), "ct_task": partial(build_osc, controller="ct_task"),
-               "ct_joint": build_ct_joint, "mrosc": build_mrosc}
+               "ct_joint": build_ct_joint, "mrosc": build_mrosc,
+               **{law: partial(build_admittance_joint, controller=law) for law in JOINT_LAWS},
+               **{law: partial(build_admittance_task, controller=law) for law in TASK_LAWS}}
 
 
 def build_controller(robot: RobotModel, controller: str = "osc") -> ControllerSpec:

@@ -1,0 +1,65 @@
+"""numpy references of the admittance paper's laws, on Pinocchio quantities only."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from conftest import pinocchio_quantities, random_state
+from symosc.robot import load_robot
+
+
+def admittance_robot(name: str):
+    """A built-in robot with its ``[admittance]`` table."""
+    robot = load_robot(name)
+    assert robot.admittance is not None, f"{name} has no [admittance] table"
+    return robot
+
+
+def gravity_regressor(model: pin.Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Y_g (nv × 4 per body) and θ (per body m, m·c) from Pinocchio's joint torque
+    regressor at q̇ = q̈ = 0: its columns [m, m c_x, m c_y, m c_z] of each body."""
+    data = model.createData()
+    Y = pin.computeJointTorqueRegressor(model, data, q, np.zeros(model.nv), np.zeros(model.nv))
+    columns = [10 * (k - 1) + c for k in range(1, model.njoints) for c in range(4)]
+    theta = np.concatenate([model.inertias[k].toDynamicParameters()[:4] for k in range(1, model.njoints)])
+    return Y[:, columns], theta
+
+
+def coriolis(model: pin.Model, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Pinocchio's C(q, q̇), with Ṁ = C + Cᵀ (the skew-symmetry of eq. (22))."""
+    return pin.computeCoriolisMatrix(model, model.createData(), q, v)
+
+
+def euler_quantities(robot, frame: str, q: np.ndarray, v: np.ndarray):
+    """xyz Euler angles O (pin.rpy), J_aω = T⁻¹ J_gω and J̇_aω q̇ = T⁻¹(J̇_gω q̇ − Ṫ Ȯ) of
+    ``frame`` from Pinocchio's rpy maps (world axes), and |cos β|."""
+    ref = pinocchio_quantities(robot.model, q, v, [frame])
+    O = pin.rpy.matrixToRpy(ref["placement"][0].rotation)
+    T = pin.rpy.computeRpyJacobian(O, pin.WORLD)
+    T_inv = pin.rpy.computeRpyJacobianInverse(O, pin.WORLD)
+    Ja = T_inv @ ref["J"][0][3:6]
+    dO = Ja @ v
+    T_dot = pin.rpy.computeRpyJacobianTimeDerivative(O, dO, pin.WORLD)
+    dJadq = T_inv @ (ref["dJdq"][0][3:6] - T_dot @ dO)
+    assert np.allclose(T @ T_inv, np.eye(3))
+    return O, Ja, dJadq, abs(np.cos(O[1])), ref
+
+
+def wrapped(angle: np.ndarray) -> np.ndarray:
+    """Angles to (−π, π] (rad)."""
+    return np.angle(np.exp(1j * angle))
+
+
+def states(robot, seed: int, count: int):
+    """``count`` seeded random states inside 90 % of the joint limits."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q, v = random_state(robot.model, rng)
+        yield rng, q, v
+
+
+def close(actual, expected, rtol: float = 1e-9) -> bool:
+    """|actual − expected| ≤ rtol · max(1, |expected|) entrywise-max."""
+    actual, expected = np.ravel(actual), np.ravel(expected)
+    return np.abs(actual - expected).max() <= rtol * max(1.0, np.abs(expected).max())
