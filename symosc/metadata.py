@@ -56,7 +56,7 @@ _MATRIX = "a matrix (a list of lists of numbers)"
 #: ``[admittance]``: M_a, B_a, K_a per axis, the F/T axes, the handle frame, S, C and d.
 ADMITTANCE_FIELDS = {"mass": _VECTOR, "damping": _VECTOR, "stiffness": _VECTOR, "axes": "a list of names",
                      "handle": "a string", "joint_map": _MATRIX, "orientation_matrix": _MATRIX,
-                     "orientation_offset": _VECTOR}
+                     "orientation_offset": _VECTOR, "task_model": "a string"}
 #: The top-level tables of robot.toml and --config files.
 TABLES = ("robot", "tasks", "posture", "admittance")
 
@@ -178,6 +178,9 @@ class AdmittanceSpec:
         orientation_matrix: C (3 × nv) of the linear orientation model O = C q + d
             (eqs. (8)-(10), (12), (14)), or None.
         orientation_offset: d (3, rad) of that model (zeros if not given), None without C.
+        task_model: the orientation model of the task-space admittance laws, ``"euler"``
+            or ``"linear"`` (:mod:`symosc.controllers.admittance_task`), or None for each
+            law's default.
     """
 
     mass: tuple[float, ...]
@@ -188,6 +191,7 @@ class AdmittanceSpec:
     joint_map: tuple[tuple[float, ...], ...]
     orientation_matrix: tuple[tuple[float, ...], ...] | None = None
     orientation_offset: tuple[float, ...] | None = None
+    task_model: str | None = None
 
     @property
     def dim(self) -> int:
@@ -228,6 +232,9 @@ def parse_admittance(table: dict, model, tasks: tuple, where: Path | str) -> Adm
                                default=0.0).tolist())
     elif "orientation_offset" in table:
         raise InputError(f"{where}: field admittance.orientation_offset: needs admittance.orientation_matrix")
+    task_model = table.get("task_model")
+    if task_model not in (None, "euler", "linear"):
+        raise InputError(f"{where}: field admittance.task_model: expected \"euler\" or \"linear\", got {task_model!r}")
     return AdmittanceSpec(**gains, axes=tuple(axes), handle=handle,
                           joint_map=matrix_field(table["joint_map"], (model.nv, m), "admittance.joint_map", where),
-                          orientation_matrix=C, orientation_offset=d)
+                          orientation_matrix=C, orientation_offset=d, task_model=task_model)
