@@ -69,8 +69,11 @@ def _blocks(result, images: bool) -> list[tuple]:
                       ("p", ("**All required conditions hold.**" if result.all_hold
                              else "**Some required condition fails** (exit code 1).")),
                       ("p", f"Sampling period T = {fmt(result.dt)} s; controller model Â: {result.model_label}. "
-                            "Equation numbers refer to Vuong, Ang, Lim, Lim, *An Analysis of the Operational "
-                            "Space Control of Robots*.")]
+                            + ("Equation, theorem and table numbers refer to the admittance paper, *Simplified Stable "
+                               "Admittance Control Using End-Effector Orientations*; 'Vuong' to *An Analysis of the "
+                               "Operational Space Control of Robots*." if result.controller.startswith("adm_") else
+                               "Equation numbers refer to Vuong, Ang, Lim, Lim, *An Analysis of the Operational "
+                               "Space Control of Robots*."))]
     b += [("h", 2, "Gains"), ("table", ["gain", "value"], [[k, fmt(v)] for k, v in g.as_dict().items() if k != "source"]),
           ("p", f"Source: {g.source}.")]
     rows = []
@@ -97,10 +100,10 @@ def _blocks(result, images: bool) -> list[tuple]:
         items += [f"{k}: {v}" for k, v in det.items() if isinstance(v, str) and k != "margin_units"]
         b.append(("list", items))
         b.append(("p", _smallest(c["id"], det, g)))
-    b += _discrete_blocks(d["discrete"])
+    b += _admittance_blocks(d["discrete"]) if result.controller.startswith("adm_") else _discrete_blocks(d["discrete"])
     if result.controller == "mrosc":
         b += [("h", 2, "Assumptions the paper's sketch (Sec. IV) leaves implicit"), ("list", IMPLICIT)]
-    if images:
+    if images and not result.controller.startswith("adm_"):
         b += [("h", 2, "Plots"), ("img", _plot_radius(result), "Spectral radius of the discrete loop against w "
                                   "(eq. (24) gains) for the extreme eigenvalues of Ω of each model-error case.")]
         if "q_min_eigenvalue" in result.plots:
@@ -120,6 +123,15 @@ def _smallest(cid: str, det: dict, g) -> str:
             text += (f" General PD: k_v < {fmt(det['largest_gains']['kv_max'])}, and for k_v = {fmt(g.kv)}: "
                      f"k_p < {fmt(det['largest_gains']['kp_max_for_kv'])}.")
         return text
+    smallest = {"theorem1_28": ("smallest_ks", "K_s"), "theorem2_34": ("smallest_km", "K_m")}
+    if cid in smallest:
+        key, name = smallest[cid]
+        return (f"Smallest gain (closed form, k̄ does not depend on it): λ_m({name}) > {fmt(det[key])} "
+                f"(the table's diagonal × {fmt(det[key] / (g.ks if name == 'K_s' else g.km))}).")
+    if cid == "theorem3_Q3_exact":
+        k2 = det["k2_min_for_k1"]
+        return (f"Smallest gains: k1 > 2k̄_x = {fmt(det['k1_min'])}; for k1 = {fmt(g.k1)}: "
+                + (f"k2 > {fmt(k2)}." if k2 is not None else "no k2 works (k1 ≤ 2k̄_x)."))
     if cid == "lyapunov_P":
         return "Smallest gains: any k_v > 1 with k > 0, α > 0."
     if "kp_interval_for_kv" in det:
@@ -171,6 +183,50 @@ def _discrete_blocks(disc: dict) -> list[tuple]:
                          f"(T_in = {fmt(disc['inner_dt'])} s) k_max = {fmt(disc['k_max_inner'])} "
                          f"(delay {fmt(disc['k_max_inner_delay'])})."))
     return out
+
+
+ADMITTANCE_GAPS = [
+    "Theorem 1 concludes 'semi-globally asymptotically stable', but (32), V̇ ≤ −λ_m(K_s)‖Ω‖² + k̄‖Ω‖, only makes "
+    "V decrease outside ‖Ω‖ = k̄/λ_m(K_s): uniform ultimate boundedness of Ω, not convergence; inside that ball "
+    "V̇ can be positive and Θ̃ (in V, absent from V̇) can drift without a projection in (29).",
+    "(28) compares λ_m(K_s) (N·m·s/rad) with k̄ (N·m): the condition depends on the units; its meaningful "
+    "content is the ultimate bound k̄/λ_m(K_s) (rad/s) on Ω, and ‖q − q_r‖ ≤ that bound divided by λ_m(Λ).",
+    "k̄ = f(q̈_s, q̇_s, q̇, β_i) grows with ‖q̇‖ (β2‖q̇‖‖q̇_s‖, Λq̇ inside q̈_s): 'λ_m(K_s) > k̄' and "
+    "'K_m ≥ k̄' hold on a ball ‖q̇‖ ≤ v_max, ‖q − q_r‖ ≤ e_max only. Theorem 2's 'globally asymptotically "
+    "stable' does not follow; the speed up to which the table's K_m suffices is v_max_for_table_km.",
+    "Theorem 2's proof writes sgn(Ω)ᵀΩ = ‖Ω‖; it is ‖Ω‖₁ ≥ ‖Ω‖₂, so (36) still follows for K_m = k_m I. "
+    "LaSalle's lemma needs an autonomous system; with q_r(t) time-varying, Barbalat's lemma is the tool.",
+    "Theorem 3: the expanded V equals ζᵀPζ with P of (55); the proof's V = ½ζᵀPζ is half of it (sympy). "
+    "P ≻ 0 ⟺ k2 > −k1²/8. Q1, Q2 of (56) are exact for the perturbation-free part, but (56) drops a factor "
+    "|Ω|^{-1/2} on the perturbation: Q3 (58) covers |Y_xΘ_x| ≤ k̄_x|Ω|^{1/2} (vanishing), not the bounded "
+    "Y_xΘ_x of the theorem, for which V̇ > 0 near Ω = 0.",
+    "Q3 ≻ 0 ⟺ k1 > 2k̄_x and k2 > k1k̄_x(5k1 + 4k̄_x)/(2(k1 − 2k̄_x)). (54) is not sufficient: k̄_x = 1, "
+    "p = 0.5, k1 = 1.5, k2 = 3.6 satisfy (54) and λ_min(Q3) = −3.05; k1 = 100, k2 = 50.7 satisfy (54) and "
+    "λ_min(Q3) = −2.02 (the exact bound is 257).",
+    "The proof is scalar; with the vector Ω_x of (53), ζ = (‖Ω‖^{1/2}sgn(Ω), ξ) has ‖ζ‖² = m‖Ω‖ + ‖ξ‖² for m "
+    "non-zero components, and V̇ of the same V is positive at some states even without perturbation "
+    "(symosc.gains.admittance_theorems.vector_counterexample).",
+    "Every bound is a triangle-inequality bound over the tracking ball; sampled states (condition "
+    "kbar_sampled) show how far the largest actual value stays below k̄.",
+]
+
+
+def _admittance_blocks(disc: dict) -> list[tuple]:
+    """Reference bounds, the ball, the discrete limit and the proof gaps of the admittance laws."""
+    a = disc["admittance"]
+    rows = [["F̄ per axis (N, N·m)", fmt(a["wrench_max"])], ["G_x, G_dx, G_ddx per axis", fmt(a["gains"])],
+            ["sup |x_r,i| (rad per step)", fmt(a["x_r"])], ["sup |ẋ_r,i| (rad/s per step)", fmt(a["dx_r"])],
+            ["sup ‖q̇_r‖ = sup‖S x_r‖/T (rad/s)", fmt(a["dq_r"])], ["sup ‖q̈_r‖ = sup‖S ẋ_r‖/T (rad/s²)", fmt(a["ddq_r"])],
+            ["λ_max(Λ) (1/s)", fmt(a["lam"])], ["sup ‖q̇_s‖ (rad/s)", fmt(a["dq_s"])],
+            ["sup ‖q̈_s‖ (rad/s²)", fmt(a["ddq_s"])], ["d̄ (N·m)", fmt(a["d_max"])]]
+    return [("h", 2, "Reference bounds and the tracking ball"),
+            ("p", f"Set: {a['set']}. The filter 1/(M_a s² + B_a s + K_a) of eqs. (1)-(3) gives |x_r,i| ≤ G_x F̄_i "
+                  f"(L1 norms of its impulse responses); eq. (7) read per control step T = {fmt(a['dt'])} s gives "
+                  "q̇_r = S x_r/T, q̈_r = S ẋ_r/T; q̇_s = q̇_r − Λ(q − q_r), q̈_s = q̈_r − Λ(q̇ − q̇_r)."),
+            ("table", ["quantity", "bound"], rows),
+            ("p", f"Discrete PD limit ({disc['space']} modes λ ∈ {fmt(disc['lambda_range'])}): w_max = "
+                  f"{fmt(disc['w_max'])} 1/s, with a one-step delay {fmt(disc['w_max_delay'])} 1/s."),
+            ("h", 2, "Where the proofs are exact, approximate or wrong"), ("list", ADMITTANCE_GAPS)]
 
 
 def _figure_png(fig) -> str:
