@@ -14,7 +14,8 @@ MuJoCo reports a bad acceleration, |q̇| exceeds 1e3, or a task error exceeds th
 scenario's thresholds (m, rad).
 
 Operator (optional, :mod:`symosc.sim.operator`): its wrench acts on the plant at every
-physics step (``xfrc_applied``, with the scenario's [wrench] if both are given), and at
+physics step (``xfrc_applied``, with the scenario's [wrench] if both are given; not with
+``on_plant = false``), and at
 every control step its F/T sensor reading is the controller input ``wrench`` (6: N, N·m,
 world axes at the handle), recorded in ``SimRecord.wrench``. A policy that reports
 per-step ``signals`` (e.g. the admittance references ``q_r``) has them recorded by name.
@@ -310,7 +311,7 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
     if wrench is not None:
         wrench_site, wrench_body = _site_body(robot, mj_model, wrench.frame, "wrench")
         wrench_value = np.r_[wrench.force, wrench.torque]
-    sensor, wrench_log = None, None
+    sensor, wrench_log, pushing = None, None, operator is not None and operator.on_plant
     if operator is not None:
         operator_site, operator_body = _site_body(robot, mj_model, operator.frame, "operator")
         sensor, wrench_log = operator.sensor(), np.zeros((steps, 6))
@@ -368,13 +369,13 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
         for s in range(substeps):
             time_now = t[k] + s * timestep
             pushed = wrench is not None and wrench.start <= time_now < wrench.end
-            if wrench is not None or operator is not None:
+            if wrench is not None or pushing:
                 d.xfrc_applied[:] = 0.0
-                if s > 0 and (pushed or operator is not None):
+                if s > 0 and (pushed or pushing):
                     mujoco.mj_kinematics(mj_model, d)
                 if pushed:
                     d.xfrc_applied[wrench_body] += _wrench_at_body(d, wrench_site, wrench_body, wrench_value)
-                if operator is not None:
+                if pushing:
                     d.xfrc_applied[operator_body] += _wrench_at_body(d, operator_site, operator_body,
                                                                      operator(time_now))
             mujoco.mj_step(mj_model, d)

@@ -19,7 +19,9 @@ reading at a control step is the operator wrench at that instant (the handle's o
 inertia is part of the robot's last link, so nothing else loads the sensor), plus
 optional Gaussian noise (``force_noise_std`` N, ``torque_noise_std`` N·m, seeded with
 ``[seed, 1]``). The plant receives the same wrench, without noise, through MuJoCo's
-``xfrc_applied`` at every physics step (:mod:`symosc.sim.loop`).
+``xfrc_applied`` at every physics step (:mod:`symosc.sim.loop`), unless ``on_plant =
+false``: then the operator is a pure input of the admittance model and no load on the
+robot (the admittance paper's "best scenario" without disturbance, Section 4).
 
 Which axes are driven: those with an amplitude in the scenario that the robot's
 ``[admittance] axes`` read (the operator handles the robot through its sensor interface),
@@ -52,6 +54,7 @@ class OperatorWrench:
         ramp_time: T_ramp (s).
         noise_std: (6,) sensor noise standard deviations (N, N·m).
         seed: the spec's seed.
+        on_plant: the wrench acts on the plant too.
     """
 
     frame: str
@@ -61,6 +64,7 @@ class OperatorWrench:
     ramp_time: float
     noise_std: np.ndarray
     seed: int
+    on_plant: bool = True
 
     def __call__(self, t: float) -> np.ndarray:
         """w(t) (6,): N, N·m, world axes at the frame origin."""
@@ -110,5 +114,5 @@ def operator_wrench(spec: OperatorSpec, robot) -> OperatorWrench:
     frequency = rng.uniform(low, high, (6, spec.components))
     phase = rng.uniform(0.0, TWO_PI, (6, spec.components))
     noise = np.array([spec.force_noise_std] * 3 + [spec.torque_noise_std] * 3)
-    return OperatorWrench(frame, amplitude, frequency, phase, spec.ramp_time, noise, spec.seed)
+    return OperatorWrench(frame, amplitude, frequency, phase, spec.ramp_time, noise, spec.seed, spec.on_plant)
 

@@ -47,6 +47,8 @@ onto a task's kept rows. Schema (units SI, vectors in world = base axes)::
     seed = 0                    # frequencies, phases and sensor noise
     force_noise_std = 0.0       # N, F/T sensor noise (the plant gets the noise-free wrench)
     torque_noise_std = 0.0      # N·m
+    on_plant = true             # false: the wrench drives the sensor only (no load on the
+                                #   robot: the admittance paper's disturbance-free simulation)
     [noise]
     q_std = 0.0                 # rad (or m), Gaussian sensor noise on q
     dq_std = 0.0                # rad/s (or m/s), on dq
@@ -129,6 +131,7 @@ class OperatorSpec:
         ramp_time: T_ramp of the minimum-jerk ramp-in (s).
         seed: seed of the frequencies and phases (and, with [seed, 1], of the sensor noise).
         force_noise_std, torque_noise_std: sensor noise standard deviations (N, N·m).
+        on_plant: the wrench also acts on the plant (False: on the sensor only).
     """
 
     frame: str = "handle"
@@ -139,6 +142,7 @@ class OperatorSpec:
     seed: int = 0
     force_noise_std: float = 0.0
     torque_noise_std: float = 0.0
+    on_plant: bool = True
 
 
 @dataclass(frozen=True)
@@ -231,6 +235,13 @@ class _Table:
             self._fail(key, f"expected {size or 'one or more'} finite numbers, got {value!r}")
         return tuple(float(v) for v in values)
 
+    def flag(self, key: str, default: bool) -> bool:
+        self.used.add(key)
+        value = self.data.get(key, default)
+        if not isinstance(value, bool):
+            self._fail(key, f"expected true or false, got {value!r}")
+        return value
+
     def choice(self, key: str, default: str, options: tuple[str, ...]) -> str:
         self.used.add(key)
         value = self.data.get(key, default)
@@ -314,7 +325,8 @@ def _operator(t: _Table) -> OperatorSpec:
                         ramp_time=t.number("ramp_time", d.ramp_time, 0.0, strict=True),
                         seed=t.number("seed", d.seed, 0, integer=True),
                         force_noise_std=t.number("force_noise_std", d.force_noise_std, 0.0),
-                        torque_noise_std=t.number("torque_noise_std", d.torque_noise_std, 0.0))
+                        torque_noise_std=t.number("torque_noise_std", d.torque_noise_std, 0.0),
+                        on_plant=t.flag("on_plant", d.on_plant))
     t.done()
     return spec
 

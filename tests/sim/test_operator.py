@@ -110,3 +110,96 @@ def test_operator_table_is_parsed_and_checked():
         with pytest.raises(InputError) as error:
             parse_scenario({**base, "operator": {**base["operator"], **table}}, "s.toml", "s")
         assert message in str(error.value) and "\n" not in str(error.value)
+
+
+# --- admittance closed loops ------------------------------------------------------------
+
+#: The admittance paper's pan-tilt setup: M_a = 1, B_a = 140, K_a = 4000 (Section 4), the
+#: inverse of model (9) as the force-to-joint map and (9) as the orientation model.
+PANTILT_ADMITTANCE = """
+[admittance]
+mass = 1.0
+damping = 140.0
+stiffness = 4000.0
+axes = ["tau_y", "tau_z"]
+handle = "ee"
+joint_map = [[0.0, 1.0], [-1.0, 0.0]]
+orientation_matrix = [[0.0, 0.0], [0.0, -1.0], [1.0, 0.0]]
+orientation_offset = [0.0, 0.0, 0.0]
+"""
+
+
+@pytest.fixture(scope="module")
+def pantilt(tmp_path_factory):
+    config = tmp_path_factory.mktemp("config") / "admittance.toml"
+    config.write_text(PANTILT_ADMITTANCE)
+    return load_robot("pantilt", config=config)
+
+
+def _zoh(M: float, B: float, K: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact ZOH of x'' = (F − B x' − K x)/M: (A_d, b_d) from the augmented matrix exponential."""
+    from scipy.linalg import expm
+
+    augmented = np.zeros((3, 3))
+    augmented[:2, :2] = [[0.0, 1.0], [-K / M, -B / M]]
+    augmented[1, 2] = 1.0 / M
+    E = expm(augmented * dt)
+    return E[:2, :2], E[:2, 2]
+
+
+def test_admittance_policy_threads_state_like_a_hand_rolled_loop(pantilt, tmp_path):
+    """50 steps of AdmittancePolicy (adm_adaptive: filter state, q_ref, theta_hat) on seeded
+    measurements against a loop written here: the filter in numpy (exact ZOH), the eq. (7)
+    increments q_r = q_ref + S x_r, dq_r = S x_r / dt, ddq_r = S ẋ_r / dt, and the
+    generated tau called with theta_hat_next fed back by hand."""
+    from symosc.api import generate, load
+    from symosc.sim.policies import AdmittancePolicy, make_policy
+
+    controller = load(generate(pantilt, "adm_adaptive", out=tmp_path))
+    policy = make_policy(controller, pantilt, 1e-3)
+    assert isinstance(policy, AdmittancePolicy)
+    dt, spec = 1e-3, pantilt.admittance
+    S = np.asarray(spec.joint_map)
+    Ad, bd = _zoh(1.0, 140.0, 4000.0, dt)
+    axes = [SENSOR_AXES.index(a) for a in spec.axes]
+    rng = np.random.default_rng(5)
+    q0 = np.array([0.1, -0.2])
+    x = np.zeros((2, 2))  # per axis (x_r, ẋ_r)
+    q_ref = None  # the first measured q
+    theta = np.asarray(next(e for e in controller.meta["functions"] if e["role"] == "regressor")["theta"])
+    theta_start = theta.copy()
+    worst = {"tau": 0.0, "q_r": 0.0, "dq_r": 0.0}
+    for k in range(50):
+        q, dq = q0 + 0.01 * rng.standard_normal(2), 0.1 * rng.standard_normal(2)
+        wrench = rng.standard_normal(6) * [5, 5, 5, 2, 2, 2]
+        out = policy(q=q, dq=dq, wrench=wrench, q_rest=pantilt.q_rest)
+        q_ref = q.copy() if q_ref is None else q_ref
+        x = np.array([Ad @ x[i] + bd * wrench[axes[i]] for i in range(2)])
+        q_r, dq_r, ddq_r = q_ref + S @ x[:, 0], S @ x[:, 0] / dt, S @ x[:, 1] / dt
+        mine = controller.tau(q=q, dq=dq, q_r=q_r, dq_r=dq_r, ddq_r=ddq_r, theta_hat=theta)
+        theta, q_ref = mine["theta_hat_next"], q_r
+        worst["tau"] = max(worst["tau"], np.max(np.abs(out["tau"] - mine["tau"])) / np.max(np.abs(mine["tau"])))
+        worst["q_r"] = max(worst["q_r"], np.max(np.abs(out["signals"]["q_r"] - q_r)))
+        worst["dq_r"] = max(worst["dq_r"], np.max(np.abs(out["signals"]["dq_r"] - dq_r)))
+    assert worst["tau"] < 1e-9 and worst["q_r"] < 1e-12 and worst["dq_r"] < 1e-9, worst
+    assert np.max(np.abs(policy.law_state["theta_hat"] - theta)) < 1e-9 * np.max(np.abs(theta))
+    assert np.max(np.abs(theta - theta_start)) > 1e-4  # the estimate moved: the test is not vacuous
+    assert np.max(np.abs(q_ref - q0)) > 1e-4
+
+
+def test_adm_model_tracks_the_admittance_reference_with_known_dynamics(pantilt):
+    """The admittance paper's best scenario (Fig. 7): known dynamics, no disturbance (the
+    operator's wrench drives the sensor only). Model-based admittance control (16) on the
+    pan-tilt with the Table 1 gains tracks q_r within 1e-5 rad (measured 2.8e-7 rad over
+    8 s) while q_r moves by tenths of a rad."""
+    from symosc.sim.run import simulate
+
+    scenario = load_scenario("operator")
+    scenario = dataclasses.replace(scenario, duration=4.0,
+                                   operator=dataclasses.replace(scenario.operator, on_plant=False))
+    result = simulate(pantilt, "adm_model", scenario)
+    adm = result.metrics["admittance"]
+    excursion = np.ptp(result.record.signals["q_r"], axis=0)
+    assert not result.diverged and np.max(excursion) > 0.1
+    assert adm["joints_rad"]["max"] < 1e-5 and adm["beta_rad"]["max"] < 1e-5
+    assert result.record.wrench.shape == (4000, 6) and np.all(result.record.wrench[:, :4] == 0.0)
