@@ -125,18 +125,18 @@ def joint_tau_draft(prefix: str, robot: RobotModel, sym: SymbolicModel, law: str
     regressor = gravity_regressor(sym) if law == "adm_adaptive" else None
     p = len(regressor.theta) if regressor is not None else 0
     sizes = {"Kp": nv, "Kv": nv, "Lambda": nv, "Ks": nv, "Km": nv, "K_theta": p}
-    g, inputs, defaults = gain_inputs(robot, law, GAIN_DOCS[law], sizes)
+    K, inputs, defaults = gain_inputs(robot, law, GAIN_DOCS[law], sizes)
     outputs = []
     if law == "adm_pd":
-        tau = -g["Kp"] * e - g["Kv"] * de
+        tau = -K["Kp"] * e - K["Kv"] * de
     elif law == "adm_model":
-        tau = ca.mtimes(sym.M, ddq_r - g["Kv"] * de - g["Kp"] * e) + sym.h
+        tau = ca.mtimes(sym.M, ddq_r - K["Kv"] * de - K["Kp"] * e) + sym.h
     else:
-        Omega = de + g["Lambda"] * e  # eq. (24), rad/s
+        Omega = de + K["Lambda"] * e  # eq. (24), rad/s
         if law == "adm_adaptive":
             theta_hat, dt = ca.SX.sym("theta_hat", p), ca.SX.sym("dt")
-            tau = -g["Ks"] * Omega + ca.mtimes(regressor.Yg, theta_hat)  # eq. (27)
-            theta_next = theta_hat - dt * ca.mtimes(regressor.Yg.T, Omega) / g["K_theta"]  # eq. (29), Euler
+            tau = -K["Ks"] * Omega + ca.mtimes(regressor.Yg, theta_hat)  # eq. (27)
+            theta_next = theta_hat - dt * ca.mtimes(regressor.Yg.T, Omega) / K["K_theta"]  # eq. (29), Euler
             inputs += [("theta_hat", theta_hat, "gravity parameter estimate Θ̂ (per body m, m·c: kg, kg·m), "
                                                 "in the order of meta.json theta_names, eq. (27)"),
                        ("dt", dt, "control period (s), the Euler step of eq. (29)")]
@@ -144,7 +144,7 @@ def joint_tau_draft(prefix: str, robot: RobotModel, sym: SymbolicModel, law: str
             outputs.append(("theta_hat_next", theta_next, "Θ̂ after one control period, eq. (29) (explicit Euler)"))
         else:
             phi = ca.SX.sym("phi")
-            tau = -g["Ks"] * Omega - g["Km"] * switching(Omega, phi)  # eq. (33)
+            tau = -K["Ks"] * Omega - K["Km"] * switching(Omega, phi)  # eq. (33)
             inputs.append(("phi", phi, "boundary layer φ (rad/s): 0 = the paper's sgn(Ω), > 0 = sat(Ω/φ)"))
             defaults["phi"] = [0.0]
     outputs = [("tau", tau, f"joint torque command (N·m), {law}")] + outputs + [("status", ca.SX(0), STATUS_DOC)]

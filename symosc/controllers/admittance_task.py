@@ -67,13 +67,13 @@ from symosc.symbolic import SymbolicModel
 from symosc.symbolic.euler import EULER_SINGULAR_BIT
 
 TASK_LAWS = ("adm_task_model", "adm_task_pid", "adm_twisting")
-#: The orientation models and each law's default.
-TASK_MODELS = ("euler", "linear")
+#: Each law's orientation model when ``[admittance] task_model`` is not given.
 DEFAULT_TASK_MODEL = {"adm_task_model": "euler", "adm_task_pid": "linear", "adm_twisting": "linear"}
 #: Units and meaning of every diagonal gain input, by name.
 GAIN_DOCS = {
     "adm_task_model": {"Kp": "stiffness K_p of u_x (1/s²), eq. (50)", "Kv": "damping K_v of u_x (1/s), eq. (50)"},
-    "adm_task_pid": {"Lambda": "Λ of Ω_x (1/s), eq. (51)", "Ks": "gain K_s of f = −K_s Ω_x (N·m·s/rad), eq. (51)",
+    "adm_task_pid": {"Lambda": "Λ of Ω_x (1/s), eq. (51)",
+                     "Ks": "gain K_s of f = −K_s Ω_x (N·m·s/rad), eq. (51)",
                      "Ki": "integral gain K_i of ξ̇ = K_i e (1/s), eq. (51)"},
     "adm_twisting": {"Lambda": "Λ of Ω_x (1/s), eq. (53)", "Ks": "gain K_s of −K_s Ω_x (N·m·s/rad), eq. (53)",
                      "k1": "super-twisting gain k_1 (N·m/(rad/s)^½), eq. (53)",
@@ -151,11 +151,11 @@ def task_tau_draft(prefix: str, robot: RobotModel, sym: SymbolicModel, ops, task
                   ("ddO_r", ddO_r, f"reference acceleration ẍ_r (rad/s²), {what}")]
     x, J, wrap, singular = _orientation(robot, sym, ops, task, model)
     e, de = wrap(x - O_r), ca.mtimes(J, sym.dq) - dO_r  # rad, rad/s
-    g, inputs, defaults = gain_inputs(robot, law, GAIN_DOCS[law], {name: m for name in GAIN_DOCS[law]})
+    K, inputs, defaults = gain_inputs(robot, law, GAIN_DOCS[law], {name: m for name in GAIN_DOCS[law]})
     outputs = []
     if law == "adm_task_model":
         tau_null, posture, posture_defaults = posture_torque(robot, sym)
-        u = ddO_r - g["Kv"] * de - g["Kp"] * e  # eq. (50), rad/s²
+        u = ddO_r - K["Kv"] * de - K["Kp"] * e  # eq. (50), rad/s²
         tau = single_task_torque(sym, ops, u, tau_null)  # J_aᵀ(Λu + μ + p) + N_2(g + τ_null)
         inputs += posture
         defaults.update(posture_defaults)
@@ -163,15 +163,15 @@ def task_tau_draft(prefix: str, robot: RobotModel, sym: SymbolicModel, ops, task
     else:
         xi, dt = ca.SX.sym("xi", m), ca.SX.sym("dt")
         if law == "adm_task_pid":
-            Omega = de + g["Lambda"] * e - xi  # eq. (51)
-            force = -g["Ks"] * Omega
-            xi_next = xi + dt * g["Ki"] * e
+            Omega = de + K["Lambda"] * e - xi  # eq. (51)
+            force = -K["Ks"] * Omega
+            xi_next = xi + dt * K["Ki"] * e
             xi_doc = "integral state ξ (rad/s), eq. (51)"
         else:
-            Omega = de + g["Lambda"] * e  # eq. (53)
+            Omega = de + K["Lambda"] * e  # eq. (53)
             sgn = ca.sign(Omega)
-            force = -g["Ks"] * Omega - g["k1"] * ca.sqrt(ca.fabs(Omega)) * sgn + xi
-            xi_next = xi - dt * g["k2"] * sgn
+            force = -K["Ks"] * Omega - K["k1"] * ca.sqrt(ca.fabs(Omega)) * sgn + xi
+            xi_next = xi - dt * K["k2"] * sgn
             xi_doc = "super-twisting state ξ (N·m), eq. (53)"
         tau = ca.mtimes(J.T, force)  # eq. (38) with Ĵ
         inputs += [("xi", xi, xi_doc), ("dt", dt, "control period (s), the Euler step of ξ")]

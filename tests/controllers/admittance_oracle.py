@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from conftest import pinocchio_quantities, random_state
+from euler_oracle import divisor, numpy_euler
 from symosc.robot import load_robot
 
 
@@ -31,19 +32,11 @@ def coriolis(model: pin.Model, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return pin.computeCoriolisMatrix(model, model.createData(), q, v)
 
 
-def euler_quantities(robot, frame: str, q: np.ndarray, v: np.ndarray):
-    """xyz Euler angles O (pin.rpy), J_aω = T⁻¹ J_gω and J̇_aω q̇ = T⁻¹(J̇_gω q̇ − Ṫ Ȯ) of
-    ``frame`` from Pinocchio's rpy maps (world axes), and |cos β|."""
-    ref = pinocchio_quantities(robot.model, q, v, [frame])
-    O = pin.rpy.matrixToRpy(ref["placement"][0].rotation)
-    T = pin.rpy.computeRpyJacobian(O, pin.WORLD)
-    T_inv = pin.rpy.computeRpyJacobianInverse(O, pin.WORLD)
-    Ja = T_inv @ ref["J"][0][3:6]
-    dO = Ja @ v
-    T_dot = pin.rpy.computeRpyJacobianTimeDerivative(O, dO, pin.WORLD)
-    dJadq = T_inv @ (ref["dJdq"][0][3:6] - T_dot @ dO)
-    assert np.allclose(T @ T_inv, np.eye(3))
-    return O, Ja, dJadq, abs(np.cos(O[1])), ref
+def euler_quantities(robot, task, q: np.ndarray, v: np.ndarray):
+    """O, J_aω = T⁻¹ J_gω, J̇_aω q̇ of an Euler task's frame (all three angles; Pinocchio's
+    rpy maps for xyz, :mod:`euler_oracle`), |det T| and the Pinocchio M, h, g."""
+    O, Ja, dJadq, _ = numpy_euler(robot.model, q, v, task.frame, task.convention)
+    return O, Ja, dJadq, abs(divisor(O, task.convention)), pinocchio_quantities(robot.model, q, v, [])
 
 
 def wrapped(angle: np.ndarray) -> np.ndarray:

@@ -44,16 +44,25 @@ def test_euler_task_rows_are_the_papers_angles():
     assert euler_task(admittance_robot("exo4"), "adm_twisting").rows == (0, 1, 2)  # α, β, γ: eq. (10)
 
 
-def linear_model(robot, rows, q, v):
-    """x = C q + d and ẋ = C q̇ of the kept rows (eqs. (8)-(10), (40)-(41))."""
+def linear_model(robot, rows, q):
+    """x = C q + d and Ĵ = C of the kept rows (eqs. (8)-(10), (40)-(41)); e unwrapped."""
     C = np.asarray(robot.admittance.orientation_matrix)[list(rows)]
     d = np.asarray(robot.admittance.orientation_offset)[list(rows)]
     return C @ q + d, C, lambda e: e
 
 
-def euler_model(robot, rows, q, v, frame):
-    O, Ja, _, cos_beta, _ = euler_quantities(robot, frame, q, v)
-    return O[list(rows)], Ja[list(rows)], wrapped
+def law_states(robot, law: str, model: str | None, seed: int):
+    """Seeded (rng, q, q̇, x, Ĵ, error wrap, reference inputs) of a task-space law: the
+    default 'linear' model (model None) or the Euler angles of pin.rpy."""
+    task = euler_task(robot, law)
+    rows = list(task.rows)
+    for rng, q, v in states(robot, seed, 50):
+        if model is None:
+            x, J, wrap = linear_model(robot, rows, q)
+        else:
+            O, Ja, _, _, _ = euler_quantities(robot, task, q, v)
+            x, J, wrap = O[rows], Ja[rows], wrapped
+        yield rng, q, v, x, J, wrap, reference_inputs(rng, x, task.dim)
 
 
 def reference_inputs(rng, x, m):
@@ -71,7 +80,7 @@ def test_adm_task_model_matches_eqs_37_38_50(name, folders):
     rows, m, nv = list(task.rows), task.dim, robot.nv
     checked = 0
     for rng, q, v in states(robot, 41, 120):
-        O, Ja, dJadq, cos_beta, ref = euler_quantities(robot, task.frame, q, v)
+        O, Ja, dJadq, cos_beta, ref = euler_quantities(robot, task, q, v)
         J, dJdq, x = Ja[rows], dJadq[rows], O[rows]
         refs = reference_inputs(rng, x, m)
         Kp, Kv = rng.uniform(10, 500, m), rng.uniform(1, 50, m)
@@ -98,14 +107,8 @@ def test_adm_task_model_matches_eqs_37_38_50(name, folders):
 def test_adm_task_pid_matches_eqs_51_52(name, model, folders):
     robot = with_model(admittance_robot(name), model)
     controller = folders(name, "adm_task_pid", model)
-    task = euler_task(robot, "adm_task_pid")
-    m = task.dim
-    for rng, q, v in states(robot, 42, 50):
-        if model is None:  # the default: the paper's linear model
-            x, J, wrap = linear_model(robot, task.rows, q, v)
-        else:
-            x, J, wrap = euler_model(robot, task.rows, q, v, task.frame)
-        refs = reference_inputs(rng, x, m)
+    m = euler_task(robot, "adm_task_pid").dim
+    for rng, q, v, x, J, wrap, refs in law_states(robot, "adm_task_pid", model, 42):
         Lam, Ks, Ki = rng.uniform(1, 100, m), rng.uniform(0.1, 10, m), rng.uniform(-2, 2, m)
         xi, dt = rng.standard_normal(m), rng.uniform(1e-4, 1e-2)
         out = controller.tau(q=q, dq=v, Lambda=Lam, Ks=Ks, Ki=Ki, xi=xi, dt=dt, **refs)
@@ -120,14 +123,8 @@ def test_adm_task_pid_matches_eqs_51_52(name, model, folders):
 def test_adm_twisting_matches_eq_53_per_component(name, model, folders):
     robot = with_model(admittance_robot(name), model)
     controller = folders(name, "adm_twisting", model)
-    task = euler_task(robot, "adm_twisting")
-    m = task.dim
-    for rng, q, v in states(robot, 43, 50):
-        if model is None:
-            x, J, wrap = linear_model(robot, task.rows, q, v)
-        else:
-            x, J, wrap = euler_model(robot, task.rows, q, v, task.frame)
-        refs = reference_inputs(rng, x, m)
+    m = euler_task(robot, "adm_twisting").dim
+    for rng, q, v, x, J, wrap, refs in law_states(robot, "adm_twisting", model, 43):
         Lam, Ks = rng.uniform(1, 100, m), rng.uniform(0.1, 10, m)
         k1, k2 = rng.uniform(0.1, 5, m), rng.uniform(0.1, 5, m)
         xi, dt = rng.standard_normal(m), rng.uniform(1e-4, 1e-2)
@@ -144,7 +141,7 @@ def test_adm_twisting_sign_at_zero(folders):
     controller = folders("pantilt", "adm_twisting")
     task = euler_task(robot, "adm_twisting")
     q, v = robot.q_rest + 0.3, np.array([0.2, -0.1])
-    x, C, _ = linear_model(robot, task.rows, q, v)
+    x, C, _ = linear_model(robot, task.rows, q)
     xi = np.array([0.4, -0.7])
     out = controller.tau(q=q, dq=v, O_r=x, dO_r=C @ v, ddO_r=np.zeros(2), xi=xi)
     assert close(out["tau"], C.T @ xi, 1e-15) and np.array_equal(out["xi_next"], xi)
