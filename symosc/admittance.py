@@ -47,9 +47,7 @@ from scipy.linalg import expm
 
 from symosc.controllers.spec import STATUS_DOC, Draft
 from symosc.errors import InputError
-
-#: Components of the ``wrench`` input, in order (N, N·m; world axes at the handle frame).
-WRENCH_AXES = ("f_x", "f_y", "f_z", "tau_x", "tau_y", "tau_z")
+from symosc.robot import AdmittanceSpec, RobotModel
 
 #: The paper's force-to-joint maps: robot → (axes, S), S (nv × len(axes)) with
 #: Δq_r = S x_r. Axes in the order the paper's equation lists them; joints q1 … qn.
@@ -201,10 +199,10 @@ def impulse_bounds(mass: float, damping: float, stiffness: float) -> tuple[float
     return G_x, G_dx, (1.0 + B * G_dx + K * G_x) / M
 
 
-def admittance_draft(prefix: str, robot, dt: float) -> Draft:
+def admittance_draft(prefix: str, robot: RobotModel, dt: float) -> Draft:
     """The ``admittance`` role ``<prefix>_admittance``: wrench, filter state, q_ref → references.
 
-    Inputs ``wrench`` (6, :data:`WRENCH_AXES`), ``state`` (2m), ``q_ref`` (nv); outputs
+    Inputs ``wrench`` (6: f_x, f_y, f_z, tau_x, tau_y, tau_z), ``state`` (2m), ``q_ref`` (nv); outputs
     ``x_r``, ``dx_r``, ``ddx_r`` (m), ``state_next`` (2m), ``q_r``, ``dq_r``, ``ddq_r``
     (nv, eq. 7 as an increment per step, see the module docstring), with the robot's
     orientation model O = C q + d also ``O_r``, ``dO_r``, ``ddO_r`` (3), and ``status``.
@@ -218,7 +216,7 @@ def admittance_draft(prefix: str, robot, dt: float) -> Draft:
         InputError: the robot has no ``[admittance]`` table, a free-flyer or spherical
             joint (q_ref + S x_r needs nq = nv), or a joint_map of the wrong shape.
     """
-    spec = getattr(robot, "admittance", None)
+    spec: AdmittanceSpec | None = robot.admittance
     if spec is None:
         raise InputError(f"robot '{robot.name}': the admittance controllers need an [admittance] table in robot.toml")
     if robot.nq != robot.nv:
@@ -232,7 +230,7 @@ def admittance_draft(prefix: str, robot, dt: float) -> Draft:
                          f"got {S.shape}")
     filt = discretise(spec, dt)
     wrench, state, q_ref = ca.SX.sym("wrench", 6), ca.SX.sym("state", 2 * m), ca.SX.sym("q_ref", nv)
-    F = ca.vertcat(*[wrench[WRENCH_AXES.index(axis)] for axis in axes])
+    F = ca.vertcat(*[wrench[i] for i in spec.axis_indices])
     x, dx = state[:m], state[m:]
     x_r = ca.vertcat(*[filt.Ad[a, 0, 0] * x[a] + filt.Ad[a, 0, 1] * dx[a] + filt.Bd[a, 0] * F[a] for a in range(m)])
     dx_r = ca.vertcat(*[filt.Ad[a, 1, 0] * x[a] + filt.Ad[a, 1, 1] * dx[a] + filt.Bd[a, 1] * F[a] for a in range(m)])
