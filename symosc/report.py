@@ -131,7 +131,10 @@ def _smallest(cid: str, det: dict, g) -> str:
     if cid == "theorem3_Q3_exact":
         k2 = det["k2_min_for_k1"]
         return (f"Smallest gains: k1 > 2k̄_x = {fmt(det['k1_min'])}; for k1 = {fmt(g.k1)}: "
-                + (f"k2 > {fmt(k2)}." if k2 is not None else "no k2 works (k1 ≤ 2k̄_x)."))
+                + (f"k2 > {fmt(k2)}" if k2 is not None else "no k2 works (k1 ≤ 2k̄_x)")
+                + f"; at k1 = 4k̄_x: k2 > {fmt(det['k2_min_at_k1_4kbar'])}; scaling the given (k1, k2) by s: "
+                + (f"s > {fmt(det['smallest_scale_of_k1_k2'])}." if det["smallest_scale_of_k1_k2"] is not None
+                   else "no s works (needs k2/k1 > 2.5 k̄_x)."))
     if cid == "lyapunov_P":
         return "Smallest gains: any k_v > 1 with k > 0, α > 0."
     if "kp_interval_for_kv" in det:

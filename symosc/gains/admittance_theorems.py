@@ -73,6 +73,18 @@ def k2_min_exact(k1: float, kbar: float) -> float | None:
     return k1 * kbar * (5.0 * k1 + 4.0 * kbar) / (2.0 * (k1 - 2.0 * kbar))
 
 
+def smallest_scale(k1: float, k2: float, kbar: float) -> float | None:
+    """Smallest s with Q3 ≻ 0 at (s k1, s k2) (infimum, exclusive); None if no s works.
+
+    With r = k2/k1 and u = s k1 the exact condition reads u > 2k̄ and
+    u(2r − 5k̄) > 4k̄(r + k̄): solvable iff 2r > 5k̄.
+    """
+    r = k2 / k1
+    if k1 <= 0 or 2.0 * r <= 5.0 * kbar:
+        return None
+    return max(2.0 * kbar, 4.0 * kbar * (r + kbar) / (2.0 * r - 5.0 * kbar)) / k1
+
+
 def k2_min_paper(k1: float, kbar: float, p: float) -> float | None:
     """The k2 bound of eq. (54): ``sqrt(2/(k1 − k̄_x)) (k1 − k̄_x)(1 + p)/(1 − p)``; None if k1 ≤ k̄_x."""
     if k1 <= kbar or not 0.0 < p < 1.0:
@@ -85,7 +97,9 @@ def q3_condition(k1: float, k2: float, kbar: float) -> tuple[bool, float, dict]:
     k2_min = k2_min_exact(k1, kbar)
     holds = k1 > 0 and k2_min is not None and k2 > k2_min
     lam = float(np.linalg.eigvalsh(q3_matrix(k1, k2, kbar))[0]) if k1 > 0 else -math.inf
+    k2_at = k2_min_exact(4.0 * kbar, kbar)
     return holds, lam, {"k1_min": 2.0 * kbar, "k2_min_for_k1": k2_min, "lambda_min_Q3": lam,
+                        "k2_min_at_k1_4kbar": k2_at, "smallest_scale_of_k1_k2": smallest_scale(k1, k2, kbar),
                         "margin_units": "λ_min(Q3) (eq. (58) units)"}
 
 

@@ -131,6 +131,11 @@ def test_theorem3_sympy_and_q3_condition():
         assert thm.q3_condition(k1, k2, kbar)[0] == (lam > 0)
         checked += 1
     assert checked > 2900
+    for k1, k2, kbar in ((1.0, 30.0, 2.0), (0.5, 40.0, 3.0)):  # smallest scale: just above holds, below fails
+        s = thm.smallest_scale(k1, k2, kbar)
+        assert thm.q3_condition(s * k1 * 1.001, s * k2 * 1.001, kbar)[0]
+        assert not thm.q3_condition(s * k1 * 0.999, s * k2 * 0.999, kbar)[0]
+    assert thm.smallest_scale(0.15, 0.15, 4.47) is None
     for case in thm.q3_counterexamples():  # (54) holds, Q3 is not positive definite
         assert case["k2"] > case["eq54_k2_min"] and case["k1"] > case["kbar_x"]
         assert case["lambda_min_Q3"] < 0
