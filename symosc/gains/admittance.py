@@ -273,12 +273,12 @@ def reference_bounds(mass, damping, stiffness, joint_map, wrench_max, dt: float,
 
 
 def uncertainty_bound(constants: dict[str, Constant], refs: ReferenceBounds, gravity: bool, d_max: float = 0.0,
-                      guaranteed: bool = False) -> float | None:
+                      guaranteed: bool = False) -> float:
     """k̄ ≥ ‖M q̈_s + C q̇_s − d‖ (Theorem 1, ``gravity=False``) or ‖M q̈_s + C q̇_s + G‖ (Theorem 2).
 
     ``k̄ = β1 ‖q̈_s‖ + β2 v_max ‖q̇_s‖ + (β3 | d̄)`` on the ball (eqs. (20), (21), (23)); with
-    ``guaranteed=True`` the guaranteed β1, β3 are used (None where β2 has none: the sampled β2
-    is then kept, said in the details of the conditions).
+    ``guaranteed=True`` the guaranteed β1, β3 are used (β2 has no guaranteed bound: its
+    sampled value is kept).
     """
     def pick(name):
         c = constants[name]
