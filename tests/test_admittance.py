@@ -12,6 +12,7 @@ a fine grid, scipy.signal.cont2discrete's ZOH, and the paper's orientation model
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import casadi as ca
@@ -26,6 +27,7 @@ from symosc.codegen.render import render, write_folder
 from symosc.controllers.spec import ControllerSpec, make_functions
 from symosc.errors import InputError
 from symosc.robot import WRENCH_AXES, AdmittanceSpec, load_robot
+from symosc.symbolic.regressor import regressor_draft
 
 PAPER = (1.0, 140.0, 4000.0)  # M_a (kg·m²), B_a (N·m·s/rad), K_a (N·m/rad): over-damped, ζ = 1.107
 UNDERDAMPED = (1.0, 20.0, 4000.0)  # ζ = 0.158
@@ -194,16 +196,22 @@ def generated(request, tmp_path_factory):
     return robot, symosc.load(folder)
 
 
+@functools.cache
+def zoh(M: float, B: float, K: float, dt: float):
+    """(A_d, b_d) of one axis by scipy.signal.cont2discrete (ZOH)."""
+    Ad, Bd, *_ = scipy.signal.cont2discrete(
+        (np.array([[0, 1], [-K / M, -B / M]]), np.array([[0], [1 / M]]), np.eye(2), np.zeros((2, 1))), dt)
+    return Ad, Bd[:, 0]
+
+
 def numpy_admittance(spec: AdmittanceSpec, wrench, state, q_ref, dt):
     """The admittance function in numpy, discretised by scipy.signal.cont2discrete (ZOH)."""
     m = len(spec.axes)
     F = np.array([wrench[WRENCH_AXES.index(axis)] for axis in spec.axes])
     x, dx = np.empty(m), np.empty(m)
     for a in range(m):
-        M, B, K = spec.mass[a], spec.damping[a], spec.stiffness[a]
-        Ad, Bd, *_ = scipy.signal.cont2discrete(
-            (np.array([[0, 1], [-K / M, -B / M]]), np.array([[0], [1 / M]]), np.eye(2), np.zeros((2, 1))), dt)
-        x[a], dx[a] = Ad @ [state[a], state[m + a]] + Bd[:, 0] * F[a]
+        Ad, Bd = zoh(spec.mass[a], spec.damping[a], spec.stiffness[a], dt)
+        x[a], dx[a] = Ad @ [state[a], state[m + a]] + Bd * F[a]
     ddx = (F - np.array(spec.damping) * dx - np.array(spec.stiffness) * x) / np.array(spec.mass)
     S = np.array(spec.joint_map)
     out = {"x_r": x, "dx_r": dx, "ddx_r": ddx, "state_next": np.concatenate([x, dx]),
@@ -249,7 +257,6 @@ def test_generated_admittance_defaults_and_guard(generated):
 def test_increment_reading_of_eq_7():
     """Constant 1 N·m on pantilt's τ_z at K_a = 4000 N·m/rad, 1 kHz: q1 ramps at 0.25 rad/s."""
     robot = admittance_robot("pantilt", PAPER, orientation=False)
-    filt = discretise(robot.admittance, DT)
     draft = admittance_draft("pantilt_test", robot, DT)
     f = ca.Function("f", [x for _, x, _ in draft.inputs], [y for _, y, _ in draft.outputs],
                     [n for n, _, _ in draft.inputs], [n for n, _, _ in draft.outputs])
@@ -259,7 +266,6 @@ def test_increment_reading_of_eq_7():
         state, q_ref = np.array(out["state_next"]).ravel(), np.array(out["q_r"]).ravel()
     assert float(out["dq_r"][0]) == pytest.approx(0.25, rel=1e-9)
     assert float(out["dq_r"][1]) == 0.0
-    assert filt.m == 2
 
 
 def test_bad_input_is_one_line():
@@ -273,3 +279,23 @@ def test_bad_input_is_one_line():
         discretise(PAPER, 0.0)
     with pytest.raises(InputError, match="mass"):
         impulse_bounds(0.0, 1.0, 1.0)
+
+
+def test_robot_with_mirrored_arms():
+    """On g1_upper (2-lane code for mirrored arms) the admittance function, which has no q
+    input, is built without lanes; the regressor beside it keeps its lock-step build."""
+    robot = load_robot("g1_upper")
+    S = np.zeros((robot.nv, 1))
+    S[0, 0] = 1.0
+    spec = AdmittanceSpec(mass=(1.0,), damping=(140.0,), stiffness=(4000.0,), axes=("tau_z",),
+                          handle=robot.tasks[0].frame, joint_map=tuple(map(tuple, S)))
+    robot = dataclasses.replace(robot, admittance=spec)
+    admittance, regressor = make_functions(
+        robot, lambda sym: [admittance_draft("g1", robot, DT), regressor_draft("g1", sym)])
+    assert admittance.lanes is None and regressor.lanes is not None
+    wrench, state = np.arange(6.0), np.array([1e-4, -2e-3])
+    out = admittance.function(wrench=wrench, state=state, q_ref=robot.q_rest)
+    expected = numpy_admittance(spec, wrench, state, robot.q_rest, DT)
+    for name, value in expected.items():
+        np.testing.assert_allclose(np.array(out[name]).ravel(), value, rtol=0,
+                                   atol=1e-12 * max(1.0, np.abs(value).max()))

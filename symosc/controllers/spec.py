@@ -202,6 +202,9 @@ def make_functions(robot: RobotModel, drafts) -> tuple[FunctionSpec, ...]:
     specs = []
     for function, twin in zip(made, twins):
         lanes = lane_function(sym, twin.name, twin.inputs, twin.outputs)
+        if lanes is None:  # a function of other inputs than the state (e.g. an admittance filter)
+            specs.append(function)
+            continue
         plain, lane = function.function, lanes.function
         same = (plain.n_in() == lane.n_in() - 1 and plain.n_out() == lane.n_out()
                 and all(plain.sparsity_in(i) == lane.sparsity_in(i) for i in range(plain.n_in()))
@@ -214,13 +217,14 @@ def make_functions(robot: RobotModel, drafts) -> tuple[FunctionSpec, ...]:
 
 def lane_function(sym: SymbolicModel, name: str, inputs: list, outputs: list) -> LaneFunction | None:
     """The :class:`LaneFunction` ``<name>_lanes`` of (name, SX, doc) inputs and outputs built
-    on ``sym``, a model made with ``lanes=True`` (None if it has no mirrored subtrees).
+    on ``sym``, a model made with ``lanes=True`` (None if it has no mirrored subtrees or
+    the function has no ``q`` input, whose entries seed the lanes).
 
     Seeds are the model's (q, dq, differing constants) and the per-joint inputs of
     :data:`PER_JOINT_INPUTS`.
     """
     lanes = sym.lanes
-    if lanes is None:
+    if lanes is None or "q" not in [port for port, _, _ in inputs]:
         return None
     model = sym.robot.model
     parameters = ca.vertcat(*[symbol for symbol, _ in lanes.parameters])
