@@ -2,7 +2,9 @@
 Markdown report with its plots and numbers.
 
 - :mod:`symosc.reproduce.vuong`: Vuong et al., Fig. 2 (discrete gain limits of PD computed
-  torque) and Fig. 4 (conventional vs multi-rate OSC on the PA10).
+  torque) and Fig. 4 (conventional vs multi-rate OSC on the PA10);
+- :mod:`symosc.reproduce.admittance`: the admittance paper's experiments (pan-tilt and 4-DOF
+  exoskeleton under an operator's wrench, best scenario and worst case, Figs. 7-12).
 
-Run: ``python -m symosc.reproduce fig2|fig4 [--out DIR]``.
+Run: ``python -m symosc.reproduce fig2|fig4|admittance [--out DIR]``.
 """

@@ -1,4 +1,4 @@
-"""``python -m symosc.reproduce fig2|fig4 [--out DIR]``: run one reproduction and
+"""``python -m symosc.reproduce fig2|fig4|admittance [--out DIR]``: run one reproduction and
 print the path of its Markdown report."""
 
 from __future__ import annotations
@@ -12,11 +12,15 @@ import symosc.reproduce
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m symosc.reproduce",
                                      description=symosc.reproduce.__doc__.split("\n\n")[0])
-    parser.add_argument("figure", choices=("fig2", "fig4"))
+    parser.add_argument("figure", choices=("fig2", "fig4", "admittance"))
     parser.add_argument("--out", type=Path, default=Path("reports"), help="report folder (default: reports/)")
     args = parser.parse_args(argv)
-    from symosc.reproduce.vuong import fig2, fig4
-    _, path = (fig2 if args.figure == "fig2" else fig4)(args.out)
+    if args.figure == "admittance":
+        from symosc.reproduce.admittance import reproduce
+        _, path = reproduce(args.out)
+    else:
+        from symosc.reproduce.vuong import fig2, fig4
+        _, path = (fig2 if args.figure == "fig2" else fig4)(args.out)
     print(path)
     return 0
 

@@ -143,7 +143,9 @@ class AdmittancePolicy:
 
     1. ``admittance(wrench, state, q_ref)`` → x_r, ẋ_r, ẍ_r, ``state_next`` and the
        references ``q_r, dq_r, ddq_r`` (eq. 7 read as an increment per step: q_r = q_ref +
-       S x_r) and, with an orientation model, ``O_r, dO_r, ddO_r`` (eqs. 8-10);
+       S x_r) and, with an orientation model, ``O_r, dO_r, ddO_r`` (eqs. 8-10), all three
+       angles (α, β, γ); a law that takes fewer gets the kept rows of the robot's first
+       euler task (else of its first orientation task);
     2. ``tau(q, dq, ...)``: every input of the law is fed by name, first from the
        admittance outputs, then from the law's state, then from the scenario's inputs
        and gain overrides; an input still missing without a default is taken from the
@@ -162,14 +164,17 @@ class AdmittancePolicy:
     stateful = True
     SIGNALS = ("x_r", "q_r", "dq_r", "O_r", "dO_r")
 
-    def __init__(self, controller):
+    def __init__(self, controller, robot: RobotModel):
         self.admittance, self.tau = controller.admittance, controller.tau
+        angular = [t for t in robot.tasks if t.kind == "euler"] or [t for t in robot.tasks if t.has_orientation]
+        self.angle_rows = [r % 3 for r in angular[0].rows] if angular else [0, 1, 2]
         roles = controller.roles
         self.helpers = [getattr(controller, role) for role in ("regressor", "opspace") if role in roles]
         self._helpers = [_filtered(function) for function in self.helpers]
         self.admittance_outputs = {p["name"] for p in self.admittance.outputs}
         tau_in = {p["name"]: p for p in self.tau.inputs}
         tau_out = {p["name"] for p in self.tau.outputs}
+        self.tau_sizes = {name: int(np.prod(p["shape"])) for name, p in tau_in.items()}
         self.law_state = {name: self._initial(tau_in[name], controller) for name in tau_in
                           if f"{name}_next" in tau_out}
         helper_outputs = {p["name"] for f in self.helpers for p in f.outputs}
@@ -201,6 +206,9 @@ class AdmittancePolicy:
         adm = self._admittance(**{**values, "state": self.state, "q_ref": self.q_ref})
         feed = {**values, **{name: adm[name] for name in self.admittance_outputs if name != "status"},
                 **self.law_state}
+        for name in ("O_r", "dO_r", "ddO_r"):
+            if name in adm and name in self.tau_sizes and self.tau_sizes[name] < adm[name].size:
+                feed[name] = adm[name].reshape(-1)[self.angle_rows]
         if self.from_helpers:
             helped = {}
             for function in self._helpers:
@@ -232,7 +240,7 @@ def make_policy(controller, robot: RobotModel, control_dt: float, outer_dt: floa
             raise InputError(f"mrosc: outer period {outer_dt} s is not a multiple of the control period {control_dt} s")
         return MultiRatePolicy(controller.outer_loop, controller.inner_loop, control_dt, every)
     if "admittance" in roles and "tau" in roles:
-        return AdmittancePolicy(controller)
+        return AdmittancePolicy(controller, robot)
     if "tau" not in roles:
         raise InputError(f"controller has no 'tau' or outer/inner loop functions (roles: {', '.join(roles)})")
     names = {p["name"] for p in controller.tau.inputs}
