@@ -187,3 +187,18 @@ def test_cli_generates_exo4_adm_twisting(tmp_path, capsys):
     assert main(["generate", "panda", "--controller", "adm_twisting", "--no-build", "--out", str(tmp_path)]) == 2
     error = capsys.readouterr().err
     assert error.count("\n") == 1 and "robot 'panda'" in error and "[admittance]" in error
+
+
+def test_config_selects_the_orientation_model(tmp_path, capsys):
+    config = tmp_path / "euler.toml"
+    config.write_text('[admittance]\ntask_model = "euler"\n')
+    args = ["generate", "exo4", "--controller", "adm_task_pid", "--no-build", "--out", str(tmp_path)]
+    assert main(args + ["--config", str(config)]) == 0
+    meta = json.loads((tmp_path / "exo4" / "adm_task_pid" / "meta.json").read_text())
+    tau = next(f for f in meta["functions"] if f["role"] == "tau")
+    assert "'euler' orientation model" in next(port["doc"] for port in tau["outputs"] if port["name"] == "tau")
+    config.write_text('[admittance]\ntask_model = "quaternion"\n')
+    capsys.readouterr()
+    assert main(args + ["--config", str(config)]) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and "field admittance.task_model" in error and str(config) in error
