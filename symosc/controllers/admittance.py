@@ -48,7 +48,7 @@ import numpy as np
 
 from symosc.controllers.admittance_gains import gains_config, paper_gains
 from symosc.controllers.spec import (
-    STATUS_DOC, ControllerSpec, Draft, identifier, make_function, make_functions, opspace_draft, state_inputs,
+    STATUS_DOC, ControllerSpec, Draft, identifier, make_functions, opspace_draft, state_inputs,
 )
 from symosc.errors import InputError
 from symosc.opspace import damping_config, opspace, task_scales
@@ -155,11 +155,7 @@ def admittance_controller(robot: RobotModel, controller: str, tau_drafts, tasks=
                           config: dict | None = None) -> ControllerSpec:
     """A folder of roles ``tau`` (from ``tau_drafts(prefix, sym, ops)``), ``admittance``,
     ``opspace`` (of ``tasks``, default the robot's) and, for :data:`REGRESSOR_LAWS`,
-    ``regressor``.
-
-    The admittance function does not depend on q (its inputs are the wrench, the filter
-    state and q_ref), so it is made once, outside the lock-step build of the others.
-    """
+    ``regressor``."""
     from symosc.admittance import admittance_draft
     from symosc.symbolic.regressor import regressor_draft
 
@@ -169,19 +165,17 @@ def admittance_controller(robot: RobotModel, controller: str, tau_drafts, tasks=
 
     def drafts(sym: SymbolicModel) -> list[Draft]:
         ops = opspace(sym, tasks=tasks, scales=scales)
-        made = [*tau_drafts(prefix, sym, ops), opspace_draft(prefix, ops)]
+        made = [*tau_drafts(prefix, sym, ops), admittance_draft(prefix, robot, robot.control_dt),
+                opspace_draft(prefix, ops)]
         if controller in REGRESSOR_LAWS:
             made.append(regressor_draft(prefix, sym))
         return made
 
-    tau, *others = make_functions(robot, drafts)
-    filt = admittance_draft(prefix, robot, robot.control_dt)
-    admittance = make_function(filt.name, filt.role, filt.inputs, filt.outputs, filt.defaults, meta=filt.meta)
     settings = {"law": controller, "tasks": [task.__dict__ for task in tasks],
                 "admittance": robot.admittance.__dict__, "control_dt": robot.control_dt,
                 "gains": gains_config(robot.name, controller), **(config or {}), **damping_config(scales)}
     return ControllerSpec(robot=robot, controller=controller, prefix=prefix,
-                          functions=(tau, admittance, *others), config=settings)
+                          functions=make_functions(robot, drafts), config=settings)
 
 
 def build_admittance_joint(robot: RobotModel, controller: str) -> ControllerSpec:
