@@ -117,7 +117,7 @@ def joint_reference_inputs(sym: SymbolicModel) -> tuple[list, ca.SX, ca.SX, ca.S
 
 def joint_tau_draft(prefix: str, robot: RobotModel, sym: SymbolicModel, law: str) -> Draft:
     """The ``tau`` draft of a joint-space law (eqs. (6), (16), (24), (27), (29), (33))."""
-    from symosc.symbolic.regressor import gravity_regressor
+    from symosc.symbolic.regressor import gravity_regressor  # it imports symosc.controllers.spec
 
     nv = robot.nv
     references, q_r, dq_r, ddq_r = joint_reference_inputs(sym)
@@ -156,7 +156,7 @@ def admittance_controller(robot: RobotModel, controller: str, tau_drafts, tasks=
     """A folder of roles ``tau`` (from ``tau_drafts(prefix, sym, ops)``), ``admittance``,
     ``opspace`` (of ``tasks``, default the robot's) and, for :data:`REGRESSOR_LAWS`,
     ``regressor``."""
-    from symosc.admittance import admittance_draft
+    from symosc.admittance import admittance_draft  # both import symosc.controllers.spec
     from symosc.symbolic.regressor import regressor_draft
 
     prefix = identifier(f"{robot.name}_{controller}")
