@@ -293,6 +293,10 @@ def test_robot_with_mirrored_arms():
     admittance, regressor = make_functions(
         robot, lambda sym: [admittance_draft("g1", robot, DT), regressor_draft("g1", sym)])
     assert admittance.lanes is None and regressor.lanes is not None
+    q = np.random.default_rng(5).uniform(-1.0, 1.0, robot.nq)
+    plain = np.array(regressor.function(q, np.zeros(robot.nv))[0])
+    lock_step = np.array(regressor.lanes.function(q, np.zeros(robot.nv), regressor.lanes.values)[0])
+    np.testing.assert_allclose(lock_step, plain, rtol=0, atol=1e-12 * np.abs(plain).max())
     wrench, state = np.arange(6.0), np.array([1e-4, -2e-3])
     out = admittance.function(wrench=wrench, state=state, q_ref=robot.q_rest)
     expected = numpy_admittance(spec, wrench, state, robot.q_rest, DT)
