@@ -5,16 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from conftest import pinocchio_quantities, random_state
+from conftest import DATA, pinocchio_quantities, random_state
 from euler_oracle import divisor, numpy_euler
 from symosc.robot import load_robot
 
 
 def admittance_robot(name: str):
-    """A built-in robot with its ``[admittance]`` table."""
-    robot = load_robot(name)
-    assert robot.admittance is not None, f"{name} has no [admittance] table"
-    return robot
+    """A built-in robot with the paper's ``[admittance]`` maps of ``tests/data/<name>_admittance.toml``
+    (given as a --config, so the tests do not depend on the robot's own table)."""
+    return load_robot(name, config=DATA / f"{name}_admittance.toml")
 
 
 def gravity_regressor(model: pin.Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

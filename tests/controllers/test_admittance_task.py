@@ -11,7 +11,7 @@ import pytest
 
 import symosc
 from controllers.admittance_oracle import admittance_robot, close, euler_quantities, states, wrapped
-from conftest import textbook_opspace
+from conftest import DATA, textbook_opspace
 from symosc.cli import main
 from symosc.controllers import build_controller
 from symosc.controllers.admittance_task import euler_task
@@ -191,13 +191,14 @@ def test_cli_generates_exo4_adm_twisting(tmp_path, capsys):
 
 def test_config_selects_the_orientation_model(tmp_path, capsys):
     config = tmp_path / "euler.toml"
-    config.write_text('[admittance]\ntask_model = "euler"\n')
+    paper = (DATA / "exo4_admittance.toml").read_text()
+    config.write_text(paper + 'task_model = "euler"\n')
     args = ["generate", "exo4", "--controller", "adm_task_pid", "--no-build", "--out", str(tmp_path)]
     assert main(args + ["--config", str(config)]) == 0
     meta = json.loads((tmp_path / "exo4" / "adm_task_pid" / "meta.json").read_text())
     tau = next(f for f in meta["functions"] if f["role"] == "tau")
     assert "'euler' orientation model" in next(port["doc"] for port in tau["outputs"] if port["name"] == "tau")
-    config.write_text('[admittance]\ntask_model = "quaternion"\n')
+    config.write_text(paper + 'task_model = "quaternion"\n')
     capsys.readouterr()
     assert main(args + ["--config", str(config)]) == 2
     error = capsys.readouterr().err
