@@ -51,18 +51,24 @@ def linear_model(robot, rows, q):
     return C @ q + d, C, lambda e: e
 
 
-def law_states(robot, law: str, model: str | None, seed: int):
-    """Seeded (rng, q, q̇, x, Ĵ, error wrap, reference inputs) of a task-space law: the
-    default 'linear' model (model None) or the Euler angles of pin.rpy."""
+def law_states(folders, name: str, law: str, model: str | None, seed: int):
+    """A task-space law's generated functions, its row count and seeded cases (rng, q, q̇,
+    x, Ĵ, error wrap, reference inputs): the default 'linear' model (model None) or the
+    Euler angles of pin.rpy."""
+    robot = with_model(admittance_robot(name), model)
     task = euler_task(robot, law)
     rows = list(task.rows)
-    for rng, q, v in states(robot, seed, 50):
-        if model is None:
-            x, J, wrap = linear_model(robot, rows, q)
-        else:
-            O, Ja, _, _, _ = euler_quantities(robot, task, q, v)
-            x, J, wrap = O[rows], Ja[rows], wrapped
-        yield rng, q, v, x, J, wrap, reference_inputs(rng, x, task.dim)
+
+    def cases():
+        for rng, q, v in states(robot, seed, 50):
+            if model is None:
+                x, J, wrap = linear_model(robot, rows, q)
+            else:
+                O, Ja, _, _, _ = euler_quantities(robot, task, q, v)
+                x, J, wrap = O[rows], Ja[rows], wrapped
+            yield rng, q, v, x, J, wrap, reference_inputs(rng, x, task.dim)
+
+    return folders(name, law, model), task.dim, cases()
 
 
 def reference_inputs(rng, x, m):
@@ -105,10 +111,8 @@ def test_adm_task_model_matches_eqs_37_38_50(name, folders):
 @pytest.mark.parametrize("model", [None, "euler"])
 @pytest.mark.parametrize("name", ROBOTS)
 def test_adm_task_pid_matches_eqs_51_52(name, model, folders):
-    robot = with_model(admittance_robot(name), model)
-    controller = folders(name, "adm_task_pid", model)
-    m = euler_task(robot, "adm_task_pid").dim
-    for rng, q, v, x, J, wrap, refs in law_states(robot, "adm_task_pid", model, 42):
+    controller, m, cases = law_states(folders, name, "adm_task_pid", model, 42)
+    for rng, q, v, x, J, wrap, refs in cases:
         Lam, Ks, Ki = rng.uniform(1, 100, m), rng.uniform(0.1, 10, m), rng.uniform(-2, 2, m)
         xi, dt = rng.standard_normal(m), rng.uniform(1e-4, 1e-2)
         out = controller.tau(q=q, dq=v, Lambda=Lam, Ks=Ks, Ki=Ki, xi=xi, dt=dt, **refs)
@@ -121,10 +125,8 @@ def test_adm_task_pid_matches_eqs_51_52(name, model, folders):
 @pytest.mark.parametrize("model", [None, "euler"])
 @pytest.mark.parametrize("name", ROBOTS)
 def test_adm_twisting_matches_eq_53_per_component(name, model, folders):
-    robot = with_model(admittance_robot(name), model)
-    controller = folders(name, "adm_twisting", model)
-    m = euler_task(robot, "adm_twisting").dim
-    for rng, q, v, x, J, wrap, refs in law_states(robot, "adm_twisting", model, 43):
+    controller, m, cases = law_states(folders, name, "adm_twisting", model, 43)
+    for rng, q, v, x, J, wrap, refs in cases:
         Lam, Ks = rng.uniform(1, 100, m), rng.uniform(0.1, 10, m)
         k1, k2 = rng.uniform(0.1, 5, m), rng.uniform(0.1, 5, m)
         xi, dt = rng.standard_normal(m), rng.uniform(1e-4, 1e-2)
