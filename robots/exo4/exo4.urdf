@@ -36,6 +36,8 @@
     link1 shoulder-yaw bracket 1.2 kg, link2 shoulder-flexion bracket 1.0 kg,
     link3 upper-arm segment 2.0 kg, link4 forearm segment 1.2 kg,
     ee force/torque sensor with handle 0.3 kg.
+  Efforts are the maximum torques of the actuator modules of robot.toml's armature
+  (Harmonic Drive FHA-17C-50: 39 N m; FHA-14C-50: 18 N m).
 -->
 <robot name="exo4">
   <link name="base_link"/>
@@ -45,7 +47,7 @@
     <parent link="base_link"/>
     <child link="link1"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.2" upper="1.2" velocity="3.0" effort="40.0"/>
+    <limit lower="-1.2" upper="1.2" velocity="3.0" effort="39.0"/>
   </joint>
 
   <link name="link1">
@@ -68,7 +70,7 @@
     <parent link="link1"/>
     <child link="link2"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-0.7" upper="2.0" velocity="3.0" effort="40.0"/>
+    <limit lower="-0.7" upper="2.0" velocity="3.0" effort="39.0"/>
   </joint>
 
   <link name="link2">
@@ -91,7 +93,7 @@
     <parent link="link2"/>
     <child link="link3"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.2" upper="1.2" velocity="3.0" effort="15.0"/>
+    <limit lower="-1.2" upper="1.2" velocity="3.0" effort="18.0"/>
   </joint>
 
   <link name="link3">
@@ -115,7 +117,7 @@
     <parent link="link3"/>
     <child link="link4"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="0.0" upper="2.3" velocity="3.0" effort="20.0"/>
+    <limit lower="0.0" upper="2.3" velocity="3.0" effort="18.0"/>
   </joint>
 
   <link name="link4">

@@ -45,7 +45,7 @@
     <axis xyz="0 0 1"/>
     <!-- +-1.4 rad keeps |cos q1| >= 0.17: the world (beta, gamma) task rows
          [[0, -cos q1], [1, 0]] stay regular (singular at q1 = +-pi/2) -->
-    <limit lower="-1.4" upper="1.4" velocity="3.0" effort="10.0"/>
+    <limit lower="-1.4" upper="1.4" velocity="3.0" effort="11.0"/>
   </joint>
 
   <link name="pan_link">
@@ -67,7 +67,7 @@
     <parent link="pan_link"/>
     <child link="tilt_link"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-1.2" upper="1.2" velocity="3.0" effort="10.0"/>
+    <limit lower="-1.2" upper="1.2" velocity="3.0" effort="11.0"/>
   </joint>
 
   <link name="tilt_link">
