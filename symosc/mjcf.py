@@ -178,9 +178,10 @@ def model_from_mjcf(path: Path, keep: Iterable[str] = (),
     fixed = {}  # MuJoCo joint id → locked qpos
     for name, value in (locked or {}).items():
         if name not in names.joints:
-            raise InputError(f"{path}: cannot lock joint '{name}': the model has no such joint")
+            raise InputError(f"{path}: field robot.locked_joints: cannot lock joint '{name}': the model has no such joint")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-            raise InputError(f"{path}: joint '{name}': the locked value must be a finite number, got {value!r}")
+            raise InputError(f"{path}: field robot.locked_values: joint '{name}': the locked value must be a finite "
+                             f"number, got {value!r}")
         fixed[names.joints.index(name)] = float(value)
     moving = _moving_trees(mj, fixed)
     kept = _kept_trees(mj, names, moving, set(keep))

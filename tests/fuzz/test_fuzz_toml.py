@@ -137,13 +137,38 @@ def generate(rng, base: Base, corrupt: int, is_config: bool, folder_locked=()) -
         document["tasks"] = [_task(rng, base, joints) for _ in range(int(rng.integers(0, 4)))]
     if rng.random() < 0.5:
         document["posture"] = {key: _vector(rng, nv, 0.0, 20.0) for key in ("kp", "kd") if rng.random() < 0.7}
+    if rng.random() < 0.3:
+        document["admittance"] = _admittance(rng, base, nv)
     for _ in range(corrupt):
         _corrupt(rng, document)
     return document
 
 
+WRENCH_AXES = ("f_x", "f_y", "f_z", "tau_x", "tau_y", "tau_z")
+ADMITTANCE_FIELDS = ("mass", "damping", "stiffness", "axes", "handle", "joint_map", "orientation_matrix",
+                     "orientation_offset", "task_model", "bogus")
+
+
+def _admittance(rng, base: Base, nv: int) -> dict:
+    """An [admittance] table of the README's shapes (a field left out now and then)."""
+    axes = [str(a) for a in rng.choice(WRENCH_AXES, int(rng.integers(1, 4)), replace=False)]
+    table = {"mass": 1.0, "damping": _vector(rng, len(axes), 10.0, 200.0), "stiffness": 4000.0, "axes": axes,
+             "joint_map": [[float(x) for x in row] for row in rng.uniform(-1.0, 1.0, (nv, len(axes)))]}
+    if rng.random() < 0.5:
+        table["handle"] = _pick(rng, sorted(base.frames))
+    if rng.random() < 0.5:
+        table["orientation_matrix"] = [[float(x) for x in row] for row in rng.uniform(-1.0, 1.0, (3, nv))]
+        if rng.random() < 0.5:
+            table["orientation_offset"] = _vector(rng, 3, -1.0, 1.0)
+    if rng.random() < 0.3:
+        table["task_model"] = _pick(rng, ["euler", "linear"])
+    if rng.random() < 0.1:
+        del table[_pick(rng, list(table))]
+    return table
+
+
 def _task(rng, base: Base, joints: dict) -> dict:
-    kind = _pick(rng, ["pose", "position", "orientation", "joints"])
+    kind = _pick(rng, ["pose", "position", "orientation", "euler", "joints"])
     task = {"kind": kind} if rng.random() < 0.8 or kind == "joints" else {}
     if rng.random() < 0.5:
         task["name"] = _pick(rng, GOOD_NAMES)
@@ -155,6 +180,8 @@ def _task(rng, base: Base, joints: dict) -> dict:
         task["frame"] = _pick(rng, sorted(base.frames))
         rows = 6 if task.get("kind", "pose") == "pose" else 3
         dim = rows
+        if kind == "euler" and rng.random() < 0.5:
+            task["convention"] = _pick(rng, ["xyz", "zyz", "zyx"])
         if rng.random() < 0.5:
             components = [int(c) for c in rng.choice(rows, int(rng.integers(1, rows + 1)), replace=False)]
             task["components"], dim = components, len(components)
@@ -166,7 +193,7 @@ def _task(rng, base: Base, joints: dict) -> dict:
 
 def _corrupt(rng, document: dict) -> None:
     """Break one field: a bad value, a bad name, an unknown key, or a wrong table type."""
-    where = _pick(rng, ["robot"] * 4 + ["tasks"] * 3 + ["posture", "top"])
+    where = _pick(rng, ["robot"] * 4 + ["tasks"] * 3 + ["posture", "top"] + ["admittance"] * ("admittance" in document))
     value = _pick(rng, BAD_VALUES)
     if where == "robot":
         key = _pick(rng, ROBOT_FIELDS)
@@ -183,6 +210,12 @@ def _corrupt(rng, document: dict) -> None:
             document["posture"] = _pick(rng, [5, [1.0], "x", {}])
         if isinstance(document["posture"], dict):
             document["posture"][_pick(rng, ["kp", "kd", "bogus"])] = value
+    elif where == "admittance":
+        if not isinstance(document["admittance"], dict) or rng.random() < 0.1:
+            document["admittance"] = _pick(rng, [5, [1.0], "x"])
+        else:
+            key = _pick(rng, ADMITTANCE_FIELDS)
+            document["admittance"][key] = _pick(rng, BAD_NAMES) if key in ("handle", "task_model") else value
     else:
         document[_pick(rng, ["bogus", "gains", "Robot"])] = {"a": 1}
 

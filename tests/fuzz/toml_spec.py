@@ -7,8 +7,10 @@ all finite (booleans are not numbers); gains and armature are ≥ 0, effort limi
 ``control_dt`` is in (0, 1) s; names are strings; a robot name is a folder name;
 unknown tables and keys are refused; a frame task has ``frame`` and optional
 ``components`` (distinct integers indexing the kind's rows), a joint task a non-empty
-list of distinct joints; ``locked_values`` only for ``locked_joints``; defaults: kind
-``pose``, kp 100, kd 2√kp, posture kp 10 and kd 2, control_dt 1 ms, q_start = q_rest.
+list of distinct joints, an ``euler`` task also an optional ``convention`` (xyz, zyz);
+``locked_values`` only for ``locked_joints``; the optional ``[admittance]`` table as
+:func:`_admittance` says (a --config's table updates the folder's field by field); defaults:
+kind ``pose``, kp 100, kd 2√kp, posture kp 10 and kd 2, control_dt 1 ms, q_start = q_rest.
 Every refused field is collected (symosc may report any one of them).
 """
 
@@ -19,11 +21,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-KIND_ROWS = {"pose": (0, 1, 2, 3, 4, 5), "position": (0, 1, 2), "orientation": (3, 4, 5)}
+KIND_ROWS = {"pose": (0, 1, 2, 3, 4, 5), "position": (0, 1, 2), "orientation": (3, 4, 5), "euler": (0, 1, 2)}
+CONVENTIONS = ("xyz", "zyz")
+WRENCH_AXES = ("f_x", "f_y", "f_z", "tau_x", "tau_y", "tau_z")
+ADMITTANCE_KEYS = {"mass", "damping", "stiffness", "axes", "handle", "joint_map", "orientation_matrix",
+                   "orientation_offset", "task_model"}
+TABLES = {"robot", "tasks", "posture", "admittance"}
 ROBOT_KEYS = {"name", "description", "source", "floating_base", "locked_joints", "locked_values", "q_rest",
               "q_start", "control_dt", "effort_limits", "armature", "provenance"}
 CONFIG_ROBOT_KEYS = {"q_rest", "q_start", "control_dt", "effort_limits", "armature"}
 FRAME_TASK_KEYS = {"name", "kind", "frame", "components", "kp", "kd"}
+EULER_TASK_KEYS = FRAME_TASK_KEYS | {"convention"}
 JOINT_TASK_KEYS = {"name", "kind", "joints", "kp", "kd"}
 
 
@@ -118,7 +126,14 @@ TYPES = {"name": _string, "description": _string, "source": _string, "provenance
          "joints": _strings, "locked_values": lambda v: isinstance(v, dict) and all(_number(x) for x in v.values()),
          "control_dt": _number, "components": lambda v: isinstance(v, list) and all(
              isinstance(c, int) and not isinstance(c, bool) for c in v),
+         "convention": _string, "handle": _string, "task_model": _string, "axes": _strings,
+         "joint_map": lambda v: _matrix(v), "orientation_matrix": lambda v: _matrix(v),
+         **dict.fromkeys(("mass", "damping", "stiffness", "orientation_offset"), _numbers),
          **dict.fromkeys(("q_rest", "q_start", "effort_limits", "armature", "kp", "kd"), _numbers)}
+
+
+def _matrix(value) -> bool:
+    return isinstance(value, list) and all(isinstance(row, list) and all(_number(x) for x in row) for row in value)
 
 
 def _types(check: "_Check", table, prefix: str) -> None:
@@ -143,7 +158,7 @@ def config(document: dict, folder: dict | None, base: Base) -> Verdict:
     or (``folder`` None) to a bare description file."""
 
     def run(check: _Check) -> dict:
-        check.known(document, {"robot", "tasks", "posture"}, "")
+        check.known(document, TABLES, "")
         robot = check.table(document.get("robot", {}), "robot")
         check.known(robot, CONFIG_ROBOT_KEYS, "robot.")
         merged = dict(folder or {"robot": {"source": base.source}})
@@ -151,6 +166,9 @@ def config(document: dict, folder: dict | None, base: Base) -> Verdict:
         if "tasks" in document:
             merged["tasks"] = document["tasks"]
         merged["posture"] = {**merged.get("posture", {}), **check.table(document.get("posture", {}), "posture")}
+        if "admittance" in document:  # updates the folder's table field by field
+            merged["admittance"] = {**merged.get("admittance", {}),
+                                    **check.table(document["admittance"], "admittance")}
         return _document(check, merged, base, None)
 
     return _verdict(run)
@@ -166,9 +184,10 @@ def _verdict(run) -> Verdict:
 
 
 def _document(check: _Check, document: dict, base: Base, folder_name: str | None) -> dict:
-    check.known(document, {"robot", "tasks", "posture"}, "")  # the structure of every table first
+    check.known(document, TABLES, "")  # the structure of every table first
     for table, keys, prefix in ((document.get("robot"), ROBOT_KEYS, "robot."),
-                                (document.get("posture"), {"kp", "kd"}, "posture.")):
+                                (document.get("posture"), {"kp", "kd"}, "posture."),
+                                (document.get("admittance"), ADMITTANCE_KEYS, "admittance.")):
         _types(check, table, prefix)
         if isinstance(table, dict):
             check.known(table, keys, prefix)
@@ -180,8 +199,7 @@ def _document(check: _Check, document: dict, base: Base, folder_name: str | None
     for i, entry in enumerate(tasks if isinstance(tasks, list) else []):
         _types(check, entry, f"tasks[{i}].")
         if isinstance(entry, dict):
-            joints = entry.get("kind") == "joints"
-            check.known(entry, JOINT_TASK_KEYS if joints else FRAME_TASK_KEYS, f"tasks[{i}].")
+            check.known(entry, _task_keys(entry.get("kind")), f"tasks[{i}].")
     robot = document.get("robot")
     expected = {}
     if folder_name is not None and isinstance(robot, dict):  # checked before the source, as the loader does
@@ -242,7 +260,58 @@ def _document(check: _Check, document: dict, base: Base, folder_name: str | None
         check.refuse("tasks")
         tasks = []
     expected["tasks"] = [_task(check, entry, i, joints, base.frames) for i, entry in enumerate(tasks)] or None
+    if "admittance" in document:
+        _admittance(check, document["admittance"], nv, expected["tasks"], base.frames)
     return expected
+
+
+def _task_keys(kind) -> set:
+    return JOINT_TASK_KEYS if kind == "joints" else EULER_TASK_KEYS if kind == "euler" else FRAME_TASK_KEYS
+
+
+def _admittance(check: _Check, table, nv: int, tasks, frames: frozenset) -> None:
+    """The README's [admittance] rules: required mass, damping, stiffness, axes, joint_map;
+    distinct axis names; M_a, B_a, K_a > 0 per axis; S nv × m, C 3 × nv, d 3 (needs C),
+    all finite; handle a frame (default: the first task's frame); task_model euler|linear."""
+    if not isinstance(table, dict):
+        check.refuse("admittance")
+        return
+    for key in ("mass", "damping", "stiffness", "axes", "joint_map"):
+        if key not in table:
+            check.refuse(f"admittance.{key}")
+    axes = table.get("axes")
+    if "axes" in table and (not isinstance(axes, list) or not axes or len(set(map(str, axes))) != len(axes)
+                            or any(axis not in WRENCH_AXES for axis in axes)):
+        check.refuse("admittance.axes")
+        return
+    if axes is None:
+        return
+    m = len(axes)
+    for key in ("mass", "damping", "stiffness"):
+        if key in table:
+            check.vector(table[key], m, f"admittance.{key}", 0.0, strict=True)
+    if "handle" in table:
+        if not isinstance(table["handle"], str) or table["handle"] not in frames:
+            check.refuse("admittance.handle")
+    elif tasks is None:
+        raise _Ambiguous()  # the default task's frame: not in the README
+    elif not tasks[0].get("frame"):
+        check.refuse("admittance.handle")  # a joint task has no frame
+    for key, shape in (("joint_map", (nv, m)), ("orientation_matrix", (3, nv))):
+        if key in table and not _finite_matrix(table[key], shape):
+            check.refuse(f"admittance.{key}")
+    if "orientation_offset" in table:
+        if "orientation_matrix" not in table:
+            check.refuse("admittance.orientation_offset")
+        else:
+            check.vector(table["orientation_offset"], 3, "admittance.orientation_offset")
+    if table.get("task_model", "euler") not in ("euler", "linear"):
+        check.refuse("admittance.task_model")
+
+
+def _finite_matrix(value, shape: tuple[int, int]) -> bool:
+    return (_matrix(value) and len(value) == shape[0] and all(len(row) == shape[1] for row in value)
+            and all(math.isfinite(x) for row in value for x in row))
 
 
 def _task(check: _Check, entry, i: int, joints: dict, frames: frozenset) -> dict:
@@ -254,7 +323,9 @@ def _task(check: _Check, entry, i: int, joints: dict, frames: frozenset) -> dict
     if not isinstance(kind, str) or kind not in (*KIND_ROWS, "joints"):
         check.refuse(f"{where}.kind")
         return {}
-    check.known(entry, JOINT_TASK_KEYS if kind == "joints" else FRAME_TASK_KEYS, f"{where}.")
+    check.known(entry, _task_keys(kind), f"{where}.")
+    if kind == "euler" and entry.get("convention", "xyz") not in CONVENTIONS:
+        check.refuse(f"{where}.convention")
     name = entry.get("name", f"task{i + 1}")
     if not isinstance(name, str):
         check.refuse(f"{where}.name")
