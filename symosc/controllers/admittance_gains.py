@@ -18,6 +18,9 @@ How the cells were read (the tables' extracted text leaves some cells empty):
   Sliding PD cell empty; read as spanning both columns: K_i = k_1 = k_2 = 0.15.
 - **K_Θ.** Table 1 prints ``1 × 10⁻³`` without ``diag``, Table 2 ``diag{0.1}``; both are
   read as K_Θ = value · I_p (p = 4 per moving body, :mod:`symosc.symbolic.regressor`).
+  The update (29) divides by K_Θ, so these are fast adaptations (K_Θ⁻¹ = 1e3 and 10 per
+  parameter); had the experiments multiplied by the printed value, their update gains
+  were 1e-3 and 0.1. The paper does not say which; the value is kept as printed.
 - **"Classical PD".** The column's K_p, K_v are used by ``adm_pd`` (6) as torque-level
   gains (N·m/rad, N·m·s/rad) and by ``adm_model`` (16) as the acceleration-level gains of
   u_i (1/s², 1/s); in task space (Tables 3-4) by ``adm_task_model`` (50) (1/s², 1/s).
