@@ -22,7 +22,7 @@ import pytest
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
 NAMES = ("arm1", "pa10", "pantilt", "exo4")
 N_SAMPLES = 200
-TASK_ROWS = {"pose": 6, "position": 3, "orientation": 3}
+TASK_ROWS = {"pose": 6, "position": 3, "orientation": 3, "euler": 3}
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -274,7 +274,7 @@ def kept_task_rows(name: str, q: np.ndarray) -> np.ndarray:
     model = load(name)
     task = toml(name)["tasks"][0]
     jac = frame_jacobian(model, model.createData(), q, task["frame"])
-    offset = {"pose": 0, "position": 0, "orientation": 3}[task["kind"]]
+    offset = {"pose": 0, "position": 0, "orientation": 3, "euler": 3}[task["kind"]]  # euler: the world angular rows
     rows = task.get("components", list(range(TASK_ROWS[task["kind"]])))
     return jac[[offset + r for r in rows]]
 
