@@ -99,7 +99,8 @@ class Derivation:
         R: world rotation of the frame, R(q) (exact).
         Jw: world angular-velocity Jacobian J_gω (3 × n, rad/s per rad/s), eqs. (42), (44).
         O: xyz Euler angles (α, β, γ) (rad) as atan2 of entries of R, β ∈ [−π/2, π/2].
-        Ja: analytic Jacobian J_aω = T(O)⁻¹ J_gω (3 × n), eq. (39), in entries of R.
+        Ja: analytic Jacobian J_aω = T(O)⁻¹ J_gω (3 × n), eq. (39), in entries of R (not
+            simplified: sympy needs minutes for 5-6 joints; simplify where a proof needs it).
         lower, upper: joint limits (rad).
     """
 
@@ -154,7 +155,7 @@ def derive(robot, frame: str | None = None) -> Derivation:
     Jw = sp.simplify(sp.Matrix.hstack(*columns))
     cb = sp.sqrt(sp.simplify(R[0, 0] ** 2 + R[1, 0] ** 2))  # cos β ≥ 0
     O = sp.Matrix([sp.atan2(R[2, 1], R[2, 2]), sp.atan2(-R[2, 0], cb), sp.atan2(R[1, 0], R[0, 0])])
-    Ja = sp.simplify(_inverse_rate_map_of(R) * Jw)
+    Ja = _inverse_rate_map_of(R) * Jw  # exact; simplify on demand (minutes for 5-6 joints)
     return Derivation(robot=robot.name, frame=frame, q=q, R=R, Jw=Jw, O=O, Ja=Ja,
                       lower=tuple(float(x) for x in model.lowerPositionLimit),
                       upper=tuple(float(x) for x in model.upperPositionLimit))
