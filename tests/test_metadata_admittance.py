@@ -27,10 +27,23 @@ orientation_matrix = [[0.0, 0.0], [0.0, -1.0], [1.0, 0.0]]
 """
 
 
+def bare_pantilt(tmp_path):
+    """A copy of the pantilt folder whose robot.toml has no [admittance] table."""
+    folder = tmp_path / "pantilt"
+    shutil.copytree(load_robot("pantilt").source.parent, folder)
+    text = (folder / "robot.toml").read_text()
+    start = text.index("\n[admittance]")
+    end = text.find("\n[", start + 1)
+    (folder / "robot.toml").write_text(text[:start + 1] + (text[end + 1:] if end >= 0 else ""))
+    assert load_robot(folder).admittance is None
+    return folder
+
+
 def test_admittance_table_is_parsed_with_defaults(tmp_path):
     config = tmp_path / "adm.toml"
     config.write_text(PANTILT)
-    robot = load_robot("pantilt", config=config)
+    folder = bare_pantilt(tmp_path)
+    robot = load_robot(folder, config=config)
     spec = robot.admittance
     assert spec.mass == (1.0, 1.0) and spec.damping == (140.0, 140.0) and spec.stiffness == (4000.0, 4000.0)
     assert spec.axes == ("tau_y", "tau_z") and spec.dim == 2 and spec.axis_indices == (4, 5)
@@ -38,15 +51,16 @@ def test_admittance_table_is_parsed_with_defaults(tmp_path):
     assert np.array_equal(spec.joint_map, [[0.0, 1.0], [-1.0, 0.0]])
     assert np.array_equal(spec.orientation_matrix, [[0, 0], [0, -1], [1, 0]])
     assert spec.orientation_offset == (0.0, 0.0, 0.0)
-    assert load_robot("pantilt").admittance is None
     assert WRENCH_AXES[spec.axis_indices[0]] == "tau_y"
+    shipped = load_robot("pantilt").admittance  # the built-in table: the same maps, eqs. (9), (43)
+    assert (shipped.axes, shipped.joint_map, shipped.orientation_matrix) == (spec.axes, spec.joint_map,
+                                                                             spec.orientation_matrix)
 
 
 def test_config_updates_the_robot_table_field_by_field(tmp_path):
     """A robot folder's [admittance] with a --config changing one field; the verify
     config path (symosc.gains.config) passes the table on too."""
-    folder = tmp_path / "pantilt"
-    shutil.copytree(load_robot("pantilt").source.parent, folder)
+    folder = bare_pantilt(tmp_path)
     (folder / "robot.toml").write_text((folder / "robot.toml").read_text() + PANTILT)
     config = tmp_path / "stiffer.toml"
     config.write_text('[admittance]\nstiffness = [5000.0, 6000.0]\norientation_offset = [1.5707963, 0.0, 0.0]\n'
@@ -57,7 +71,7 @@ def test_config_updates_the_robot_table_field_by_field(tmp_path):
     assert load_robot(folder).admittance.stiffness == (4000.0, 4000.0)
     verify_config = tmp_path / "verify.toml"
     verify_config.write_text("[gains]\nkp = 100.0\n" + PANTILT)
-    verified = load_configured_robot("pantilt", read_config(verify_config))
+    verified = load_configured_robot(bare_pantilt(tmp_path / "bare"), read_config(verify_config))
     assert verified.admittance.joint_map == ((0.0, 1.0), (-1.0, 0.0))
 
 
@@ -105,7 +119,8 @@ BAD = [  # (text of --config for pantilt, expected message)
 def test_bad_fields_exit_2_with_one_line(tmp_path, text, message):
     config = tmp_path / "bad.toml"
     config.write_text(text)
-    result = subprocess.run([sys.executable, "-m", "symosc.cli", "generate", "pantilt", "--config", str(config),
+    folder = bare_pantilt(tmp_path)  # a missing field is not filled in from the robot's own table
+    result = subprocess.run([sys.executable, "-m", "symosc.cli", "generate", str(folder), "--config", str(config),
                              "--out", str(tmp_path / "out"), "--no-build"], capture_output=True, text=True)
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 2 and len(lines) == 1, result.stderr
