@@ -8,6 +8,7 @@ eigenvalues (Q3), sampled states of the tracking ball (soundness of k̄).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -23,25 +24,11 @@ from symosc.gains.config import read_config
 from symosc.gains.sampling import joint_box, sample_states
 from symosc.gains.verify import run_verify
 
-PANTILT = """[admittance]
-mass = 1.0
-damping = 140.0
-stiffness = 4000.0
-axes = ["tau_y", "tau_z"]
-handle = "ee"
-joint_map = [[0.0, 1.0], [-1.0, 0.0]]
-orientation_matrix = [[0.0, 0.0], [0.0, -1.0], [1.0, 0.0]]
-"""
-# eq. (11): q1 = γ (τ_z), q2 = −β_q2 (τ_y), q3 = π/2 − α (τ_x), q4 = −β_q4 (f_y); model (10)
-EXO4 = """[admittance]
-mass = 1.0
-damping = 140.0
-stiffness = 4000.0
-axes = ["tau_x", "tau_y", "tau_z", "f_y"]
-handle = "ee"
-joint_map = [[0.0, 0.0, 1.0, 0.0], [0.0, -1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, -1.0]]
-orientation_matrix = [[0.0, 0.0, -1.0, 0.0], [0.0, -1.0, 0.0, -1.0], [1.0, 0.0, 0.0, 0.0]]
-"""
+#: The admittance paper's maps (eqs. (9) inverted, (11); models (9), (10)), shared with the
+#: controller tests.
+DATA = Path(__file__).resolve().parents[1] / "data"
+PANTILT = (DATA / "pantilt_admittance.toml").read_text()
+EXO4 = (DATA / "exo4_admittance.toml").read_text()
 
 
 @pytest.fixture(scope="module")
@@ -188,13 +175,15 @@ def test_cli_exit_codes_and_report(tmp_path, configs, capsys):
                  "--report", str(report)]) == 1  # Table 1: K_m = 0.15 < k̄
     text = report.read_text()
     assert "theorem2_34" in text and "Where the proofs are exact" in text
-    good = tmp_path / "good.toml"
-    good.write_text(PANTILT + "[gains]\nKm = 10.0\n[verify]\nsamples = 1000\n")
+    smallest = run_verify("pantilt", "adm_sliding", config=configs["pantilt"]).condition(
+        "theorem2_34").details["smallest_km"]
+    good = tmp_path / "good.toml"  # K_m 10 % above the smallest that satisfies (34)
+    good.write_text(PANTILT + f"[gains]\nKm = {1.1 * smallest}\n[verify]\nsamples = 2000\n")
     result = run_verify("pantilt", "adm_sliding", config=good)
     assert result.condition("theorem2_34").holds
     assert main(["verify", "pantilt", "--controller", "adm_sliding", "--config", str(good)]) == (
         0 if result.all_hold else 1)
-    assert result.condition("theorem2_34").details["smallest_km"] < 10.0
+    assert result.condition("theorem2_34").details["smallest_km"] == pytest.approx(smallest)
     for line in ("[verify]\ne_max = -1.0\n", "[verify]\nwrench_max = 'x'\n", "[gains]\nk1 = 2.0\n"):
         bad = tmp_path / "bad.toml"
         bad.write_text(PANTILT + line)

@@ -4,6 +4,7 @@ deterministic per seed, smooth, bounded, applied at the handle as J_handleᵀ w.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -116,24 +117,12 @@ def test_operator_table_is_parsed_and_checked():
 
 #: The admittance paper's pan-tilt setup: M_a = 1, B_a = 140, K_a = 4000 (Section 4), the
 #: inverse of model (9) as the force-to-joint map and (9) as the orientation model.
-PANTILT_ADMITTANCE = """
-[admittance]
-mass = 1.0
-damping = 140.0
-stiffness = 4000.0
-axes = ["tau_y", "tau_z"]
-handle = "ee"
-joint_map = [[0.0, 1.0], [-1.0, 0.0]]
-orientation_matrix = [[0.0, 0.0], [0.0, -1.0], [1.0, 0.0]]
-orientation_offset = [0.0, 0.0, 0.0]
-"""
+PANTILT_ADMITTANCE = Path(__file__).resolve().parents[1] / "data" / "pantilt_admittance.toml"
 
 
 @pytest.fixture(scope="module")
 def pantilt(tmp_path_factory):
-    config = tmp_path_factory.mktemp("config") / "admittance.toml"
-    config.write_text(PANTILT_ADMITTANCE)
-    return load_robot("pantilt", config=config)
+    return load_robot("pantilt", config=PANTILT_ADMITTANCE)
 
 
 def _zoh(M: float, B: float, K: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
