@@ -43,6 +43,7 @@ from symosc.sim.plant import (frame_site, joint_mapping, mujoco_state_from_pinoc
 from symosc.sim.operator import OperatorWrench
 from symosc.sim.scenario import DivergenceSpec, WrenchSpec
 from symosc.sim.trajectory import References
+from symosc.symbolic.euler import numeric_euler, wrap_angle
 
 MAX_SPEED = 1e3  # rad/s or m/s: faster is divergence
 PROBE_RESOLUTION = 1e-3  # see SimRecord.null_total_acc
@@ -89,7 +90,8 @@ class SimRecord:
         saturated: (K, nv) True where |tau_cmd| exceeded the effort limit.
         status: controller status output (K,).
         task_errors: per task (K+1, m_i): reference minus actual on the kept rows
-            (position m, orientation log3(R_d Rᵀ) rad, joints rad or m), world axes.
+            (position m, orientation log3(R_d Rᵀ) rad, world axes; joints rad or m;
+            Euler angles wrap(O_d − O), rad).
         posture_error: q ⊖ q_rest(t) (K+1, nv), rad.
         shadow_tau: torque of the shadow controller at the same measurements (K, nv), or None.
         null_ratio, null_task_acc: null-space probe per step (K,): ratio (1) and
@@ -219,12 +221,17 @@ def start_poses(robot: RobotModel, mj_model: mujoco.MjModel, states: StateMap | 
 
 def task_errors(robot: RobotModel, d: mujoco.MjData, sites: list[int], targets: list[dict],
                 q: np.ndarray) -> list[np.ndarray]:
-    """Errors on the kept rows of every task (position m, orientation rad, world axes)."""
+    """Errors on the kept rows of every task (position m, orientation rad, world axes;
+    Euler tasks: the kept angles of O_d − O wrapped to (−π, π], rad, as the laws wrap them)."""
     errors = []
     for task, site, target in zip(robot.tasks, sites, targets):
         if task.kind == "joints":
             actual = pin.difference(robot.model, pin.neutral(robot.model), q)[list(task.rows)]
             errors.append(target["q"] - actual)
+            continue
+        if task.kind == "euler":
+            O = numeric_euler(d.site_xmat[site].reshape(3, 3), task.convention)[0]
+            errors.append(wrap_angle(target["O"] - O)[list(task.rows)])
             continue
         full = np.zeros(6)
         full[:3] = target["p"] - d.site_xpos[site]
@@ -238,6 +245,8 @@ def _too_large(robot: RobotModel, errors: list[np.ndarray], limits: DivergenceSp
         if task.kind == "joints":
             continue
         rows = np.asarray(task.rows)
+        if task.kind == "euler":  # every row an angle
+            rows = rows + 3
         pos, ang = np.linalg.norm(error[rows < 3]), np.linalg.norm(error[rows >= 3])
         if pos > limits.position_m:
             return f"task '{task.name}' position error {pos:.3g} m > {limits.position_m} m"

@@ -3,7 +3,8 @@
 Per sample the task error is split into its position part (kept linear rows, Euclidean
 norm, m) and its angle part (kept angular rows of log3(R_d Rᵀ), norm, rad); RMS is
 sqrt(mean of the squared norms over all samples t_0..t_K), max the largest norm, final
-the norm at the last sample. Joint tasks report the norm of q_d − q as ``*_pos_rad``.
+the norm at the last sample. Joint tasks report the norm of q_d − q as ``*_pos_rad``;
+Euler tasks the norm of their kept wrapped angle errors wrap(O_d − O) as ``*_ang_rad``.
 The posture (null-space) error is ‖q ⊖ q_rest(t)‖ (rad) over all joints.
 
 Chattering index (every run): the RMS of the applied torque's step-to-step change,
@@ -68,6 +69,8 @@ def position_angle_norms(robot: RobotModel, record: SimRecord, index: int) -> tu
     task, error = robot.tasks[index], record.task_errors[index]
     if task.kind == "joints":
         return np.linalg.norm(error, axis=1), None
+    if task.kind == "euler":  # angles (α, β, γ) of the kept rows, rad
+        return None, np.linalg.norm(error, axis=1)
     rows = np.asarray(task.rows)
     pos = np.linalg.norm(error[:, rows < 3], axis=1) if task.has_position else None
     ang = np.linalg.norm(error[:, rows >= 3], axis=1) if task.has_orientation else None

@@ -4,7 +4,8 @@
 - ``ct_joint`` (inputs ``q_d, dq_d, ddq_d``): the scenario's task references mapped to
   joint references by inverse kinematics on the controller's model (damped Newton steps
   warm-started at the previous solution; q̇_d = J⁺ẋ_d, q̈_d = J⁺(ẍ_d − J̇q̇_d), with the
-  null space drawn to q_rest for redundant robots);
+  null space drawn to q_rest for redundant robots; an Euler task uses its wrapped angle
+  error and J = J_aω = T⁻¹ J_gω, J̇q̇ = J̇_aω q̇, with ẋ_d, ẍ_d its angle rates);
 - multi-rate laws (roles ``outer_loop``, ``inner_loop``, Vuong eqs. 25-30): the outer loop
   every ``outer_every`` calls, the inner loop at every call, the integral state z kept
   here. Such a policy has state: call it once per control step.
@@ -21,6 +22,7 @@ import pinocchio as pin
 
 from symosc.errors import InputError
 from symosc.robot import RobotModel
+from symosc.symbolic.euler import numeric_euler, wrap_angle
 
 
 def _filtered(function):
@@ -66,8 +68,12 @@ class JointReferencePolicy:
         self.q_d = None
 
     def _task_error(self, q, values):
+        """Task error at q on the kept rows: x_d − x, log3(R_d Rᵀ), or wrap(O_d − O)."""
         pin.framesForwardKinematics(self.model, self.data, q)
         placement = self.data.oMf[self.frame]
+        if self.task.kind == "euler":
+            O = numeric_euler(placement.rotation, self.task.convention)[0]
+            return wrap_angle(np.asarray(values["O1_d"], dtype=float) - O[list(self.task.rows)])
         full = np.zeros(6)
         if self.task.has_position:
             full[:3] = np.asarray(values["x1_d"]) - placement.translation
@@ -75,16 +81,30 @@ class JointReferencePolicy:
             full[3:] = pin.log3(np.asarray(values["R1_d"]) @ placement.rotation.T)
         return full[list(self.task.rows)]
 
-    def _jacobian(self, q):
+    def _jacobian(self, q, dq=None):
+        """The task Jacobian at q (kept rows; Euler tasks J_aω = T⁻¹ J_gω, eq. 39) and,
+        given q̇, J̇q̇ (classical acceleration at q̈ = 0; Euler tasks J̇_aω q̇)."""
         J = pin.computeFrameJacobian(self.model, self.data, q, self.frame, pin.LOCAL_WORLD_ALIGNED)
-        return J.reshape(6, self.model.nv)[list(self.task.rows)]
+        J = J.reshape(6, self.model.nv)
+        rows = list(self.task.rows)
+        dJdq = None
+        if dq is not None:
+            pin.forwardKinematics(self.model, self.data, q, dq, np.zeros(self.model.nv))
+            dJdq = pin.getFrameClassicalAcceleration(self.model, self.data, self.frame,
+                                                     pin.LOCAL_WORLD_ALIGNED).vector
+        if self.task.kind != "euler":
+            return J[rows], None if dJdq is None else dJdq[rows]
+        rotation = pin.updateFramePlacement(self.model, self.data, self.frame).rotation  # at q
+        _, T_inv, dJadq, _ = numeric_euler(rotation, self.task.convention,
+                                           *(() if dq is None else (J[3:] @ dq, dJdq[3:])))
+        return (T_inv @ J[3:])[rows], None if dq is None else dJadq[rows]
 
     def joint_references(self, values, q_measured) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q_d, q̇_d, q̈_d) realising the task references (x_d, R_d, ẋ_d, ẍ_d)."""
+        """(q_d, q̇_d, q̈_d) realising the task references (x_d, R_d or O_d, ẋ_d, ẍ_d)."""
         q = np.array(q_measured if self.q_d is None else self.q_d, dtype=float)
         q_rest = np.asarray(values.get("q_rest", self.robot.q_rest), dtype=float)
         for _ in range(self.ITERATIONS):
-            J = self._jacobian(q)
+            J, _ = self._jacobian(q)
             pinv = J.T @ np.linalg.inv(J @ J.T + self.DAMPING * np.eye(len(J)))
             null = np.eye(self.model.nv) - pinv @ J
             step = pinv @ self._task_error(q, values) + self.NULL_GAIN * null @ pin.difference(self.model, q, q_rest)
@@ -92,12 +112,11 @@ class JointReferencePolicy:
             if np.linalg.norm(step) < 1e-13:
                 break
         self.q_d = q
-        J = self._jacobian(q)
+        J, _ = self._jacobian(q)
         pinv = np.linalg.pinv(J)
         dq_d = pinv @ np.asarray(values["v1_d"], dtype=float)
-        pin.forwardKinematics(self.model, self.data, q, dq_d, np.zeros(self.model.nv))
-        dJdq = pin.getFrameClassicalAcceleration(self.model, self.data, self.frame, pin.LOCAL_WORLD_ALIGNED).vector
-        ddq_d = pinv @ (np.asarray(values["a1_d"], dtype=float) - dJdq[list(self.task.rows)])
+        _, dJdq = self._jacobian(q, dq_d)
+        ddq_d = pinv @ (np.asarray(values["a1_d"], dtype=float) - dJdq)
         return q, dq_d, ddq_d
 
     def __call__(self, q, dq, **values) -> dict:

@@ -13,14 +13,19 @@ every model quantity comes from the MuJoCo plant at the measured state:
   origin on its body, times q̇: the classical acceleration of the frame origin at q̈ = 0;
 * frame pose: ``site_xpos`` / ``site_xmat``.
 
+Euler tasks: J = the kept rows of T(O)⁻¹ J (angular rows, admittance paper eq. 39) and
+J̇q̇ = T⁻¹(J̇_gω q̇ − Ṫ Ȯ), with O, T⁻¹, Ṫ the numbers of
+:func:`symosc.symbolic.euler.numeric_euler` at the site's rotation and MuJoCo's angular
+velocity and acceleration rows.
+
 Errors, gains and the null-space term are those of the generated controller: position
-x_d − x (m, world), orientation log3(R_d Rᵀ) (rad, world), joints q_d − q, and
+x_d − x (m, world), orientation log3(R_d Rᵀ) (rad, world), Euler angles O_d − O wrapped
+to (−π, π] (rad), joints q_d − q, and
 τ_null = −K_nd q̇ − K_np (q ⊖ q_rest). Matrices are inverted densely (``numpy.linalg``);
 no clamping near singularities (``status`` is always 0).
 """
 
 from __future__ import annotations
-
 
 import mujoco
 import numpy as np
@@ -29,6 +34,7 @@ import pinocchio as pin
 from symosc.robot import RobotModel
 from symosc.sim.loop import StateMap
 from symosc.sim.plant import task_sites, velocity_map
+from symosc.symbolic.euler import numeric_euler, wrap_angle
 
 
 class ReferenceOSC:
@@ -112,6 +118,11 @@ class ReferenceOSC:
                 J, dJdq = np.zeros((task.dim, nv)), np.zeros(task.dim)
                 J[np.arange(task.dim), rows] = 1.0
                 error = v[f"x{i}_d"] - pin.difference(model, pin.neutral(model), q)[rows]
+            elif task.kind == "euler":  # J_aω = T⁻¹ J_gω (eq. 39), J̇_aω q̇ = T⁻¹(J̇_gω q̇ − Ṫ Ȯ)
+                _, R, J6, dJdq6 = self.frame(site)
+                O, T_inv, dJadq, _ = numeric_euler(R, task.convention, J6[3:] @ dq, dJdq6[3:])
+                J, dJdq = (T_inv @ J6[3:])[rows], dJadq[rows]
+                error = wrap_angle(np.asarray(v[f"O{i}_d"]) - O[rows])
             else:
                 p, R, J6, dJdq6 = self.frame(site)
                 J, dJdq = J6[rows], dJdq6[rows]

@@ -12,9 +12,16 @@ Position: p_d = p_0 + o ⊙ φ(t) (m, world axes); v_d = o ⊙ φ̇, a_d = o ⊙
 Orientation: R_d = exp(θ(t) â) R_0 with a fixed world axis â, θ = |r| φ_r(t), so
 ω_d = θ̇ â and α_d = θ̈ â exactly (rad, rad/s, rad/s², world axes).
 Joint tasks: q_d = q_0 + joints·φ_r(t) per kept joint.
+Euler tasks (``kind = "euler"``, angles O = (α, β, γ) of :mod:`symosc.symbolic.euler`):
+the rotation vector r is read in angle space, component k as the offset of angle k,
+O_d = O_0 + r φ_r(t) with O_0 the angles of the start pose, Ȯ_d = r φ̇_r, Ö_d = r φ̈_r
+(rad, rad/s, rad/s², Euler-angle rates, not world angular velocities). For ``xyz``
+(R = Rz(γ) Ry(β) Rx(α)) near O_0 = 0 this is the rotation exp(θ â) R_0 to first order;
+elsewhere, and for ``zyz``, it is a straight line in angle space. O_d is not wrapped:
+the laws and the recorded errors wrap O_d − O to (−π, π].
 
 Mapping onto a task's kept rows: the offset (position) or rotation vector is projected
-onto the kept rows (other components set to 0); if a non-zero offset has no component
+onto the kept rows (angle indices 0-2 for Euler tasks; other components set to 0); if a non-zero offset has no component
 on a kept row, its whole magnitude goes to the first kept row (e.g. the y-line of a task
 that keeps only x moves along x). Tasks without position rows use
 ``rotation_orientation_task`` instead of ``rotation``.
@@ -23,7 +30,7 @@ that keeps only x moves along x). Tasks without position rows use
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -90,13 +97,15 @@ class TaskReference:
     offset: np.ndarray  # m per world axis (position), after row mapping
     rotation: np.ndarray  # rad, rotation vector (world), after row mapping
     q0: np.ndarray  # joint tasks: start values of the kept joints (rad or m)
+    O0: np.ndarray = field(default_factory=lambda: np.zeros(3))  # euler tasks: angles (α, β, γ) of R0 (rad)
 
     def at(self, t: float) -> tuple[dict, dict]:
         """Controller inputs at time t, and the full reference for metrics.
 
         Returns:
-            ({``x<i>_d``, ``R<i>_d``, ``v<i>_d``, ``a<i>_d``} as the controller expects them,
-            {``p``: (3,), ``R``: (3, 3)} or {``q``: (m,)} for error computation).
+            ({``x<i>_d`` or ``O<i>_d``, ``R<i>_d``, ``v<i>_d``, ``a<i>_d``} as the controller
+            expects them, {``p``: (3,), ``R``: (3, 3)}, {``q``: (m,)} or {``O``: (3,)} for
+            error computation).
         """
         i, task, spec = self.index, self.task, self.spec
         if task.kind == "joints":
@@ -105,6 +114,11 @@ class TaskReference:
                      f"v{i}_d": np.full(task.dim, spec.joints * phi[1]),
                      f"a{i}_d": np.full(task.dim, spec.joints * phi[2])},
                     {"q": self.q0 + spec.joints * phi[0]})
+        if task.kind == "euler":
+            phi = profile(spec, t, spec.rotation_frequency)
+            O, rows = self.O0 + self.rotation * phi[0], list(task.rows)
+            return ({f"O{i}_d": O[rows], f"v{i}_d": (self.rotation * phi[1])[rows],
+                     f"a{i}_d": (self.rotation * phi[2])[rows]}, {"O": O})
         phis = np.array([profile(spec, t, f) for f in spec.frequency])  # (3 axes, 3 orders)
         p = self.p0 + self.offset * phis[:, 0]
         v6 = np.concatenate([self.offset * phis[:, 1], np.zeros(3)])
@@ -176,17 +190,21 @@ def build_references(robot: RobotModel, scenario: Scenario, start_poses: list[tu
     """
     from symosc.errors import InputError
 
+    from symosc.symbolic.euler import numeric_euler
+
     spec = scenario.reference
     tasks = []
     for i, (task, pose) in enumerate(zip(robot.tasks, start_poses), start=1):
-        linear = [r for r in task.rows if r < 3] if task.kind != "joints" else []
-        angular = [r - 3 for r in task.rows if r >= 3] if task.kind != "joints" else []
+        euler = task.kind == "euler"
+        linear = [r for r in task.rows if r < 3] if task.kind not in ("joints", "euler") else []
+        angular = list(task.rows) if euler else [r - 3 for r in task.rows if r >= 3] if task.kind != "joints" else []
         rotation = spec.rotation if task.has_position else spec.rotation_orientation_task
         p0, R0 = pose if pose is not None else (np.zeros(3), np.eye(3))
         tasks.append(TaskReference(
             index=i, task=task, spec=spec, p0=np.array(p0, dtype=float), R0=np.array(R0, dtype=float),
             offset=_on_rows(spec.position, linear), rotation=_on_rows(rotation, angular),
-            q0=np.asarray(q_start_tangent, dtype=float)[list(task.rows)] if task.kind == "joints" else np.zeros(0)))
+            q0=np.asarray(q_start_tangent, dtype=float)[list(task.rows)] if task.kind == "joints" else np.zeros(0),
+            O0=numeric_euler(R0, task.convention)[0] if euler else np.zeros(3)))
     delta = np.zeros(robot.nv)
     if scenario.posture is not None:
         values = np.asarray(scenario.posture.delta, dtype=float)

@@ -21,8 +21,10 @@ tol = :data:`SINGULARITY_TOLERANCE`, so every output stays finite, and the flag
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as ca
+import numpy as np
 
 #: The Euler-angle conventions of ``kind = "euler"`` tasks.
 CONVENTIONS = ("xyz", "zyz")
@@ -151,8 +153,52 @@ def analytic_jacobian(sym, frame: str, convention: str) -> EulerRows:
     T_inv, c = inverse_rate_map(O, convention)
     Ja = ca.mtimes(T_inv, J_w)
     dO = ca.mtimes(Ja, sym.dq)  # Ȯ, rad/s
+    dJadq = _angle_bias(O, dO, T_inv, dJdq_w, convention)
+    return EulerRows(O=O, Ja=Ja, dJadq=dJadq, singular=ca.fabs(c) < SINGULARITY_TOLERANCE)
+
+
+def _angle_bias(O: ca.SX, dO: ca.SX, T_inv: ca.SX, dJdq_w: ca.SX, convention: str) -> ca.SX:
+    """J̇_aω q̇ = T⁻¹ (J̇_gω q̇ − Ṫ(O, Ȯ) Ȯ) (rad/s²), from d(T⁻¹)/dt = −T⁻¹ Ṫ T⁻¹."""
     O_s, dO_s = ca.SX.sym("O", 3), ca.SX.sym("dO", 3)
     Tdot_dO = ca.jtimes(ca.mtimes(rate_map(O_s, convention), dO_s), O_s, dO_s)  # Ṫ(O, Ȯ) Ȯ
     Tdot_dO = ca.substitute(Tdot_dO, ca.vertcat(O_s, dO_s), ca.vertcat(O, dO))
-    dJadq = ca.mtimes(T_inv, dJdq_w - Tdot_dO)
-    return EulerRows(O=O, Ja=Ja, dJadq=dJadq, singular=ca.fabs(c) < SINGULARITY_TOLERANCE)
+    return ca.mtimes(T_inv, dJdq_w - Tdot_dO)
+
+
+@lru_cache(maxsize=None)
+def _numeric_function(convention: str) -> ca.Function:
+    R, omega, dJdq_w = ca.SX.sym("R", 3, 3), ca.SX.sym("omega", 3), ca.SX.sym("dJdq_w", 3)
+    O = euler_angles(R, convention)
+    T_inv, c = inverse_rate_map(O, convention)
+    dO = ca.mtimes(T_inv, omega)
+    return ca.Function(f"euler_{convention}", [R, omega, dJdq_w],
+                       [O, T_inv, _angle_bias(O, dO, T_inv, dJdq_w, convention), ca.fabs(c) < SINGULARITY_TOLERANCE])
+
+
+def numeric_euler(R, convention: str, omega=None, dJdq_w=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    """The formulas of :func:`analytic_jacobian` evaluated on numbers (simulation
+    references and errors, verify constants).
+
+    Args:
+        R: rotation world ← frame (3×3).
+        convention: one of :data:`CONVENTIONS`.
+        omega: ω = J_gω q̇ (3, rad/s, world); default 0.
+        dJdq_w: J̇_gω q̇ (3, rad/s², world); default 0.
+
+    Returns:
+        ``(O, T_inv, dJadq, singular)``: the angles (3, rad), T(O)⁻¹ bounded as in
+        :func:`inverse_rate_map` (so J_aω = T_inv J_gω, eq. (39)), J̇_aω q̇ (3, rad/s²)
+        and the representation-singularity flag.
+    """
+    _check(convention)
+    zero = np.zeros(3)
+    O, T_inv, dJadq, singular = _numeric_function(convention)(
+        np.asarray(R, dtype=float), zero if omega is None else np.asarray(omega, dtype=float),
+        zero if dJdq_w is None else np.asarray(dJdq_w, dtype=float))
+    return (np.asarray(O).reshape(3), np.asarray(T_inv), np.asarray(dJadq).reshape(3), bool(float(singular)))
+
+
+def wrap_angle(angle):
+    """Angles (rad) wrapped to (−π, π] like the generated laws: atan2(sin e, cos e)."""
+    angle = np.asarray(angle, dtype=float)
+    return np.arctan2(np.sin(angle), np.cos(angle))

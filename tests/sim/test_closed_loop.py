@@ -107,7 +107,7 @@ def test_null_space_probe_detects_an_inconsistent_projector(folder):
 
 @pytest.mark.parametrize("robot, scenario", [("panda", "line"), ("panda", "sine"), ("panda", "push"),
                                              ("ur5", "hold"), ("pantilt", "sine"), ("exo4", "hold"),
-                                             ("arm1", "line")])
+                                             ("orient5", "sine"), ("arm1", "line")])
 def test_generated_torque_equals_numpy_reference(folder, robot, scenario):
     """Generated C vs numpy on MuJoCo's M, bias, Jacobians, J̇q̇, every step of a run."""
     result = simulate(robot, "osc", scenario, folder=folder(robot), compare_reference=True)

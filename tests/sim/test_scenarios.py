@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -98,13 +100,16 @@ def test_row_mapping_for_position_and_orientation_tasks():
     refs, poses = _references(arm1, load_scenario("line"))
     np.testing.assert_allclose(refs.at(2.0)[0]["x1_d"] - poses[0][0], [0, 0.2, 0], atol=1e-12)
     assert refs.at(1.0)[0]["v1_d"].shape == (1,)
-    pantilt = symosc.load_robot("pantilt")  # orientation rows world y, z
-    refs, poses = _references(pantilt, load_scenario("hold"))
+    pantilt = symosc.load_robot("pantilt")
+    orientation = Task("ee_yz", "orientation", pantilt.tasks[0].frame, (4, 5), (1.0,) * 2, (1.0,) * 2)
+    refs, poses = _references(dataclasses.replace(pantilt, tasks=(orientation,)), load_scenario("hold"))
     np.testing.assert_allclose(refs.tasks[0].rotation, [0.0, 0.1, 0.1])  # x dropped: not a kept row
     inputs, full = refs.at(0.5)
     assert set(inputs) == {"R1_d", "v1_d", "a1_d", "q_rest"}
+    refs, poses = _references(pantilt, load_scenario("hold"))  # euler task, kept angles beta, gamma
+    np.testing.assert_allclose(refs.tasks[0].rotation, [0.0, 0.1, 0.1])  # alpha dropped: not a kept row
+    assert set(refs.at(0.5)[0]) == {"O1_d", "v1_d", "a1_d", "q_rest"}
     only_x = Task("ee_x", "position", pantilt.tasks[0].frame, (0,), (1.0,), (1.0,))
-    import dataclasses
     robot = dataclasses.replace(pantilt, tasks=(only_x,))
     refs, _ = _references(robot, load_scenario("line"))
     np.testing.assert_allclose(refs.tasks[0].offset, [0.2, 0.0, 0.0])  # y-line moved onto the kept x row
