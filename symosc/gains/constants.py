@@ -12,6 +12,8 @@ guarantee. Guaranteed bounds are given where a simple argument exists:
 
 * ``‖J‖₂ ≤ ‖J‖_F ≤ sqrt(Σ_i c_i²)`` with ``c_i`` = 1 (prismatic) or ``sqrt(r_i² + 1)``
   (revolute, r_i = the summed joint-placement lengths from joint i to the task frame);
+  for an ``euler`` task (J = J_aω = T(O)⁻¹ J_gω, admittance paper eq. (39), evaluated as in
+  :func:`symosc.gains.sampling.pinocchio_evaluator`) times the bound of its T⁻¹ rows;
 * ``λ_max(Â) ≤ tr Â(q) = Σ_i Â_ii(q) ≤ Σ_i Σ_{b ⪰ i} (m_b d_ib² + λ_max(I_b))`` (+ armature),
   d_ib = summed lengths from joint i to the COM of body b.
 No guaranteed bound is given for λ_min(Â), λ_max(A⁻¹) (a lower eigenvalue bound would
@@ -202,12 +204,22 @@ def jacobian_norm_bound(robot: RobotModel) -> tuple[float | None, str]:
     Column i of the frame Jacobian is ``(z_i × (p - p_i), z_i)`` (revolute) or ``(z_i, 0)``
     (prismatic); ``|p - p_i| ≤ r_i``, the summed placement lengths, so with the kept rows
     ``‖J‖₂ ≤ ‖J‖_F ≤ sqrt(Σ c_i²)``.
+
+    ``euler`` tasks: J = the kept rows of T⁻¹ J_gω (eq. (39)), so ‖J‖₂ ≤ ‖T⁻¹_kept‖_F ‖J_gω‖_F.
+    Row β of T⁻¹ has norm 1, rows α and γ at most sqrt(r² + 1) with r = 1/max(|cos β|, tol)
+    (xyz; sin β for zyz) ≤ 1/tol, the bound of the generated T⁻¹
+    (:data:`~symosc.symbolic.euler.SINGULARITY_TOLERANCE`): valid, and large wherever the
+    set reaches the representation singularity.
     """
+    from symosc.symbolic.euler import SINGULARITY_TOLERANCE
+
     model, task = robot.model, robot.tasks[0]
     if task.kind == "joints":
         return 1.0, "selector Jacobian of a joint task: ‖J‖ = 1"
     frame = model.frames[model.getFrameId(task.frame)]
-    linear, angular = any(r < 3 for r in task.rows), any(r >= 3 for r in task.rows)
+    euler = task.kind == "euler"
+    linear = not euler and any(r < 3 for r in task.rows)
+    angular = euler or any(r >= 3 for r in task.rows)
     total = 0.0
     tip = float(np.linalg.norm(frame.placement.translation))
     for j in list(model.supports[frame.parentJoint])[1:]:
@@ -219,6 +231,11 @@ def jacobian_norm_bound(robot: RobotModel) -> tuple[float | None, str]:
         else:
             r = _path_length(model, j, frame.parentJoint) + tip
             total += (r * r if linear else 0.0) + (1.0 if angular else 0.0)
+    if euler:
+        r = 1.0 / SINGULARITY_TOLERANCE
+        rate_rows = sum(1.0 if row == 1 else r * r + 1.0 for row in task.rows)
+        return float(np.sqrt(total * rate_rows)), (f"‖T⁻¹ (kept rows)‖_F ‖J_gω‖_F with |1/cos β| ≤ 1/{SINGULARITY_TOLERANCE:g} "
+                                                   "(the generated T⁻¹'s bound) and ‖J_gω‖_F² ≤ number of revolute joints")
     return float(np.sqrt(total)), "‖J‖_F from summed link lengths (valid for every q)"
 
 

@@ -3,7 +3,8 @@
 The gain conditions need ``A(q)`` (plant inertia), ``Â(q)`` (the controller's model,
 Vuong eqs. (6), (28)) and the task Jacobian ``J(q)`` on many states. An *evaluator* is any
 callable ``q ↦ (M, J)``; the default one is Pinocchio (``crba`` with the upper triangle
-symmetrised, ``computeFrameJacobian`` in LOCAL_WORLD_ALIGNED, rows of ``tasks[0]``). An
+symmetrised, ``computeFrameJacobian`` in LOCAL_WORLD_ALIGNED, rows of ``tasks[0]``; an
+``euler`` task's J is J_aω = T(O)⁻¹ J_gω, admittance paper eq. (39)). An
 evaluator may also carry a ``batch`` attribute ``Q (N, nq) ↦ (M (N,n,n), J (N,m,n))``
 (e.g. a compiled evaluator), which is then used instead of the per-state loop.
 """
@@ -20,6 +21,7 @@ import pinocchio as pin
 from symosc.errors import InputError
 from symosc.gains.discrete import omega_eigenvalues
 from symosc.robot import RobotModel
+from symosc.symbolic.euler import numeric_euler
 
 Evaluator = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
@@ -71,7 +73,10 @@ def pinocchio_evaluator(robot: RobotModel, task: int = 0) -> Evaluator:
     """``q ↦ (M(q), J(q))`` with Pinocchio for ``robot.tasks[task]``.
 
     M: ``crba`` (upper triangle symmetrised); J: ``computeFrameJacobian`` at the task frame,
-    LOCAL_WORLD_ALIGNED, rows ``tasks[task].rows`` (joint tasks: selector rows).
+    LOCAL_WORLD_ALIGNED, rows ``tasks[task].rows`` (joint tasks: selector rows; ``euler``
+    tasks: the kept rows of J_aω = T(O)⁻¹ J_gω, the admittance paper's eq. (39), with T⁻¹
+    bounded at the representation singularity as in the generated opspace function,
+    :func:`symosc.symbolic.euler.numeric_euler`).
     """
     model = robot.model
     data = model.createData()
@@ -87,8 +92,12 @@ def pinocchio_evaluator(robot: RobotModel, task: int = 0) -> Evaluator:
         M = np.triu(M) + np.triu(M, 1).T
         if spec.kind == "joints":
             return M, selector.copy()
-        J = pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)
-        return M, np.asarray(J, dtype=float).reshape(6, model.nv)[rows]
+        J = np.asarray(pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED),
+                       dtype=float).reshape(6, model.nv)
+        if spec.kind == "euler":
+            rotation = pin.updateFramePlacement(model, data, frame_id).rotation  # at q
+            return M, (numeric_euler(rotation, spec.convention)[1] @ J[3:])[rows]
+        return M, J[rows]
 
     return evaluate
 

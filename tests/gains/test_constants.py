@@ -85,3 +85,67 @@ def test_compiled_batch_evaluator_matches_pinocchio(tmp_path):
     a = sample_states(robot, 2000, evaluator=compiled_evaluator(controller))
     b = sample_states(robot, 2000)
     assert np.max(np.abs(a.A - b.A)) < 1e-12 and np.max(np.abs(a.J - b.J)) < 1e-12
+
+
+def _regular_rpy_jacobians(robot, samples, floor=0.01):
+    """Oracle J_aω = T⁻¹ J_gω of the euler task from Pinocchio's rpy maps, on the sampled
+    states with |cos β| >= floor (the regular ones: there T⁻¹ is not bounded)."""
+    model, data = robot.model, robot.model.createData()
+    task = robot.tasks[0]
+    frame = model.getFrameId(task.frame)
+    keep, Js = [], []
+    for k, q in enumerate(samples.q):
+        J = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+        O = pin.rpy.matrixToRpy(data.oMf[frame].rotation)
+        if abs(np.cos(O[1])) >= floor:
+            keep.append(k)
+            Js.append((pin.rpy.computeRpyJacobianInverse(O, pin.WORLD) @ J[3:])[list(task.rows)])
+    return np.array(keep), np.array(Js)
+
+
+def test_euler_task_constants_equal_pinocchio_rpy():
+    """exo4's euler task (α, β, γ): the sampled J is T⁻¹ J_gω, and k_J, σ, Ω_x (with a
+    ±20 % controller model) equal numpy on Pinocchio's computeRpyJacobianInverse."""
+    import dataclasses
+
+    from symosc.gains.sampling import model_robot
+
+    robot = symosc.load_robot("exo4")
+    assert robot.tasks[0].kind == "euler" and robot.tasks[0].convention == "xyz"
+    model, label = model_robot(robot, mass_error=0.2, seed=4)
+    s = sample_states(robot, 2000, seed=1, model=model, model_label=label)
+    keep, J = _regular_rpy_jacobians(robot, s)
+    assert len(keep) > 1900
+    np.testing.assert_allclose(s.J[keep], J, rtol=0, atol=1e-12 * np.abs(J).max())
+    s = dataclasses.replace(s, q=s.q[keep], A=s.A[keep], Ahat=s.Ahat[keep], J=s.J[keep])
+    c = robot_constants(robot, s, model=model, names=("k_J", "sigma", "omega_x_max", "omega_x_min"), optimise=False)
+    A, Ah = s.A, s.Ahat
+    H = J @ np.linalg.inv(A)  # J A⁻¹
+    Lambda_inv, Lambda_hat = H @ np.swapaxes(J, 1, 2), np.linalg.inv(J @ np.linalg.solve(Ah, np.swapaxes(J, 1, 2)))
+    omega = np.array([np.sort(np.linalg.eigvals(a @ b).real) for a, b in zip(Lambda_inv, Lambda_hat)])
+    assert c["k_J"].value == pytest.approx(np.linalg.norm(J, 2, axis=(1, 2)).max(), rel=1e-12)
+    assert c["sigma"].value == pytest.approx(np.linalg.eigvalsh(H @ Ah @ np.swapaxes(H, 1, 2))[:, -1].max(), rel=1e-10)
+    assert c["omega_x_max"].value == pytest.approx(omega[:, -1].max(), rel=1e-10)
+    assert c["omega_x_min"].value == pytest.approx(omega[:, 0].min(), rel=1e-10)
+
+
+def test_euler_jacobian_bound_holds_where_the_box_reaches_the_lock():
+    """exo4's box reaches |cos β| = 0: the sampled ‖J_aω‖ grows to ~1/tol there (the linear
+    rows of J_g would stay below 1 m), and the guaranteed bound still holds."""
+    robot = symosc.load_robot("exo4")
+    s = sample_states(robot, 10_000)
+    norms = np.linalg.norm(s.J, 2, axis=(1, 2))
+    bound, text = jacobian_norm_bound(robot)
+    assert np.all(np.isfinite(norms)) and norms.max() <= bound * (1 + 1e-12)
+    assert norms.max() > 100.0 and "cos β" in text
+
+
+def test_pantilt_euler_jacobian_is_the_constant_eq_43():
+    """pantilt: J_aω of (β, γ) is [[0, −1], [1, 0]] on the whole box (admittance paper eq. (43)),
+    so k_J = 1 and σ = sup λ_max(A⁻¹) with Â = A."""
+    robot = symosc.load_robot("pantilt")
+    s = sample_states(robot, 2000)
+    np.testing.assert_allclose(s.J, np.broadcast_to([[0.0, -1.0], [1.0, 0.0]], s.J.shape), atol=1e-15)
+    c = robot_constants(robot, s, names=("k_J", "sigma", "lambda_max_Ainv"), optimise=False)
+    assert c["k_J"].value == pytest.approx(1.0, rel=1e-14)
+    assert c["sigma"].value == pytest.approx(c["lambda_max_Ainv"].value, rel=1e-12)

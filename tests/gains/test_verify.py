@@ -99,3 +99,22 @@ def test_gains_object_and_unknown_controller(arm1):
     with pytest.raises(InputError, match="mrosc only"):
         verify(arm1, "osc", gains={"k": 3.0})
     assert read_config  # imported for the error tests above
+
+
+@pytest.mark.parametrize("controller", ["osc", "mrosc"])
+def test_verify_exo4_euler_task_exits_as_its_conditions_say(tmp_path, controller):
+    """``symosc verify exo4``: the constants are those of J_aω = T⁻¹ J_gω (its box reaches the
+    Euler lock, so k_J is ~1/tol, not the < 1 m of the linear rows), and the exit code is 0
+    exactly when every required condition holds (1 otherwise)."""
+    import json
+
+    from symosc.cli import main
+
+    config, report = tmp_path / "v.toml", tmp_path / "v.json"
+    config.write_text("[verify]\nsamples = 1000\n")
+    code = main(["verify", "exo4", "--controller", controller, "--config", str(config), "--json", str(report)])
+    data = json.loads(report.read_text())
+    assert code == (0 if data["all_hold"] else 1)
+    assert data["constants"]["k_J"]["value"] > 100.0
+    if controller == "mrosc":  # the Schur form of Q needs sup σ over the box, ~1e7 at the lock
+        assert not data["all_hold"] and data["constants"]["sigma"]["value"] > 1e6
