@@ -91,6 +91,10 @@ def _parser() -> argparse.ArgumentParser:
         prog="symosc",
         description="Symbolic code generation of operational-space controllers.")
     from symosc import __version__
+    from symosc.controllers import CONTROLLERS
+    from symosc.sim.scenario import builtin_scenarios
+
+    controller_help = f"controller name (default: osc): {', '.join(CONTROLLERS)}"
 
     parser.add_argument("--version", action="version", version=f"symosc {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -102,7 +106,7 @@ def _parser() -> argparse.ArgumentParser:
                                    description="Generate C for a controller, compile it, and print its folder.")
     generate.add_argument("robot", nargs="?", default=DEFAULT_ROBOT,
                           help=f"built-in robot name, robot folder, URDF or MJCF file (default: {DEFAULT_ROBOT})")
-    generate.add_argument("--controller", default="osc", help="controller name (default: osc)")
+    generate.add_argument("--controller", default="osc", help=controller_help)
     generate.add_argument("--frame", help="task frame, for a URDF/MJCF given by path")
     generate.add_argument("--config", type=Path,
                           help="TOML overriding tasks, gains, posture, q_rest (schema: robots/README.md)")
@@ -115,7 +119,7 @@ def _parser() -> argparse.ArgumentParser:
                                             "Pinocchio C++ baseline, Pinocchio/MuJoCo + numpy; print ns/call and ratios.")
     bench.add_argument("robot", nargs="?", default=DEFAULT_ROBOT,
                        help=f"built-in robot, robot folder, URDF/MJCF, or 'talos' (default: {DEFAULT_ROBOT})")
-    bench.add_argument("--controller", default="osc", help="controller name (default: osc)")
+    bench.add_argument("--controller", default="osc", help=controller_help)
     bench.add_argument("--json", type=Path, help="write the results and ratios to this JSON file")
     bench.add_argument("--states", type=int, default=64, help="number of random states (default: 64)")
     bench.add_argument("--repeats", type=int, default=15, help="timing repeats, median reported (default: 15)")
@@ -127,12 +131,13 @@ def _parser() -> argparse.ArgumentParser:
                                    description="Closed-loop MuJoCo run of a generated controller; prints a "
                                                "summary; exit 1 if the run diverged.")
     simulate.add_argument("robot", help="built-in robot name, robot folder, URDF or MJCF file")
-    simulate.add_argument("--controller", default="osc", help="controller name (default: osc)")
+    simulate.add_argument("--controller", default="osc", help=controller_help)
     simulate.add_argument("--frame", help="task frame, for a URDF/MJCF given by path")
     simulate.add_argument("--config", type=Path,
                           help="TOML overriding tasks, gains, posture, q_rest (schema: robots/README.md)")
     simulate.add_argument("--scenario", default="line",
-                          help="line (default), hold, sine, push, nullspace, or a scenario TOML file")
+                          help=f"built-in scenario ({', '.join(builtin_scenarios())}; default: line) "
+                               "or a scenario TOML file")
     simulate.add_argument("--json", type=Path, help="write the metrics as JSON to FILE")
     simulate.add_argument("--plot", type=Path, help="write a PNG of errors and torques to FILE.png")
     simulate.add_argument("--mass-error", type=float, metavar="FRACTION",
@@ -153,15 +158,18 @@ def _parser() -> argparse.ArgumentParser:
                                "file's actuators on the robot disabled)")
     simulate.set_defaults(run=_simulate)
 
-    verify = commands.add_parser("verify", help="check the gain conditions of a controller (Vuong et al.)",
+    verify = commands.add_parser("verify", help="check the gain conditions of a controller (Vuong et al.; "
+                                                 "the admittance paper for adm_*)",
                                  description="Discrete-time gain limits and Lyapunov conditions with robot "
                                              "constants bounded over the joint-limit box; exit 1 if a "
                                              "required condition fails.")
     verify.add_argument("robot", help="built-in robot name, robot folder, URDF or MJCF file")
-    verify.add_argument("--controller", default="osc", help="osc (default), ct_task, ct_joint or mrosc")
+    verify.add_argument("--controller", default="osc", help=controller_help)
     verify.add_argument("--frame", help="task frame, for a URDF/MJCF given by path")
     verify.add_argument("--config", type=Path, help="TOML with [gains]/[mrosc] kp, kv, k, alpha, inner_dt, "
-                                                    "outer_dt, [verify] samples, seed, mass_error, and robot overrides")
+                                                    "outer_dt (adm_*: Kp, Kv, Lambda, Ks, Km, K_theta, Ki, k1, k2, p), "
+                                                    "[verify] samples, seed, mass_error (adm_*: wrench_max, e_max, "
+                                                    "v_max, d_max), and robot overrides")
     verify.add_argument("--dt", type=float, metavar="T",
                         help="sampling period in s (default: the robot's control_dt; mrosc: the inner-loop period)")
     verify.add_argument("--report", type=Path, help="write the report to FILE.md, or FILE.html with plots")

@@ -74,6 +74,26 @@ def test_every_subcommand_has_help():
         assert result.returncode == 0 and "usage" in result.stdout
 
 
+def test_controller_help_lists_every_controller_and_verify_knows_them():
+    """The --controller help of generate, bench, simulate and verify names every controller
+    symosc builds; verify's default gains exist for each of them (exo4 has an [admittance])."""
+    import symosc
+    from symosc.controllers import CONTROLLERS
+    from symosc.gains.config import ADM_CONTROLLERS, default_gains
+    from symosc.sim.scenario import builtin_scenarios
+
+    for command in ("generate", "bench", "simulate", "verify"):
+        result = run(command, "--help")
+        text = " ".join(result.stdout.split())
+        assert result.returncode == 0 and ", ".join(CONTROLLERS) in text, (command, text)
+    assert all(name in " ".join(run("simulate", "--help").stdout.split()) for name in builtin_scenarios())
+    assert set(ADM_CONTROLLERS) == {name for name in CONTROLLERS if name.startswith("adm_")}
+    exo4 = symosc.load_robot("exo4")
+    for name in CONTROLLERS:
+        gains = default_gains(exo4, name, 1e-3)
+        assert gains.kp > 0 and gains.kv > 0, name
+
+
 def test_robots_lists_builtins():
     result = run("robots")
     assert result.returncode == 0

@@ -38,12 +38,14 @@ import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from symosc.controllers import CONTROLLERS as BUILDERS
+from symosc.controllers.admittance_gains import LAWS as ADM_CONTROLLERS
 from symosc.errors import InputError
 from symosc.robot import RobotModel
 
-ADM_CONTROLLERS = ("adm_pd", "adm_model", "adm_adaptive", "adm_sliding", "adm_task_model", "adm_task_pid",
-                   "adm_twisting")
-CONTROLLERS = ("osc", "ct_task", "ct_joint", "mrosc", *ADM_CONTROLLERS)
+#: The controllers verify knows: every controller symosc builds (its ``adm_*`` laws,
+#: :data:`ADM_CONTROLLERS`, with the admittance paper's conditions; the others with Vuong's).
+CONTROLLERS = tuple(BUILDERS)
 #: [gains] key → Gains field of the admittance laws (names of the generated inputs).
 ADM_FIELDS = {"Kp": "kp", "Kv": "kv", "Lambda": "lam", "Ks": "ks", "Km": "km", "K_theta": "k_theta", "Ki": "ki",
               "k1": "k1", "k2": "k2", "p": "p"}
