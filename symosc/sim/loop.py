@@ -24,8 +24,9 @@ Null-space probe (optional): at each step the controller is evaluated a second t
 K_np = K_nd = 0, giving τ_0 = τ − N_(k+1) τ_null. MuJoCo's accelerations
 q̈ = ``mj_forward`` with ctrl τ and with ctrl τ_0 at the true state differ by Δq̈ =
 M⁻¹ N τ_null; the recorded ratio ‖J Δq̈‖ / (σ_max(J) ‖Δq̈‖) (J: task 1's kept rows,
-world axes) is the fraction of the null-space acceleration seen by the task: 0 for a
-dynamically consistent projector, O(1) for an inconsistent one.
+world axes; an Euler task's J_aω = T⁻¹ J_gω) is the fraction of the null-space
+acceleration seen by the task: 0 for a dynamically consistent projector, O(1) for an
+inconsistent one.
 """
 
 from __future__ import annotations
@@ -420,7 +421,11 @@ def _null_probe(mj_model, d, scratch, states: StateMap, site: int, task, tau: np
     else:
         jacp, jacr = np.zeros((3, mj_model.nv)), np.zeros((3, mj_model.nv))
         mujoco.mj_jacSite(mj_model, scratch, jacp, jacr, site)
-        J = np.vstack([jacp, jacr])[list(task.rows)]
+        if task.kind == "euler":  # J_aω = T(O)⁻¹ J_gω of the kept angles
+            jacr = numeric_euler(scratch.site_xmat[site].reshape(3, 3), task.convention)[1] @ jacr
+            J = jacr[list(task.rows)]
+        else:
+            J = np.vstack([jacp, jacr])[list(task.rows)]
     task_acc = float(np.linalg.norm(J @ delta))
     joint_acc = float(np.linalg.norm(delta))
     scale = np.linalg.norm(J, 2) * joint_acc

@@ -172,3 +172,14 @@ def test_task_space_laws_regulate_an_euler_task(controller):
     assert not result.diverged
     assert ee["max_ang_rad"] == pytest.approx(np.linalg.norm([0.1, 0.1, 0.1]), rel=1e-6)  # the step at t = 0
     assert ee["final_ang_rad"] < 1e-6
+
+
+def test_null_space_probe_of_a_redundant_euler_task():
+    """exo4 (3 angles, 4 joints), posture reference moving: the posture torque's acceleration
+    seen through J_aω stays ~1e-13 of the joint acceleration (J_g's linear rows, the rows
+    0-2 a position task would keep, see ~0.3 of it: they are not the task)."""
+    result = simulate("exo4", "osc", "nullspace", probe_null_space=True)
+    ns = result.metrics["null_space"]
+    assert ns["resolved_steps"] > 0.8 * result.metrics["steps"]
+    assert ns["max_ratio"] < 1e-8 and ns["max_joint_acc"] > 0.5
+    assert result.metrics["posture"]["max_rad"] > 0.3
