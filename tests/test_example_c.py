@@ -111,6 +111,8 @@ def test_export_refuses_what_the_c_loop_does_not_run(tmp_path):
     for scenario, words in (("sine", "reference type 'sine'"), ("push", "wrench"), ("nullspace", "posture")):
         with pytest.raises(InputError, match=words):
             export_closed_loop(tmp_path, "panda", "osc", scenario)
+    with pytest.raises(InputError, match="euler task 'ee_orientation' is not in the C loop"):
+        export_closed_loop(tmp_path, "pantilt", "osc", "line")  # the C loop has no Euler angles
     assert not any(tmp_path.iterdir())  # nothing written
 
 

@@ -117,8 +117,9 @@ def _supported(robot: RobotModel, spec: Scenario) -> None:
     if robot.floating_base:
         raise InputError(f"robot '{robot.name}': the C loop supports fixed-base robots only")
     for task in robot.tasks:
-        if task.kind == "joints":
-            raise InputError(f"robot '{robot.name}': joint task '{task.name}' is not in the C loop (frame tasks only)")
+        if task.kind in ("joints", "euler"):
+            raise InputError(f"robot '{robot.name}': {task.kind} task '{task.name}' is not in the C loop "
+                             "(position, orientation and pose tasks only)")
 
 
 def _tau_inputs(folder: Path) -> tuple[dict, list[dict]]:
