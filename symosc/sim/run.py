@@ -144,6 +144,9 @@ def controller_robot(robot: RobotModel, model_error=None, seed: int = 0) -> tupl
 
 #: Inputs that are references or state, never gain overrides.
 _NOT_GAINS = {"q", "dq", "q_rest"}
+#: Gains that may be negative: adm_task_pid's K_i (a negative K_i gives the conventional
+#: integral of eq. (51), :mod:`symosc.controllers.admittance_task`).
+_SIGNED_GAINS = {"Ki"}
 
 
 def _gains(robot: RobotModel, gains: dict | None, inputs: list | None = None) -> dict:
@@ -164,8 +167,10 @@ def _gains(robot: RobotModel, gains: dict | None, inputs: list | None = None) ->
         if name not in sizes:
             raise InputError(f"gains: unknown gain '{name}' (known: {', '.join(sizes)})")
         array = np.asarray(value, dtype=float)
-        if array.size not in (1, sizes[name]) or not np.all(np.isfinite(array)) or np.any(array < 0):
-            raise InputError(f"gains: '{name}' needs 1 or {sizes[name]} finite values >= 0")
+        negative = name not in _SIGNED_GAINS and np.any(array < 0)
+        if array.size not in (1, sizes[name]) or not np.all(np.isfinite(array)) or negative:
+            raise InputError(f"gains: '{name}' needs 1 or {sizes[name]} finite values"
+                             + ("" if name in _SIGNED_GAINS else " >= 0"))
         out[name] = np.broadcast_to(array.reshape(-1), (sizes[name],)).copy()
     return out
 
