@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 65d8373cec55378c0dcd008bceed63da171dc3bc5a6e708c4fefbc5970f878bc
+ * spec sha256: 43f40c8f37225ac3ec9ac67b7953804e84ebf34ab7a2701ab4691345aac64753
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -490,7 +490,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) {
-  return "65d8373cec55378c0dcd008bceed63da171dc3bc5a6e708c4fefbc5970f878bc";
+  return "43f40c8f37225ac3ec9ac67b7953804e84ebf34ab7a2701ab4691345aac64753";
 }
 
 CASADI_SYMBOL_EXPORT const char* arm1_osc_symosc_version(void) {
@@ -590,7 +590,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "65d8373cec55378c0dcd008bceed63da171dc3bc5a6e708c4fefbc5970f878bc"; }
+CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "43f40c8f37225ac3ec9ac67b7953804e84ebf34ab7a2701ab4691345aac64753"; }
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
   const V t3 = (VSET(0.5)*trig[1]);

@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 65d8373cec55378c0dcd008bceed63da171dc3bc5a6e708c4fefbc5970f878bc
+ * spec sha256: 43f40c8f37225ac3ec9ac67b7953804e84ebf34ab7a2701ab4691345aac64753
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -89,4 +89,5 @@ const char* arm1_osc_symosc_version(void);
 #define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
 #define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
 #define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */
+#define SYMOSC_STATUS_EULER_SINGULAR 16  /* Euler-angle representation singular (|cos β| or |sin β| below tolerance); Euler outputs use a bounded T⁻¹ */
 #endif

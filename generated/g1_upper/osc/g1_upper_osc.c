@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 484ab5481c8930c73f939ed4d2e78443f470147b79797dfb0d08981948f3b2c7
+ * spec sha256: 779fd1fc0c23b5c9faace322f2b7fbc6bcefa9db592e401d0971b8f2a8ad8d5e
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -19436,7 +19436,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_opspace_work_bytes(casadi_int *sz_arg, cas
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) {
-  return "484ab5481c8930c73f939ed4d2e78443f470147b79797dfb0d08981948f3b2c7";
+  return "779fd1fc0c23b5c9faace322f2b7fbc6bcefa9db592e401d0971b8f2a8ad8d5e";
 }
 
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_symosc_version(void) {
@@ -19536,7 +19536,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "484ab5481c8930c73f939ed4d2e78443f470147b79797dfb0d08981948f3b2c7"; }
+CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "779fd1fc0c23b5c9faace322f2b7fbc6bcefa9db592e401d0971b8f2a8ad8d5e"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

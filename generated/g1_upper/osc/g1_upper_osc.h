@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 484ab5481c8930c73f939ed4d2e78443f470147b79797dfb0d08981948f3b2c7
+ * spec sha256: 779fd1fc0c23b5c9faace322f2b7fbc6bcefa9db592e401d0971b8f2a8ad8d5e
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -89,4 +89,5 @@ const char* g1_upper_osc_symosc_version(void);
 #define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
 #define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
 #define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */
+#define SYMOSC_STATUS_EULER_SINGULAR 16  /* Euler-angle representation singular (|cos β| or |sin β| below tolerance); Euler outputs use a bounded T⁻¹ */
 #endif

@@ -3,7 +3,7 @@
  *
  * robot:       pa10 (description sha256 2f14121bad7df7189c6de164ec69942191734a1af916bb2265163feaed7068ff)
  * controller:  osc
- * spec sha256: f3c275e2cf79bbcd5e7975110273ab66cef64c8cb9719e64f795e6fb1143a6c2
+ * spec sha256: 0f9d85f3537f8dc70549b555430de3bf084b147bd7341ffe82e704e7801961d2
  * regenerate:  symosc generate pa10 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -7327,7 +7327,7 @@ CASADI_SYMBOL_EXPORT int pa10_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* pa10_osc_spec_sha256(void) {
-  return "f3c275e2cf79bbcd5e7975110273ab66cef64c8cb9719e64f795e6fb1143a6c2";
+  return "0f9d85f3537f8dc70549b555430de3bf084b147bd7341ffe82e704e7801961d2";
 }
 
 CASADI_SYMBOL_EXPORT const char* pa10_osc_symosc_version(void) {
@@ -7427,7 +7427,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* pa10_osc_spec_sha256(void) { return "f3c275e2cf79bbcd5e7975110273ab66cef64c8cb9719e64f795e6fb1143a6c2"; }
+CASADI_SYMBOL_EXPORT const char* pa10_osc_spec_sha256(void) { return "0f9d85f3537f8dc70549b555430de3bf084b147bd7341ffe82e704e7801961d2"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

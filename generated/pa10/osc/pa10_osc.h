@@ -3,7 +3,7 @@
  *
  * robot:       pa10 (description sha256 2f14121bad7df7189c6de164ec69942191734a1af916bb2265163feaed7068ff)
  * controller:  osc
- * spec sha256: f3c275e2cf79bbcd5e7975110273ab66cef64c8cb9719e64f795e6fb1143a6c2
+ * spec sha256: 0f9d85f3537f8dc70549b555430de3bf084b147bd7341ffe82e704e7801961d2
  * regenerate:  symosc generate pa10 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -89,4 +89,5 @@ const char* pa10_osc_symosc_version(void);
 #define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
 #define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
 #define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */
+#define SYMOSC_STATUS_EULER_SINGULAR 16  /* Euler-angle representation singular (|cos β| or |sin β| below tolerance); Euler outputs use a bounded T⁻¹ */
 #endif

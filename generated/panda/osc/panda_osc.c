@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: 6325c6a39ed2197db00b99fb9532a12ccafb56eaca274057d362271100d07f8d
+ * spec sha256: 0b05e950bc7b8df48478ee9496c879e460cb9f4327092d01248daaf2d751bd0f
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -8364,7 +8364,7 @@ CASADI_SYMBOL_EXPORT int panda_osc_opspace_work_bytes(casadi_int *sz_arg, casadi
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) {
-  return "6325c6a39ed2197db00b99fb9532a12ccafb56eaca274057d362271100d07f8d";
+  return "0b05e950bc7b8df48478ee9496c879e460cb9f4327092d01248daaf2d751bd0f";
 }
 
 CASADI_SYMBOL_EXPORT const char* panda_osc_symosc_version(void) {
@@ -8464,7 +8464,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) { return "6325c6a39ed2197db00b99fb9532a12ccafb56eaca274057d362271100d07f8d"; }
+CASADI_SYMBOL_EXPORT const char* panda_osc_spec_sha256(void) { return "0b05e950bc7b8df48478ee9496c879e460cb9f4327092d01248daaf2d751bd0f"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: 6325c6a39ed2197db00b99fb9532a12ccafb56eaca274057d362271100d07f8d
+ * spec sha256: 0b05e950bc7b8df48478ee9496c879e460cb9f4327092d01248daaf2d751bd0f
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -89,4 +89,5 @@ const char* panda_osc_symosc_version(void);
 #define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
 #define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
 #define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */
+#define SYMOSC_STATUS_EULER_SINGULAR 16  /* Euler-angle representation singular (|cos β| or |sin β| below tolerance); Euler outputs use a bounded T⁻¹ */
 #endif

@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: 3f97a179ebb8e4633d7f3ae04abbee4c24491a19d82d78e92e9a43603b365678
+ * spec sha256: 97d43cba1bedce0bba624abc5d97827814061ec2198a9c1102d83923d3b31c1d
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -5852,7 +5852,7 @@ CASADI_SYMBOL_EXPORT int ur5_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_i
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) {
-  return "3f97a179ebb8e4633d7f3ae04abbee4c24491a19d82d78e92e9a43603b365678";
+  return "97d43cba1bedce0bba624abc5d97827814061ec2198a9c1102d83923d3b31c1d";
 }
 
 CASADI_SYMBOL_EXPORT const char* ur5_osc_symosc_version(void) {
@@ -5952,7 +5952,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) { return "3f97a179ebb8e4633d7f3ae04abbee4c24491a19d82d78e92e9a43603b365678"; }
+CASADI_SYMBOL_EXPORT const char* ur5_osc_spec_sha256(void) { return "97d43cba1bedce0bba624abc5d97827814061ec2198a9c1102d83923d3b31c1d"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: 3f97a179ebb8e4633d7f3ae04abbee4c24491a19d82d78e92e9a43603b365678
+ * spec sha256: 97d43cba1bedce0bba624abc5d97827814061ec2198a9c1102d83923d3b31c1d
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -89,4 +89,5 @@ const char* ur5_osc_symosc_version(void);
 #define SYMOSC_STATUS_NONFINITE_INPUT 2  /* an input holds NaN or ±inf: nothing computed, every other output is 0 */
 #define SYMOSC_STATUS_NONFINITE_OUTPUT 4  /* an output came out NaN or ±inf from finite inputs: every other output is set to 0 */
 #define SYMOSC_STATUS_NOT_ROTATION 8  /* a rotation input is not orthonormal (max |RᵀR − I| > 1e-6) or has det < 0; used as given */
+#define SYMOSC_STATUS_EULER_SINGULAR 16  /* Euler-angle representation singular (|cos β| or |sin β| below tolerance); Euler outputs use a bounded T⁻¹ */
 #endif
