@@ -111,7 +111,7 @@ def _pid(out: list, robot: str, scan: dict) -> None:
 
 def _k_theta(out: list, robot: str, scan: dict, table: float) -> None:
     for case, rows in scan.items():
-        claim = f"the table's K_Θ = {table:g} loses tracking; a larger K_Θ tracks ({case})"
+        claim = f"the table's K_Θ loses tracking; a larger K_Θ tracks ({case})"
         key = f"{table:g}"
         if key not in rows:
             _claim(out, robot, claim, None, "table K_Θ not scanned")

@@ -52,7 +52,7 @@ def test_admittance_reproduction_report_verdicts_and_theorem_gains(tmp_path):
     table = scan["0.001"]
     lost = table["diverged"] or table["peak_q_rad"] > E_MAX
     tracks = any(not r["diverged"] and r["peak_q_rad"] <= E_MAX for r in scan.values())
-    assert claims["pantilt", "the table's K_Θ = 0.001 loses tracking; a larger K_Θ tracks (worst)"]["holds"] == (lost and tracks)
+    assert claims["pantilt", "the table's K_Θ loses tracking; a larger K_Θ tracks (worst)"]["holds"] == (lost and tracks)
 
     document = json.loads((tmp_path / "admittance.json").read_text())
     assert document["results"] == json.loads(json.dumps(doc["results"]))
