@@ -388,13 +388,33 @@ def table(records: list[dict]) -> str:
     return "\n".join(lines)
 
 
+#: World-axes angular rows of the robots that ship an Euler task (pantilt, exo4: the
+#: admittance paper's α, β, γ): their kinematic singularities are those of these rows; the
+#: Euler representation's own singularity (|cos β| → 0) is status bit 16, not swept here.
+FRAME_TASK_CONFIG = {"pantilt": '[[tasks]]\nname = "ee_orientation"\nframe = "ee"\nkind = "orientation"\n'
+                                'components = [1, 2]\nkp = 400.0\nkd = 40.0\n',
+                     "exo4": '[[tasks]]\nname = "ee_orientation"\nframe = "ee"\nkind = "orientation"\n'
+                             'kp = 400.0\nkd = 40.0\n'}
+
+
+def _frame_task_robot(name: str) -> RobotModel:
+    """The built-in robot, with :data:`FRAME_TASK_CONFIG`'s world-axes task where it has one."""
+    if name not in FRAME_TASK_CONFIG:
+        return load_robot(name)
+    config = cache_dir() / "singularities" / f"{name}_frame_task.toml"
+    config.parent.mkdir(parents=True, exist_ok=True)
+    config.write_text(FRAME_TASK_CONFIG[name])
+    return load_robot(name, config=config)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=2001, help="samples per path (default 2001)")
     parser.add_argument("--json", type=Path, default=RESULTS, help=f"output JSON (default {RESULTS})")
     args = parser.parse_args(argv)
     start = time.perf_counter()
-    robots = {name: load_robot(name) for name in builtin_robots()}
+    robots = {name: _frame_task_robot(name) for name in builtin_robots()}
+    robots = {name: robots[name] for name in dict.fromkeys(path.robot for path in builtin_paths(robots))}
     out = cache_dir() / "singularities"
     evaluators = {name: Evaluator(robot, symosc.load(symosc.generate(robot, "osc", out=out)))
                   for name, robot in robots.items()}
