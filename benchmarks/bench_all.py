@@ -4,7 +4,7 @@ Run:  python benchmarks/bench_all.py [ROBOT ...] [--out DIR]
       (default: panda ur5 g1_upper talos; writes DIR/bench.json and DIR/bench.md,
       default DIR benchmarks/results)
 
-Each robot is one call of :func:`symosc.bench.bench` (all contenders on the same 64
+Each robot is one call of :func:`symosc.benchmarking.bench.bench` (all contenders on the same 64
 states, medians of 15 repeats; see ``symosc bench --help``).
 """
 
@@ -16,7 +16,7 @@ import platform
 import sys
 from pathlib import Path
 
-from symosc.bench import bench, format_table
+from symosc.benchmarking.bench import bench, format_table
 
 HERE = Path(__file__).resolve().parent
 

@@ -7,7 +7,7 @@ Run:  python benchmarks/bench_generated.py [ROBOT ...] [--json FILE]
 Each robot is generated into a temporary folder and compiled with an empty library cache
 (a real compile, default flags of symosc.codegen.build.default_flags, compiler $CC or
 cc); the generated tau and opspace are timed from a C loop on 64 fixed random states
-(median of 15 repeats). ``talos`` is symosc.bench.talos_robot (32 DOF). The exponents
+(median of 15 repeats). ``talos`` is symosc.benchmarking.states.talos_robot (32 DOF). The exponents
 are least-squares slopes of log(value) against log(nv) over the robots run.
 """
 
@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from symosc.bench import bench_states, resolve_robot
+from symosc.benchmarking.states import bench_states, resolve_robot
 from symosc.codegen.build import compile_library, default_flags, find_compiler
 from symosc.codegen.render import render, write_folder
-from symosc.codegen.timing import time_c_loop
+from symosc.benchmarking.timing import time_c_loop
 from symosc.controllers import build_controller
 
 DEFAULT = ["arm1", "pantilt", "exo4", "ur5", "panda", "pa10", "g1_upper", "talos"]

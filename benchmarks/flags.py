@@ -3,7 +3,7 @@
 Run:  python benchmarks/flags.py [ROBOT] [--rounds N]   (default g1_upper, 6 rounds)
 
 Generates the robot's ``osc`` controller once and times its ``tau`` from the C loop of
-``symosc.codegen.timing`` on the same 64 states, compiled with each (compiler, flags)
+``symosc.benchmarking.timing`` on the same 64 states, compiled with each (compiler, flags)
 variant below; the variants run in interleaved rounds and each row reports the lowest
 and the median round median (this machine is shared: single timings vary by up to 50 %).
 A variant whose compiler is not installed is skipped. Default flags are the library's
@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from symosc.bench import bench_states, resolve_robot
+from symosc.benchmarking.states import bench_states, resolve_robot
 from symosc.codegen.build import BUILD_FLAGS, default_flags
 from symosc.codegen.render import render, write_folder
-from symosc.codegen.timing import time_c_loop
+from symosc.benchmarking.timing import time_c_loop
 from symosc.controllers import build_controller
 
 VARIANTS = [

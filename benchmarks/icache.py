@@ -1,7 +1,7 @@
 """Code size against speed: the dynamics and torque of a robot, plain and as 2-lane code.
 
 Run:  python benchmarks/icache.py [ROBOT]   (default g1_upper; ``talos`` is
-      symosc.bench.talos_robot)
+      symosc.benchmarking.states.talos_robot)
 
 Generates, for the robot's symbolic model, functions of M alone, h alone, and M and h
 together (for a robot with mirrored arms or legs also as 2-lane code,
@@ -23,10 +23,10 @@ from pathlib import Path
 
 import casadi as ca
 
-from symosc.bench import bench_states, resolve_robot
+from symosc.benchmarking.states import bench_states, resolve_robot
 from symosc.codegen.build import compile_object, default_flags, object_flags
 from symosc.codegen.render import render, write_folder
-from symosc.codegen.timing import time_c_loop
+from symosc.benchmarking.timing import time_c_loop
 from symosc.controllers import build_controller
 from symosc.controllers.osc import state_inputs
 from symosc.controllers.spec import ControllerSpec, lane_function, make_function

@@ -20,9 +20,9 @@ import tempfile
 from pathlib import Path
 
 import symosc
-from symosc.bench import bench_states, flat_column_major
+from symosc.benchmarking.states import bench_states, flat_column_major
 from symosc.codegen.build import find_compiler
-from symosc.codegen.timing import harness_source, run_timed
+from symosc.benchmarking.timing import harness_source, run_timed
 
 ROOT = Path(__file__).resolve().parents[1]
 STEPS = [

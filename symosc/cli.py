@@ -76,7 +76,7 @@ def _verify(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from symosc.bench import bench, format_table, write_json
+    from symosc.benchmarking.bench import bench, format_table, write_json
 
     result = bench(args.robot, args.controller, states=args.states, repeats=args.repeats,
                    pinocchio_cpp=not args.no_cpp, python=not args.no_python, progress=progress)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from symosc.batch import BatchEvaluator, evaluate
-from symosc.bench import bench_states
+from symosc.benchmarking.states import bench_states
 from symosc.errors import InputError
 
 COUNT = 37  # not a multiple of the SIMD width: the last block is partly filled

@@ -14,13 +14,14 @@ import sys
 import numpy as np
 import pytest
 
-from symosc.bench import bench, bench_states, format_table
-from symosc.codegen.pinocchio_cpp import BaselineUnavailable, model_text
+from symosc.benchmarking.bench import bench, format_table
+from symosc.benchmarking.states import bench_states
+from symosc.benchmarking.pinocchio_cpp import BaselineUnavailable, model_text
 from symosc.robot import load_robot
 
 
 def test_bench_python_contenders_agree_with_symosc():
-    result = bench("pantilt", states=8, repeats=2, pinocchio_cpp=False)
+    result = bench("ur5", states=8, repeats=2, pinocchio_cpp=False)
     names = [row["name"] for row in result["rows"]]
     assert "symosc tau (C loop)" in names and "Pinocchio Python + numpy" in names
     assert any(name.startswith("symosc tau batch") for name in names)
@@ -63,3 +64,5 @@ def test_baseline_model_file_describes_the_reduced_model():
     assert lines[-1].split()[0] == "6"  # pose task: six rows
     with pytest.raises(BaselineUnavailable):
         model_text(load_robot("tests/data/branchy.urdf", frame="left_tool"))  # continuous joints
+    with pytest.raises(BaselineUnavailable):
+        model_text(load_robot("pantilt"))  # Euler-angle task: not a log3 error

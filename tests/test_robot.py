@@ -14,7 +14,7 @@ import pytest
 import symosc
 from conftest import DATA, pinocchio_quantities, random_state
 from symosc._paths import example_robot_data_dir, robots_dir
-from symosc.bench import talos_robot
+from symosc.benchmarking.states import talos_robot
 from symosc.errors import InputError
 from symosc.inertia import _pivots
 from symosc.robot import builtin_robots, load_robot

@@ -129,7 +129,7 @@ def test_generated_g1_library_without_vector_extensions_gives_the_same_bits(tmp_
     import json
 
     import symosc
-    from symosc.bench import bench_states
+    from symosc.benchmarking.states import bench_states
     from symosc.codegen.build import compile_library
     from symosc.codegen.load import meta_prefix
 

@@ -14,7 +14,7 @@ import pytest
 
 import symosc
 from symosc.batch import BatchEvaluator
-from symosc.bench import bench_states
+from symosc.benchmarking.states import bench_states
 from symosc.errors import InputError
 from symosc.robot import load_robot
 

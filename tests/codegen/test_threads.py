@@ -18,7 +18,7 @@ import pytest
 
 import symosc
 from symosc.batch import BatchEvaluator
-from symosc.bench import bench_states
+from symosc.benchmarking.states import bench_states
 from symosc.robot import load_robot
 
 THREADS, STATES = 4, 2000

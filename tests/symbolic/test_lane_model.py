@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from conftest import DATA, frame_tasks, pinocchio_quantities, random_state
-from symosc.bench import talos_robot
+from symosc.benchmarking.states import talos_robot
 from symosc.robot import load_robot
 from symosc.symbolic import symbolic_model
 from symosc.symbolic.lanes import lane_pairs

@@ -14,6 +14,7 @@ import time
 import numpy as np
 import pinocchio as pin
 
+from symosc.benchmarking.states import baseline_applies, relative_error
 from symosc.robot import RobotModel
 
 
@@ -152,14 +153,12 @@ def symosc_python(loaded, s: dict):
 def time_python(robot: RobotModel, loaded, s: dict, reference: np.ndarray, checks: dict, notes: list,
                 repeats: int = 7) -> list[dict]:
     """Rows for the Python contenders, with their torque checked against ``reference``."""
-    from symosc.bench import _relative
-
     count = len(s["q"])
     rows = []
     contenders = [("Pinocchio Python + numpy", pinocchio_numpy, "pinocchio_python_tau_max_rel_err"),
                   ("MuJoCo + numpy (robosuite style)", mujoco_numpy, "mujoco_numpy_tau_max_rel_err")]
-    if len(robot.tasks) != 1 or robot.tasks[0].kind == "joints":
-        notes.append("Python contenders skipped: they implement one frame task")
+    if not baseline_applies(robot):
+        notes.append("Python contenders skipped: they implement one pose, position or orientation task")
         contenders = []
     for name, make, key in contenders:
         try:
@@ -167,14 +166,14 @@ def time_python(robot: RobotModel, loaded, s: dict, reference: np.ndarray, check
         except ValueError as error:
             notes.append(f"{name} skipped: {error}")
             continue
-        checks[key] = _relative(np.array([call(i) for i in range(count)]), reference[:, :, 0])
+        checks[key] = relative_error(np.array([call(i) for i in range(count)]), reference[:, :, 0])
         rows.append({"name": name, "ns": _median_ns(call, count, repeats)})
     function = loaded.tau
     per_state = [{n: s[n][i] for n in (p["name"] for p in function.inputs)} for i in range(count)]
     rows.append({"name": "symosc tau via Python (dict call)", "ns": _median_ns(lambda i: function(**per_state[i]),
                                                                                  count, repeats)})
     call, bound = symosc_python(loaded, s)
-    checks["symosc_python_tau_max_rel_err"] = _relative(np.array([call(i).copy() for i in range(count)]),
+    checks["symosc_python_tau_max_rel_err"] = relative_error(np.array([call(i).copy() for i in range(count)]),
                                                         reference[:, :, 0])
     rows.append({"name": "symosc tau via Python (bind, copy inputs)", "ns": _median_ns(call, count, repeats)})
     call_only = bound.call

@@ -25,6 +25,8 @@ import numpy as np
 
 from symosc import __version__
 from symosc._paths import templates_dir
+from symosc.benchmarking.states import baseline_applies, flat_column_major
+from symosc.benchmarking.timing import run_timed
 from symosc.codegen.build import cache_dir, find_program, first_error, machine_key, tuning_flags
 from symosc.errors import InputError
 from symosc.robot import RobotModel
@@ -118,7 +120,7 @@ def model_text(robot: RobotModel) -> str:
     """
     model = robot.model
     task = robot.tasks[0]
-    if task.kind == "joints" or len(robot.tasks) != 1:
+    if not baseline_applies(robot):
         raise BaselineUnavailable("the C++ baseline implements one frame task (pose, position or orientation)")
     lines = [str(model.njoints - 1)]
     for j in range(1, model.njoints):
@@ -154,9 +156,6 @@ def run_baseline(robot: RobotModel, inputs: dict[str, np.ndarray], repeats: int,
     Returns:
         (median ns/call, best ns/call, tau (N, nv) of the first pass[, rerun]).
     """
-    from symosc.bench import flat_column_major
-    from symosc.codegen.timing import run_timed
-
     binary = build_baseline(progress)
     text = model_text(robot)
     count = len(inputs["q"])

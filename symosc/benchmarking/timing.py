@@ -20,6 +20,7 @@ import numpy as np
 
 from symosc import __version__
 from symosc._paths import templates_dir
+from symosc.benchmarking.states import flat_column_major
 from symosc.codegen.build import compile_object, default_flags, find_compiler, first_error, object_flags
 from symosc.codegen.load import meta_prefix
 from symosc.errors import InputError
@@ -74,8 +75,6 @@ def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndar
     Returns:
         {"median_ns", "best_ns", "outputs": {name: (N, rows, cols) arrays}[, "rerun"]}.
     """
-    from symosc.bench import flat_column_major
-
     prefix = meta_prefix(meta)
     outs = entry["outputs"]
     out_offsets = _offsets(outs)

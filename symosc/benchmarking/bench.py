@@ -4,13 +4,13 @@ One run, the same states for every contender, medians of repeats, ns per call an
 ratio to the Pinocchio C++ baseline:
 
 - ``symosc <fn> (C loop)``: every generated function called from a C loop
-  (:mod:`symosc.codegen.timing`), compiled with the library's flags;
+  (:mod:`symosc.benchmarking.timing`), compiled with the library's flags;
 - ``symosc batch``: :mod:`symosc.batch` over all states at once (both cores, SIMD), per
   state;
 - ``Pinocchio C++``: the same torque hand-written with Pinocchio + Eigen
-  (:mod:`symosc.codegen.pinocchio_cpp`), checked against symosc's torque;
+  (:mod:`symosc.benchmarking.pinocchio_cpp`), checked against symosc's torque;
 - ``Pinocchio Python + numpy`` and ``MuJoCo + numpy`` (robosuite style), checked too
-  (:mod:`symosc.bench_python`);
+  (:mod:`symosc.benchmarking.python_contenders`);
 - ``symosc Python call``: a loaded function called from Python with preallocated
   arrays (``call_into``), and its overhead over the C loop.
 """
@@ -22,120 +22,11 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-import pinocchio as pin
-
-from symosc.robot import DEFAULT_ROBOT, RobotModel, load_robot
-
-#: Random states: q = q_rest ⊕ U(±Q_SPREAD), dq = U(±DQ_SPREAD); references near the pose.
-Q_SPREAD, DQ_SPREAD = 0.4, 1.0
-#: Only states whose task Jacobian has cond(J) below this are kept (relative checks).
-MAX_COND = 100.0
-
-
-def bench_states(robot: RobotModel, function: dict, count: int = 64, seed: int = 0) -> dict[str, np.ndarray]:
-    """Inputs of a generated function for ``count`` reproducible random states.
-
-    Args:
-        robot: the robot.
-        function: the function's meta.json entry.
-        count: number of states.
-        seed: random seed.
-
-    Returns:
-        {input name: array (count, rows, cols)}: q, dq random around q_rest; task
-        references near the current pose; gains and posture at their defaults.
-    """
-    model = robot.model
-    data = model.createData()
-    rng = np.random.default_rng(seed)
-    tasks = robot.tasks
-    task_frames = [t.frame for t in tasks if t.frame]
-    frames = [model.getFrameId(frame) for frame in task_frames]
-    qs, dqs, placements = [], [], []
-    while len(qs) < count:
-        q = pin.integrate(model, robot.q_rest, rng.uniform(-Q_SPREAD, Q_SPREAD, model.nv))
-        pin.framesForwardKinematics(model, data, q)
-        if frames:
-            J = np.reshape(pin.computeFrameJacobian(model, data, q, frames[0], pin.LOCAL_WORLD_ALIGNED),
-                           (6, model.nv))[list(tasks[0].rows)]
-            if np.linalg.cond(J) > MAX_COND:
-                continue
-        qs.append(q)
-        dqs.append(rng.uniform(-DQ_SPREAD, DQ_SPREAD, model.nv))
-        placements.append([data.oMf[f].copy() for f in frames])
-    values: dict[str, np.ndarray] = {}
-    for port in function["inputs"]:
-        name, shape = port["name"], tuple(port["shape"])
-        if name == "q":
-            value = np.array(qs)
-        elif name == "dq":
-            value = np.array(dqs)
-        elif name[0] in "xR" and name[1:].removesuffix("_d").isdigit() and tasks[int(name[1:-2]) - 1].frame:
-            index = task_frames.index(tasks[int(name[1:-2]) - 1].frame)
-            if name[0] == "x":
-                value = np.array([p[index].translation + rng.uniform(-0.05, 0.05, 3) for p in placements])
-            else:
-                value = np.array([p[index].rotation @ pin.exp3(rng.uniform(-0.2, 0.2, 3)) for p in placements])
-        elif name[0] in "va" and name.endswith("_d"):
-            value = rng.uniform(-0.1, 0.1, (count, *shape))
-        elif "default" in port:
-            value = np.broadcast_to(np.reshape(port["default"], shape, order="F"), (count, *shape))
-        else:
-            value = rng.uniform(-0.1, 0.1, (count, *shape))
-        values[name] = np.ascontiguousarray(np.reshape(value, (count, *shape)))
-    return values
-
-
-def flat_column_major(values: dict[str, np.ndarray], ports: list[dict]) -> np.ndarray:
-    """(N, Σ sizes) array: per state, each port's value flattened column-major, in order."""
-    count = len(values[ports[0]["name"]])
-    blocks = [np.asarray(values[p["name"]]).reshape(count, *p["shape"]).transpose(0, 2, 1).reshape(count, -1)
-              for p in ports]
-    return np.ascontiguousarray(np.hstack(blocks))
-
-
-def _relative(a: np.ndarray, b: np.ndarray) -> float:
-    """max_i ‖a_i − b_i‖ / max(‖b_i‖, 1) over states i."""
-    a, b = np.reshape(a, (len(a), -1)), np.reshape(b, (len(b), -1))
-    return float(np.max(np.linalg.norm(a - b, axis=1) / np.maximum(np.linalg.norm(b, axis=1), 1.0)))
-
-
-def talos_robot() -> RobotModel:
-    """example-robot-data's full Talos, fixed base, 32 DOF, task: pose of the left gripper.
-
-    ``talos_full_v2.urdf`` has 44 revolute joints; the 12 passive (mimic) gripper joints
-    are locked, leaving legs 2×6, torso 2, arms 2×7, grippers 2, head 2 = 32 DOF. The
-    URDF is used as shipped; the robot folder (``robot.toml`` only) is written to the
-    symosc cache.
-    """
-    from symosc.codegen.build import cache_dir
-
-    folder = cache_dir() / "robots" / "talos"
-    folder.mkdir(parents=True, exist_ok=True)
-    passive = [f"gripper_{side}_{name}_joint" for side in ("left", "right")
-               for name in ("inner_double", "fingertip_1", "fingertip_2", "inner_single", "fingertip_3", "motor_single")]
-    arm = [0.0, 0.2, 0.0, -1.0, 0.0, 0.0, 0.1]
-    q_rest = [0.0] * 12 + [0.0, 0.0] + arm + [0.0] + [-a if i in (1, 2) else a for i, a in enumerate(arm)] + [0.0] + [0.0, 0.0]
-    toml = "\n".join([
-        "[robot]", 'name = "talos"', 'source = "example-robot-data:talos_data/robots/talos_full_v2.urdf"',
-        "locked_joints = [" + ", ".join(f'"{j}"' for j in passive) + "]",
-        "q_rest = [" + ", ".join(repr(v) for v in q_rest) + "]",
-        "control_dt = 0.001",
-        'provenance = "example-robot-data talos_full_v2.urdf, passive gripper joints locked (symosc.bench.talos_robot)"',
-        "", "[[tasks]]", 'name = "left_gripper"', 'frame = "gripper_left_base_link"', 'kind = "pose"',
-        "kp = [400.0, 400.0, 400.0, 400.0, 400.0, 400.0]", "kd = [40.0, 40.0, 40.0, 40.0, 40.0, 40.0]",
-        "", "[posture]", "kp = 10.0", "kd = 2.0", ""])
-    if not (folder / "robot.toml").is_file() or (folder / "robot.toml").read_text() != toml:
-        (folder / "robot.toml").write_text(toml)
-    return load_robot(folder)
-
-
-def resolve_robot(name: str | RobotModel) -> RobotModel:
-    """A built-in robot, a path, or ``talos`` (see :func:`talos_robot`)."""
-    if isinstance(name, RobotModel):
-        return name
-    return talos_robot() if name == "talos" else load_robot(name)
+from symosc.api import generate, load
+from symosc.benchmarking import python_contenders, timing
+from symosc.benchmarking.pinocchio_cpp import BaselineUnavailable, run_baseline
+from symosc.benchmarking.states import bench_states, relative_error, resolve_robot
+from symosc.robot import DEFAULT_ROBOT, RobotModel
 
 
 def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", states: int = 64, repeats: int = 15,
@@ -157,8 +48,6 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
             rounds (each a median of ``repeats``); the lowest round median is reported,
             so a burst of load from other processes does not hit one contender only.
     """
-    from symosc.api import generate, load
-    from symosc.codegen import timing
 
     say = progress or (lambda message: None)
     model = resolve_robot(robot)
@@ -201,8 +90,6 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                 reruns.append((row, row.pop("rerun")))
                 rows.append(row)
         if pinocchio_cpp:
-            from symosc.codegen.pinocchio_cpp import BaselineUnavailable, run_baseline
-
             try:
                 say("timing the Pinocchio C++ baseline")
                 iterations = max(2000, int(2e8 / (50 * model.nv ** 2 + 1000)))
@@ -211,7 +98,7 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                 median, best, tau, rerun = run_baseline(model, values, repeats, iterations, progress=say, keep=baseline)
                 rows.append({"name": "Pinocchio C++ (crba+nle+g+J+LLT)", "ns": median, "best_ns": best})
                 reruns.append((rows[-1], rerun))
-                checks["pinocchio_cpp_tau_max_rel_err"] = _relative(tau, reference)
+                checks["pinocchio_cpp_tau_max_rel_err"] = relative_error(tau, reference)
             except BaselineUnavailable as error:
                 notes.append(f"Pinocchio C++ baseline skipped: {error}")
         for _ in range(rounds - 1):
@@ -220,10 +107,8 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                 median, best = rerun()
                 row["ns"], row["best_ns"] = min(row["ns"], median), min(row["best_ns"], best)
         if python:
-            from symosc import bench_python
-
             say("timing the Python contenders")
-            rows += bench_python.time_python(model, loaded, values, reference, checks, notes)
+            rows += python_contenders.time_python(model, loaded, values, reference, checks, notes)
             c_loop = next(r["ns"] for r in rows if r.get("function") == tau_entry["name"])
             bound = next(r["ns"] for r in rows if r["name"].endswith("(bound call only)"))
             rows.append({"name": "symosc Python call overhead (bound − C loop)", "ns": bound - c_loop})
