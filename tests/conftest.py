@@ -45,7 +45,7 @@ def pinocchio_quantities(model: pin.Model, q: np.ndarray, v: np.ndarray, frames:
     g = pin.computeGeneralizedGravity(model, data, q)
     pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
     pin.updateFramePlacements(model, data)
-    out = {"M": M, "h": h, "g": g, "J": [], "dJdq": [], "placement": []}
+    out = {"M": M, "h": h, "g": g, "J": [], "dJdq": [], "placement": [], "model": model, "q": q, "v": v}
     for name in frames:
         fid = model.getFrameId(name)
         J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED).reshape(6, model.nv)
@@ -56,12 +56,22 @@ def pinocchio_quantities(model: pin.Model, q: np.ndarray, v: np.ndarray, frames:
 
 
 def task_matrices(robot, quantities):
-    """J_i and J̇_i q̇ of the robot's tasks from Pinocchio's frame quantities."""
+    """J_i and J̇_i q̇ of the robot's tasks from Pinocchio's frame quantities (Euler tasks:
+    kept rows of J_a = T(O)⁻¹ J_gω and J̇_a q̇, the admittance paper's eq. (39), from
+    :func:`euler_oracle.numpy_euler` on Pinocchio's rpy maps)."""
+    from euler_oracle import numpy_euler
+
     Js, dJdqs, k = [], [], 0
     for task in robot.tasks:
         if task.kind == "joints":
             Js.append(np.eye(robot.nv)[list(task.rows)])
             dJdqs.append(np.zeros(task.dim))
+        elif task.kind == "euler":
+            _, Ja, dJadq, _ = numpy_euler(quantities["model"], quantities["q"], quantities["v"], task.frame,
+                                          task.convention)
+            Js.append(Ja[list(task.rows)])
+            dJdqs.append(dJadq[list(task.rows)])
+            k += 1
         else:
             Js.append(quantities["J"][k][list(task.rows)])
             dJdqs.append(quantities["dJdq"][k][list(task.rows)])

@@ -11,6 +11,7 @@ import pytest
 
 import symosc
 from conftest import BUILTIN, DATA, frame_tasks, pinocchio_quantities, random_state, task_matrices, textbook_opspace
+from euler_oracle import numpy_euler
 from symosc.robot import load_robot
 
 
@@ -26,6 +27,10 @@ def reference_torque(robot, q, v, inputs):
     for i, task in enumerate(robot.tasks, start=1):
         if task.kind == "joints":
             error = inputs[f"x{i}_d"] - pin.difference(robot.model, pin.neutral(robot.model), q)[list(task.rows)]
+        elif task.kind == "euler":  # wrapped O_d − O (the admittance paper's angles)
+            frame_index += 1
+            O = numpy_euler(robot.model, q, v, task.frame, task.convention)[0][list(task.rows)]
+            error = np.angle(np.exp(1j * (inputs[f"O{i}_d"] - O)))
         else:
             placement = ref["placement"][frame_index]
             frame_index += 1
@@ -59,6 +64,10 @@ def random_inputs(robot, q, rng):
         if task.kind == "joints":
             joints = pin.difference(robot.model, pin.neutral(robot.model), q)[list(task.rows)]
             inputs[f"x{i}_d"] = joints + 0.1 * rng.standard_normal(m)
+            continue
+        if task.kind == "euler":
+            O = numpy_euler(robot.model, q, np.zeros(robot.nv), task.frame, task.convention)[0]
+            inputs[f"O{i}_d"] = O[list(task.rows)] + 0.1 * rng.standard_normal(m)
             continue
         placement = data.oMf[robot.model.getFrameId(task.frame)]
         if task.has_position:

@@ -18,7 +18,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import frame_tasks, pinocchio_quantities, random_state, task_matrices
+import symosc
+from conftest import DATA, frame_tasks, pinocchio_quantities, random_state, task_matrices
 from symosc.opspace import TASK_DAMPING, task_scales
 from symosc.robot import load_robot
 
@@ -34,6 +35,28 @@ CASES = [
     # arm1: q = pi/2, dy/dq = l cos q = 0 (a 1x1 Λ⁻¹ that vanishes).
     ("arm1", [np.pi / 2], 0),
 ]
+#: Robots swept with another task than their shipped one: exo4's Euler task has the
+#: representation singularity (status bit 16, tests/symbolic/test_euler.py) instead of the
+#: kinematic one of its world-axes angular rows, which these tests are about.
+CONFIGS = {"exo4": DATA / "exo4_world_orientation.toml"}
+
+
+def swept_robot(name):
+    return load_robot(name, config=CONFIGS.get(name))
+
+
+@pytest.fixture(scope="module")
+def swept_controller(tmp_path_factory):
+    out, cache = tmp_path_factory.mktemp("swept"), {}
+
+    def get(name):
+        if name not in cache:
+            cache[name] = symosc.load(symosc.generate(swept_robot(name), out=out))
+        return cache[name]
+
+    return get
+
+
 #: Offsets from the singular value of the moving joint (rad), both sides, and 0.
 OFFSETS = np.concatenate([[0.0], np.logspace(-9, np.log10(0.4), 24), -np.logspace(-9, np.log10(0.4), 24)])
 
@@ -86,9 +109,9 @@ def damped_law(robot, q, inputs, placement, thresholds):
 
 
 @pytest.mark.parametrize("name,q_singular,joint", CASES, ids=[c[0] for c in CASES])
-def test_damped_law_through_singularity(generated, name, q_singular, joint):
-    robot = load_robot(name)
-    controller = generated(name)
+def test_damped_law_through_singularity(swept_controller, name, q_singular, joint):
+    robot = swept_robot(name)
+    controller = swept_controller(name)
     (scales,) = task_scales(robot)
     thresholds = TASK_DAMPING * np.array(scales)
     flagged = plain = 0
@@ -133,7 +156,7 @@ def test_arm1_singular_tip_is_damped_and_flagged(generated):
 def test_scales_bound_the_inverse_task_inertia_in_the_box(name):
     """s_j is the box maximum of (J M⁻¹ Jᵀ)_jj: 300 fresh states (another seed) stay below
     1.05 s_j and reach above 0.8 s_j (the sampled maximum is close to the supremum)."""
-    robot = load_robot(name)
+    robot = swept_robot(name)
     (scales,) = task_scales(robot)
     rng = np.random.default_rng(21)
     largest = np.zeros(len(scales))
