@@ -1,0 +1,167 @@
+"""Stage 3b: :class:`OpspaceModel` of a square task hierarchy → Wu's stacked quantities.
+
+For r tasks with Σ m_i = n (Wu, Ott, Dietrich, Sec. II-B), from the Sentis–Khatib
+recursion of :func:`symosc.opspace.opspace` (J̄_i^{M+} = ``ops.Jbar[i]``, N_i =
+``ops.N(i)``):
+
+- J = [J_1; …; J_r] (n×n), the stacked task Jacobian                      (Wu eq. 3)
+- F_ext = J⁻ᵀ τ_ext, the external forces collocated with ẋ = J q̇         (Wu eq. 4)
+- J̄ = [J_i N_iᵀ] and J̄⁻¹ = [J̄_1^{M+} … J̄_r^{M+}]                        (Wu eqs. 5-6)
+- Λ = J̄⁻ᵀ M J̄⁻¹ = diag{Λ_i}                                              (Wu eq. 7b)
+- μ = (J̄⁻ᵀ C − Λ (d/dt)J̄) J̄⁻¹                                           (Wu eq. 7c)
+  and μ̄, its block-diagonal part (Wu eq. 10b), so that Λ̇ − 2μ̄ is skew-symmetric
+- B = J̄ J⁻¹ and Ḃ = (d/dt)B along q̇                                     (Wu eq. 10)
+
+Derivation of (7c): with v = J̄ q̇, q̈ = J̄⁻¹ v̇ − J̄⁻¹ J̄̇ J̄⁻¹ v; putting it into
+M q̈ + C q̇ + g = τ + τ_ext (Wu eq. 1) and multiplying by J̄⁻ᵀ gives Λ v̇ + μ v =
+J̄⁻ᵀ(τ + τ_ext − g) with μ = J̄⁻ᵀ(C − M J̄⁻¹ J̄̇) J̄⁻¹ = (J̄⁻ᵀ C − Λ J̄̇) J̄⁻¹, since
+J̄⁻ᵀ M J̄⁻¹ = Λ. C is the Christoffel form (:meth:`SymbolicModel.coriolis_matrix`,
+Ṁ − 2C skew-symmetric, as Wu assume below eq. 1).
+
+B without J⁻¹: transposing the projector recursion (Wu eq. 5c) gives N_iᵀ = I −
+Σ_{j<i} J̄_j^{M+} J̄_j, so J_i = J̄_i + Σ_{j<i} (J_i J̄_j^{M+}) J̄_j, i.e. J = (I + L) J̄ with
+L strictly lower block-triangular, L_ij = J_i J̄_j^{M+} (i > j). Hence B = (I + L)⁻¹ is
+lower block-triangular with identity diagonal blocks (Wu, below eq. 11), computed by block
+forward substitution: B_ii = I, B_ij = −Σ_{k=j}^{i−1} L_ik B_kj. This is an algebraic
+identity of the recursion, so B is exact even where a Λ_i is damped; J⁻¹ = J̄⁻¹ B and
+F_ext = Bᵀ J̄⁻ᵀ τ_ext hold where J̄ J̄⁻¹ = I, i.e. where no Λ_i is damped (``status`` bit 1
+clear). No matrix larger than the Λ_i is inverted.
+
+Units: rows of J, J̄ in m/s or rad/s per joint rate; Λ blocks kg or kg·m² (mixed for a
+pose task); F_ext N or N·m per row (N·m for joint-task rows).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from symosc.controllers.spec import STATUS_DOC, Draft, state_inputs
+from symosc.errors import InputError
+from symosc.opspace import OpspaceModel
+
+
+@dataclass(frozen=True, eq=False)
+class Hierarchy:
+    """Wu's stacked quantities of a square task hierarchy (all SX, n = Σ m_i = nv).
+
+    Attributes:
+        ops: the operational-space model of the r tasks, in priority order.
+        offsets: first row of each level in the stacked vectors (r + 1 entries, last n).
+        J: stacked Jacobian [J_1; …; J_r] (n×n), Wu eq. 3.
+        Jbar: stacked projected Jacobian [J_i N_iᵀ] (n×n), Wu eq. 5.
+        Jbar_inv: [J̄_1^{M+} … J̄_r^{M+}] (n×n), Wu eq. 6.
+        Lambda: diag{Λ_i} (n×n), Wu eq. 7b.
+        mu: task-space Coriolis/centrifugal matrix (n×n), Wu eq. 7c.
+        mu_bar: block-diagonal part of μ (n×n), Wu eq. 10b.
+        B: J̄ J⁻¹ (n×n), lower block-triangular, identity diagonal blocks, Wu eq. 10.
+        dB: Ḃ = ∂B/∂q q̇ (n×n), Wu eq. 10d.
+        tau_ext: external joint torque symbol τ_ext (n), N·m.
+        F_ext: J⁻ᵀ τ_ext (n), Wu eq. 4.
+    """
+
+    ops: OpspaceModel
+    offsets: tuple[int, ...]
+    J: ca.SX
+    Jbar: ca.SX
+    Jbar_inv: ca.SX
+    Lambda: ca.SX
+    mu: ca.SX
+    mu_bar: ca.SX
+    B: ca.SX
+    dB: ca.SX
+    tau_ext: ca.SX
+    F_ext: ca.SX
+
+    def block(self, X: ca.SX, i: int, j: int) -> ca.SX:
+        """Block (i, j) of a stacked n×n matrix, levels i, j = 1..r."""
+        o = self.offsets
+        return X[o[i - 1]:o[i], o[j - 1]:o[j]]
+
+
+def time_derivative(X: ca.SX, sym) -> ca.SX:
+    """(d/dt) X(q) = ∂X/∂q q̇ of a matrix of q (forward mode, CasADi ``jtimes``)."""
+    rows, cols = X.shape
+    return ca.reshape(ca.jtimes(ca.vec(X), sym.q, sym.dq), rows, cols)
+
+
+def block_diagonal(X: ca.SX, offsets: tuple[int, ...]) -> ca.SX:
+    """The block-diagonal part of X for the levels of ``offsets`` (other entries 0)."""
+    out = ca.SX.zeros(*X.shape)
+    for start, stop in zip(offsets[:-1], offsets[1:]):
+        out[start:stop, start:stop] = X[start:stop, start:stop]
+    return out
+
+
+def coupling_inverse(ops: OpspaceModel, offsets: tuple[int, ...]) -> ca.SX:
+    """B = (I + L)⁻¹ with L_ij = J_i J̄_j^{M+} (i > j), by block forward substitution.
+
+    B = J̄ J⁻¹ of Wu eq. 10, from J = (I + L) J̄ (the transposed recursion of Wu eq. 5c).
+    """
+    r, n = len(ops.J), offsets[-1]
+    B = ca.SX.eye(n)
+    L = {(i, j): ca.mtimes(ops.J[i], ops.Jbar[j]) for i in range(r) for j in range(i)}
+    for j in range(r):
+        cols = slice(offsets[j], offsets[j + 1])
+        for i in range(j + 1, r):
+            block = ca.SX.zeros(offsets[i + 1] - offsets[i], offsets[j + 1] - offsets[j])
+            for k in range(j, i):
+                block = block - ca.mtimes(L[i, k], B[offsets[k]:offsets[k + 1], cols])
+            B[offsets[i]:offsets[i + 1], cols] = block
+    return B
+
+
+def hierarchy(ops: OpspaceModel) -> Hierarchy:
+    """Wu's stacked quantities (eqs. 3-7, 10) of the tasks of ``ops``.
+
+    Args:
+        ops: :func:`symosc.opspace.opspace` of r tasks whose dimensions sum to nv, on a
+            model with nq = nv (C from Christoffel symbols, q̇ = dq/dt).
+
+    Returns:
+        The :class:`Hierarchy`.
+
+    Raises:
+        InputError: the task dimensions do not sum to nv, or the robot has nq ≠ nv.
+    """
+    sym = ops.sym
+    robot = sym.robot
+    dims = [task.dim for task in ops.tasks]
+    names = ", ".join(f"{task.name} ({task.dim})" for task in ops.tasks)
+    if sum(dims) != robot.nv:
+        raise InputError(f"robot '{robot.name}': field tasks: a hierarchy needs task dimensions summing to "
+                         f"nv = {robot.nv} (square J, Wu eq. 3), got {sum(dims)}: {names}")
+    if robot.nq != robot.nv:
+        raise InputError(f"robot '{robot.name}': a hierarchy needs nq = nv (no free-flyer, ball or continuous "
+                         f"joints), got nq = {robot.nq}, nv = {robot.nv}")
+    offsets = tuple(sum(dims[:i]) for i in range(len(dims) + 1))
+    J = ca.vertcat(*ops.J)  # Wu eq. 3
+    Jbar, Jbar_inv = ops.stacked_jacobian()  # Wu eqs. 5-6
+    Lambda = ca.diagcat(*ops.Lambda)  # Wu eq. 7b
+    C = sym.coriolis_matrix()
+    mu = ca.mtimes(ca.mtimes(Jbar_inv.T, C) - ca.mtimes(Lambda, time_derivative(Jbar, sym)), Jbar_inv)  # Wu eq. 7c
+    B = coupling_inverse(ops, offsets)  # Wu eq. 10
+    tau_ext = ca.SX.sym("tau_ext", robot.nv)
+    F_ext = ca.mtimes(B.T, ca.mtimes(Jbar_inv.T, tau_ext))  # J⁻ᵀ τ_ext = Bᵀ J̄⁻ᵀ τ_ext, Wu eq. 4
+    return Hierarchy(ops, offsets, J, Jbar, Jbar_inv, Lambda, mu, block_diagonal(mu, offsets), B,
+                     time_derivative(B, sym), tau_ext, F_ext)
+
+
+def hierarchy_draft(prefix: str, ops: OpspaceModel) -> Draft:
+    """The ``hierarchy`` role ``<prefix>_hierarchy``: q, dq, τ_ext → Λ, μ, μ̄, B, Ḃ, F_ext,
+    status (Wu eqs. 4, 7, 10), for controllers of a square task hierarchy."""
+    h = hierarchy(ops)
+    levels = "; ".join(f"L{i} '{task.name}' rows {h.offsets[i - 1]}-{h.offsets[i] - 1}"
+                       for i, task in enumerate(ops.tasks, start=1))
+    inputs = state_inputs(ops.sym) + [("tau_ext", h.tau_ext, "external joint torque τ_ext (N·m or N), Wu eq. 1")]
+    outputs = [
+        ("Lambda", h.Lambda, f"task-space inertia diag{{Λ_i}} (kg, kg·m²), Wu eq. 7b; {levels}"),
+        ("mu", h.mu, "task-space Coriolis/centrifugal matrix μ (kg/s, kg·m²/s), Wu eq. 7c"),
+        ("mu_bar", h.mu_bar, "block-diagonal part μ̄ of μ, Wu eq. 10b"),
+        ("B", h.B, "B = J̄ J⁻¹, lower block-triangular with identity diagonal blocks, Wu eq. 10"),
+        ("dB", h.dB, "dB/dt along dq (1/s), Wu eq. 10d"),
+        ("F_ext", h.F_ext, "external forces J⁻ᵀ τ_ext collocated with ẋ = J dq (N, N·m per row), Wu eq. 4"),
+        ("status", ops.status, STATUS_DOC),
+    ]
+    return Draft(f"{prefix}_hierarchy", "hierarchy", inputs, outputs)
