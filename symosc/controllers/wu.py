@@ -1,0 +1,250 @@
+"""Controllers ``osf`` and ``pdmt`` of Wu, Ott, Dietrich on a square task hierarchy.
+
+For r levels with Σ m_i = n (the hierarchy of :mod:`symosc.hierarchy`: J (3), F_ext =
+J⁻ᵀ τ_ext (4), J̄, J̄⁻¹ (5-6), Λ = diag{Λ_i} (7b), μ, μ̄ (7c, 10b), B = J̄ J⁻¹, Ḃ (10)),
+task coordinates x with ẋ = J q̇, errors x̃ = x − x_des, ẋ̃ = ẋ − ẋ_des:
+
+``osf``, the operational space formulation with impedance (Wu eqs. 8-9):
+
+    τ = g + C q̇ − τ_ext + M J⁻¹ (ẍ_ref − J̇ q̇)                             (Wu eq. 8)
+    ẍ_ref = ẍ_des + Λ_des⁻¹ (F_ext − D ẋ̃ − K x̃)                            (Wu eq. 9)
+
+with M J⁻¹ = M J̄⁻¹ B = J̄ᵀ Λ B (from Λ = J̄⁻ᵀ M J̄⁻¹ and B = J̄ J⁻¹), so neither M⁻¹ nor
+J⁻¹ is formed. On the plant M q̈ + C q̇ + g = τ + τ_ext (Wu eq. 1) the closed loop is
+ẍ = ẍ_ref: Λ_des ẍ̃ + D ẋ̃ + K x̃ = F_ext per level.
+
+``pdmt``, the passive decoupled multi-task controller (Wu eqs. 10b-c, 10e, 12-14):
+
+    τ = g + τ_μ + τ_pd + τ_ff,pdmt + τ_comp^ext                              (Wu eq. 14)
+    τ_μ = J̄ᵀ (μ − μ̄) v,  v = J̄ q̇                                           (Wu eq. 10b)
+    τ_pd = J̄ᵀ (−D ẋ̃ − K x̃)                                                 (Wu eq. 10c)
+    τ_ff,pdmt = J̄ᵀ Λ (ẍ_des + (B − I) ẍ_ref + Ḃ ẋ) + J̄ᵀ μ̄ (ẋ_des + (B − I) ẋ)  (Wu eq. 12)
+    ẍ_ref = ẍ_des + Λ⁻¹ (F_ext − (μ̄ + D) ẋ̃ − K x̃)                          (Wu eq. 13)
+    τ_comp^ext = J̄ᵀ (I − B⁻ᵀ) F_ext = J̄ᵀ F_ext − J̄ᵀ J̄⁻ᵀ τ_ext              (Wu eq. 10e)
+
+(B⁻ᵀ F_ext = B⁻ᵀ Bᵀ J̄⁻ᵀ τ_ext = J̄⁻ᵀ τ_ext, :func:`symosc.hierarchy.hierarchy`). With
+(7a) the closed loop is Λ B (ẍ − ẍ_ref) = 0, i.e. Wu eq. (15):
+Λ ẍ̃ + (μ̄ + D) ẋ̃ + K x̃ = F_ext, exactly decoupled. Λ_i⁻¹ w_i in (13) is
+J_i M⁻¹ N_i J_iᵀ w_i (the undamped Λ_i⁻¹; no matrix is inverted).
+
+**Coordinates.** x̃ is the negative of the tracking error of ``osc`` (its x_d ⊖ x,
+:func:`symosc.controllers.osc.task_inputs`): position p − x_d (m, world), orientation
+−log3(R_d Rᵀ) (rad, world axes), joint q − q_d (rad); ẋ = J q̇ (angular velocity rows for
+orientation). The references are the inputs of ``osc``: ``x<i>_d``/``R<i>_d`` (or
+``O<i>_d``), ``v<i>_d``, ``a<i>_d``.
+
+**Gains** per level (diagonal K_i; Wu Table I gives diagonal stiffness and either a damping
+ratio or a diagonal damping): D_i = D_ζ(Λ̂_i, K_i, ζ_i) + diag(``D<i>``), where D_ζ is the
+double diagonalisation of :func:`symosc.damping.double_diagonalization_damping`, computed in
+the generated code each tick, with Λ̂_i = diag(Λ_i,des) for ``osf`` (its closed loop's inertia)
+and the natural Λ_i(q) for ``pdmt``. Table I (Experiments #1) is the default:
+ζ_i = 0.7 and ``D<i>`` = 0 on Cartesian levels, ζ = 0 and ``D<i>`` = 20 on the joint level.
+
+**External forces.** ``tau_ext`` is the external joint torque: the ``observer`` function's
+``tau_ext`` (De Luca's momentum observer, :mod:`symosc.observer`) or ground truth. F_ext =
+J⁻ᵀ τ_ext (Wu eq. 4) is formed inside. Near a singular level (``status`` bit 1, damped Λ_i)
+the identities J⁻¹ = J̄⁻¹ B and J̄ J̄⁻¹ = I used above are approximate.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from symosc.controllers.osc import task_inputs
+from symosc.controllers.spec import (
+    STATUS_DOC, ControllerSpec, Draft, identifier, make_functions, opspace_draft, state_inputs,
+)
+from symosc.damping import double_diagonalization_damping
+from symosc.errors import InputError
+from symosc.hierarchy import Hierarchy, hierarchy, hierarchy_draft
+from symosc.observer import observer_draft
+from symosc.opspace import OpspaceModel, damping_config, opspace, task_scales
+from symosc.robot import RobotModel, Task
+from symosc.symbolic import SymbolicModel
+
+#: Wu Table I, Experiments #1 (free-motion tracking), stiffness per Cartesian level: (position
+#: rows N/m, angle rows N·m/rad). L1, L2: diag((900, 900, 900) N/m, (150, 150, 150) N·m/rad);
+#: L3: diag((1200, 1200) N/m, 150 N·m/rad). Cartesian levels below L3 take L3's values (a
+#: symosc choice; the paper has none).
+TABLE_I_STIFFNESS = ((900.0, 150.0), (900.0, 150.0), (1200.0, 150.0))
+#: Wu Table I damping ratio of levels 1-3 (double diagonalisation, footnote *).
+TABLE_I_ZETA = 0.7
+#: Wu Table I, level 4 (joint task): K_4 = diag(150, 150) N·m/rad and D_4 = diag(20, 20),
+#: printed "Nm/rad", read as N·m·s/rad (a damping). Used for every joint-task level.
+TABLE_I_JOINT = (150.0, 20.0)
+
+#: The laws of this module.
+LAWS = ("osf", "pdmt")
+
+
+def table_i_defaults(tasks: tuple[Task, ...]) -> dict:
+    """Default ``K<i>``, ``zeta<i>``, ``D<i>`` of every level from Wu Table I (Experiments #1)."""
+    defaults = {}
+    for i, task in enumerate(tasks, start=1):
+        if task.kind == "joints":
+            K, zeta, D = np.full(task.dim, TABLE_I_JOINT[0]), 0.0, np.full(task.dim, TABLE_I_JOINT[1])
+        else:
+            linear, angular = TABLE_I_STIFFNESS[min(i, len(TABLE_I_STIFFNESS)) - 1]
+            angle_rows = task.kind == "euler"
+            K = np.array([angular if angle_rows or row >= 3 else linear for row in task.rows])
+            zeta, D = TABLE_I_ZETA, np.zeros(task.dim)
+        defaults.update({f"K{i}": K, f"zeta{i}": [zeta], f"D{i}": D})
+    return defaults
+
+
+def references(sym: SymbolicModel, ops: OpspaceModel):
+    """Reference inputs of every level and the stacked x̃, ẋ_des, ẍ_des (n×1 each).
+
+    The references are those of :func:`symosc.controllers.osc.task_inputs`; its
+    commanded acceleration u_i = ẍ_d + K_v(ẋ_d − ẋ) + K_p (x_d ⊖ x) (Vuong eq. 26) gives
+    x̃_i = −(x_d ⊖ x) as −u_i at K_p = 1, K_v = 0, ẍ_d = 0 (exact substitution), and its
+    gain inputs ``kp<i>``, ``kd<i>`` are dropped.
+
+    Returns:
+        ``(inputs, x_tilde, dx_des, ddx_des, status)``: (name, SX, doc) triples in level
+        order, the three stacked vectors, and the rotation-input status bit.
+    """
+    inputs, commands, status = task_inputs(sym, ops)
+    by_name = {name: x for name, x, _ in inputs}
+    errors, dx_des, ddx_des = [], [], []
+    for i, u in enumerate(commands, start=1):
+        kp, kd, a_d = by_name[f"kp{i}"], by_name[f"kd{i}"], by_name[f"a{i}_d"]
+        m = kp.numel()
+        error = ca.substitute(u, ca.vertcat(kp, kd, a_d), ca.vertcat(ca.DM.ones(m), ca.DM.zeros(2 * m)))
+        errors.append(-error)
+        dx_des.append(by_name[f"v{i}_d"])
+        ddx_des.append(a_d)
+    kept = [(name, x, doc) for name, x, doc in inputs if not (name.startswith(("kp", "kd")) and name[2:].isdigit())]
+    stacked = ca.vertcat(*errors)
+    gains = ca.vertcat(*[by_name[f"{k}{i}"] for i in range(1, len(commands) + 1) for k in ("kp", "kd")])
+    if ca.depends_on(stacked, gains):
+        raise RuntimeError("wu.references: the tracking error still depends on kp/kd (task_inputs changed form)")
+    return kept, stacked, ca.vertcat(*dx_des), ca.vertcat(*ddx_des), status
+
+
+def gain_inputs(ops: OpspaceModel, inertias, desired: bool):
+    """Per level K_i, ζ_i, D<i> inputs and the damping D = diag{D_i} (n×n).
+
+    Args:
+        ops: the levels.
+        inertias: per level the inertia the damping ratio refers to (m_i×m_i SX), or None
+            when ``desired``.
+        desired: build ``Lambda<i>_des`` inputs (diagonal Λ_i,des, ``osf``) and use them.
+
+    Returns:
+        ``(inputs, K, D, Lambda_des)``: (name, SX, doc) triples, the stacked diagonal K
+        (n×1), D (n×n), and the stacked diagonal of Λ_des (n×1) or None.
+    """
+    inputs, K, D, Lambda_des = [], [], [], []
+    for i, task in enumerate(ops.tasks, start=1):
+        m = task.dim
+        K_i, zeta_i, D_i = ca.SX.sym(f"K{i}", m), ca.SX.sym(f"zeta{i}"), ca.SX.sym(f"D{i}", m)
+        if desired:
+            L_i = ca.SX.sym(f"Lambda{i}_des", m)
+            inputs.append((f"Lambda{i}_des", L_i, f"level {i}: diagonal of the desired task inertia Λ_{i},des "
+                           "(kg, kg·m², task units), Wu eq. 9; default the diagonal of the natural Λ_"
+                           f"{i} at q_rest (Wu Sec. IV)"))
+            Lambda_des.append(L_i)
+            inertia = ca.diag(L_i)
+        else:
+            inertia = inertias[i - 1]
+        inputs += [
+            (f"K{i}", K_i, f"level {i}: diagonal stiffness K_{i} (N/m, N·m/rad), Wu eqs. 9-10, Table I"),
+            (f"zeta{i}", zeta_i, f"level {i}: damping ratio ζ of the double-diagonalisation damping "
+                                 "(Wu Table I: 0.7 on levels 1-3)"),
+            (f"D{i}", D_i, f"level {i}: constant diagonal damping added to the ζ damping (N·s/m, N·m·s/rad; "
+                           "Wu Table I: D_4 = diag(20, 20))"),
+        ]
+        K.append(K_i)
+        D.append(double_diagonalization_damping(inertia, K_i, zeta_i) + ca.diag(D_i))
+    return inputs, ca.vertcat(*K), ca.diagcat(*D), (ca.vertcat(*Lambda_des) if desired else None)
+
+
+def osf_torque(sym: SymbolicModel, h: Hierarchy, ddx_ref: ca.SX) -> ca.SX:
+    """Wu eq. (8) with M J⁻¹ = J̄ᵀ Λ B: τ = h − τ_ext + J̄ᵀ Λ B (ẍ_ref − J̇ q̇)."""
+    dJdq = ca.vertcat(*h.ops.dJdq)
+    return sym.h - h.tau_ext + ca.mtimes(h.Jbar.T, ca.mtimes(h.Lambda, ca.mtimes(h.B, ddx_ref - dJdq)))
+
+
+def pdmt_torque(sym: SymbolicModel, h: Hierarchy, w: ca.SX, x_tilde_terms: ca.SX, dx_des, ddx_des) -> ca.SX:
+    """Wu eq. (14); ``w`` = F_ext − (μ̄ + D) ẋ̃ − K x̃ (so ẍ_ref = ẍ_des + Λ⁻¹ w, eq. 13) and
+    ``x_tilde_terms`` = −D ẋ̃ − K x̃ (eq. 10c)."""
+    ops, n = h.ops, sym.robot.nv
+    o = h.offsets
+    Lambda_inv_w = ca.vertcat(*[ops.J_Minv(i, ops.apply_N(i, ca.mtimes(ops.J[i - 1].T, w[o[i - 1]:o[i]])))
+                                for i in range(1, len(ops.J) + 1)])  # Λ_i⁻¹ w_i = J_i M⁻¹ N_i J_iᵀ w_i
+    ddx_ref = ddx_des + Lambda_inv_w  # Wu eq. 13
+    dx = ca.mtimes(h.J, sym.dq)
+    v = ca.mtimes(h.Jbar, sym.dq)
+    coupling = h.B - ca.SX.eye(n)
+    force = (ca.mtimes(h.mu - h.mu_bar, v)  # τ_μ (10b)
+             + x_tilde_terms  # τ_pd (10c)
+             + ca.mtimes(h.Lambda, ddx_des + ca.mtimes(coupling, ddx_ref) + ca.mtimes(h.dB, dx))  # (12)
+             + ca.mtimes(h.mu_bar, dx_des + ca.mtimes(coupling, dx))
+             + h.F_ext - ca.mtimes(h.Jbar_inv.T, h.tau_ext))  # τ_comp^ext (10e)
+    return sym.g + ca.mtimes(h.Jbar.T, force)
+
+
+def natural_inertia_diagonal(sym: SymbolicModel, ops: OpspaceModel, q) -> dict:
+    """``Lambda<i>_des`` defaults: the diagonal of each natural Λ_i at ``q`` (Wu Sec. IV)."""
+    parameters = [symbol for symbol, _ in sym.lanes.parameters] if sym.lanes is not None else []
+    values = [value for _, value in sym.lanes.parameters] if sym.lanes is not None else []
+    f = ca.Function("natural_inertia", [sym.q, ca.vertcat(ca.SX(0, 1), *parameters)],
+                    [ca.diag(L) for L in ops.Lambda])
+    out = f(np.asarray(q, dtype=float), np.asarray(values, dtype=float))
+    out = out if isinstance(out, (list, tuple)) else [out]
+    return {f"Lambda{i}_des": np.asarray(L).ravel() for i, L in enumerate(out, start=1)}
+
+
+def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -> Draft:
+    """The ``tau`` role of ``osf`` (Wu eqs. 8-9) or ``pdmt`` (Wu eqs. 12-14)."""
+    robot = sym.robot
+    h = hierarchy(ops)
+    refs, x_tilde, dx_des, ddx_des, rotation_status = references(sym, ops)
+    natural = None if law == "osf" else list(ops.Lambda)
+    gains, K, D, Lambda_des = gain_inputs(ops, natural, desired=law == "osf")
+    dx_tilde = ca.mtimes(h.J, sym.dq) - dx_des
+    pd = -ca.mtimes(D, dx_tilde) - K * x_tilde
+    if law == "osf":
+        ddx_ref = ddx_des + (h.F_ext + pd) / Lambda_des  # Wu eq. 9, diagonal Λ_des
+        tau = osf_torque(sym, h, ddx_ref)
+    else:
+        w = h.F_ext - ca.mtimes(h.mu_bar, dx_tilde) + pd
+        tau = pdmt_torque(sym, h, w, pd, dx_des, ddx_des)
+    equations = "Wu eqs. 8-9" if law == "osf" else "Wu eqs. 12-14"
+    # tau_ext before the gains: the 2-lane build names a function's lock-step twin after its
+    # last input (symosc.controllers.spec.lane_function), and the hierarchy's ends in tau_ext.
+    inputs = (state_inputs(sym) + refs
+              + [("tau_ext", h.tau_ext, "external joint torque τ_ext (N·m): the observer's tau_ext or ground "
+                                        "truth; F_ext = J⁻ᵀ τ_ext, Wu eq. 4")] + gains)
+    defaults = {**{f"{k}{i}_d": np.zeros(t.dim) for i, t in enumerate(ops.tasks, start=1) for k in ("v", "a")},
+                **table_i_defaults(ops.tasks), "tau_ext": np.zeros(robot.nv)}
+    if law == "osf":
+        defaults.update(natural_inertia_diagonal(sym, ops, robot.q_rest))
+    outputs = [("tau", tau, f"joint torque command (N·m), {equations}"),
+               ("status", ops.status + rotation_status, STATUS_DOC)]
+    return Draft(f"{prefix}_tau", "tau", inputs, outputs, defaults)
+
+
+def build_wu(robot: RobotModel, controller: str) -> ControllerSpec:
+    """Generate-ready ``osf`` or ``pdmt`` (roles ``tau``, ``opspace``, ``hierarchy``,
+    ``observer``) for the square task hierarchy of ``robot.tasks``.
+
+    Raises:
+        InputError: unknown law, or the tasks do not form a square hierarchy
+            (:func:`symosc.hierarchy.hierarchy`).
+    """
+    if controller not in LAWS:
+        raise InputError(f"unknown Wu law '{controller}' (available: {', '.join(LAWS)})")
+    prefix = identifier(f"{robot.name}_{controller}")
+    scales = task_scales(robot)
+
+    def drafts(sym: SymbolicModel) -> list[Draft]:
+        ops = opspace(sym, scales=scales)
+        return [wu_tau_draft(prefix, controller, sym, ops), opspace_draft(prefix, ops),
+                hierarchy_draft(prefix, ops), observer_draft(prefix, sym)]
+
+    config = {"law": controller, "tasks": [task.__dict__ for task in robot.tasks], **damping_config(scales)}
+    return ControllerSpec(robot=robot, controller=controller, prefix=prefix,
+                          functions=make_functions(robot, drafts), config=config)
