@@ -1,8 +1,8 @@
 """symosc bench: structure of the results and the numerical agreement of the contenders.
 
 Timings are measured, never asserted. The Pinocchio C++ baseline takes about a minute
-to build header-only, so it is exercised here only through its model file; the
-benchmark itself (README) runs it.
+and a half to build header-only (once: it is cached), so one slow test runs it on a pose
+task (6 rows) and a position task (3 rows).
 """
 
 from __future__ import annotations
@@ -66,3 +66,14 @@ def test_baseline_model_file_describes_the_reduced_model():
         model_text(load_robot("tests/data/branchy.urdf", frame="left_tool"))  # continuous joints
     with pytest.raises(BaselineUnavailable):
         model_text(load_robot("pantilt"))  # Euler-angle task: not a log3 error
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["panda", "arm1"])
+def test_pinocchio_cpp_baseline_computes_the_osc_torque(name):
+    # The baseline's own passes (gravity from crba's data.Ag, dJ dq from nonLinearEffects'
+    # a_gf, the tree-sparse U D U^T of M) against symosc's generated torque.
+    result = bench(name, states=16, repeats=2, python=False, batch=False, rounds=1)
+    assert not result["notes"], result["notes"]
+    assert result["checks"]["pinocchio_cpp_tau_max_rel_err"] < 1e-12
+    assert any(row["name"].startswith("Pinocchio C++") and row["ns"] > 0 for row in result["rows"])

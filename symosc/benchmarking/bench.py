@@ -96,7 +96,7 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                 baseline = Path(out, "pinocchio")
                 baseline.mkdir()
                 median, best, tau, rerun = run_baseline(model, values, repeats, iterations, progress=say, keep=baseline)
-                rows.append({"name": "Pinocchio C++ (crba+nle+g+J+LLT)", "ns": median, "best_ns": best})
+                rows.append({"name": "Pinocchio C++ (crba WORLD+nle, sparse UDU^T)", "ns": median, "best_ns": best})
                 reruns.append((rows[-1], rerun))
                 checks["pinocchio_cpp_tau_max_rel_err"] = relative_error(tau, reference)
             except BaselineUnavailable as error:

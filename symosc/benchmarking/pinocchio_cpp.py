@@ -1,13 +1,16 @@
 """The Pinocchio C++ baseline of ``symosc bench``: the same ``osc`` torque, hand-written.
 
 ``templates/pinocchio_osc.cpp.j2`` is a C++ program computing the single-task ``osc``
-torque with Pinocchio's algorithms (crba, nonLinearEffects, computeGeneralizedGravity,
-computeFrameJacobian and getFrameClassicalAcceleration in LOCAL_WORLD_ALIGNED) and Eigen
-LLT solves. It is built once, header-only, from the ``pin`` wheel's headers
-(``<site-packages>/cmeel.prefix/include``) and Eigen (the ``cmeel-eigen`` wheel or
-``/usr/include/eigen3``), and cached like the generated libraries. The robot is handed
-to it as a text file written from symosc's (reduced) Pinocchio model, so both sides use
-exactly the same kinematics and inertias.
+torque as a Pinocchio expert would, with two passes over the tree per call: ``crba``
+with ``Convention::WORLD`` (M, and the world joint Jacobians, placements and centroidal
+map it leaves in ``data``: the frame Jacobian by ``getFrameJacobian`` and the gravity
+torque g = −A_g,linᵀ g₀ come from them, no further pass), one ``nonLinearEffects`` (h,
+and the velocities and accelerations for J̇q̇), the tree-sparse M = U D Uᵀ of
+``cholesky::decompose`` and a fixed-size Eigen LLT of Λ⁻¹. It is built once, header-only,
+from the ``pin`` wheel's headers (``<site-packages>/cmeel.prefix/include``) and Eigen (the
+``cmeel-eigen`` wheel or ``/usr/include/eigen3``), and cached like the generated
+libraries. The robot is handed to it as a text file written from symosc's (reduced)
+Pinocchio model, so both sides use exactly the same kinematics and inertias.
 """
 
 from __future__ import annotations
