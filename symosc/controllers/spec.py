@@ -229,9 +229,9 @@ def lane_function(sym: SymbolicModel, name: str, inputs: list, outputs: list) ->
     model = sym.robot.model
     parameters = ca.vertcat(*[symbol for symbol, _ in lanes.parameters])
     seeds = list(lanes.seeds)
-    for name, x, _ in inputs:
-        per = PER_JOINT_INPUTS.get(name)
-        if name not in ("q", "dq") and per is not None and x.shape == ((model.nq if per == "q" else model.nv), 1):
+    for port, x, _ in inputs:
+        per = PER_JOINT_INPUTS.get(port)
+        if port not in ("q", "dq") and per is not None and x.shape == ((model.nq if per == "q" else model.nv), 1):
             seeds += lanes.joint_vector_seeds(model, x, per=per)
     where = {}
     for i, x in enumerate([x for _, x, _ in inputs] + [parameters]):

@@ -213,8 +213,6 @@ def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -
         w = h.F_ext - ca.mtimes(h.mu_bar, dx_tilde) + pd
         tau = pdmt_torque(sym, h, w, pd, dx_des, ddx_des)
     equations = "Wu eqs. 8-9" if law == "osf" else "Wu eqs. 12-14"
-    # tau_ext before the gains: the 2-lane build names a function's lock-step twin after its
-    # last input (symosc.controllers.spec.lane_function), and the hierarchy's ends in tau_ext.
     inputs = (state_inputs(sym) + refs
               + [("tau_ext", h.tau_ext, "external joint torque τ_ext (N·m): the observer's tau_ext or ground "
                                         "truth; F_ext = J⁻ᵀ τ_ext, Wu eq. 4")] + gains)

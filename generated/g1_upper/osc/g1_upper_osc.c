@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 779fd1fc0c23b5c9faace322f2b7fbc6bcefa9db592e401d0971b8f2a8ad8d5e
+ * spec sha256: fe1a4ae0136c4a3de78cace274e4ed55c7f79ee80dd20e5b93655c8e944eab74
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -182,7 +182,7 @@ static SYMOSC_INLINE symosc_v2 symosc_v2_neg(symosc_v2 a) { return symosc_v2_set
 #endif
 #endif
 
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part0(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part0(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x2; (void)x3; (void)x6; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   casadi_real sc2[2]; symosc_sincos(x0[0], sc2, sc2 + 1);
   const casadi_real t2 = sc2[1];
@@ -573,7 +573,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part0(const casadi_real* x0, co
   const casadi_real t354 = t349+t353;
   m[1] = t354;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part1(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part1(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x3; (void)x4; (void)x5; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t355 = m[0]+m[1];
   m[130] = t355;
@@ -949,7 +949,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part1(const casadi_real* x0, co
   const symosc_v2 v654 = SYMOSC_V2_SUB(v652, v653);
   mv[20] = v654;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part2(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part2(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v655 = SYMOSC_V2_MUL(mv[12], mv[20]);
   const symosc_v2 v656 = SYMOSC_V2_ADD(mv[21], v655);
@@ -1322,7 +1322,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part2(const casadi_real* x0, co
   const symosc_v2 v976 = SYMOSC_V2_MUL(mv[3], v970);
   mv[38] = v976;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part3(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part3(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v977 = SYMOSC_V2_MUL(mv[5], mv[37]);
   const symosc_v2 v978 = SYMOSC_V2_ADD(mv[38], v977);
@@ -1660,7 +1660,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part3(const casadi_real* x0, co
   const symosc_v2 v1328 = SYMOSC_V2_ADD(v1320, v1327);
   mv[53] = v1328;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part4(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part4(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v1329 = SYMOSC_V2_MUL(mv[53], mv[14]);
   const symosc_v2 v1330 = SYMOSC_V2_MUL(mv[14], mv[54]);
@@ -2006,7 +2006,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part4(const casadi_real* x0, co
   const symosc_v2 v1690 = SYMOSC_V2_MUL(mv[4], v1677);
   mv[73] = v1690;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part5(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part5(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v1691 = SYMOSC_V2_MUL(mv[6], mv[72]);
   const symosc_v2 v1692 = SYMOSC_V2_ADD(mv[73], v1691);
@@ -2345,7 +2345,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part5(const casadi_real* x0, co
   const symosc_v2 v2056 = SYMOSC_V2_SUB(v2054, v2055);
   mv[106] = v2056;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part6(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part6(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v2057 = SYMOSC_V2_ADD(SYMOSC_V2_SET(3.1218869518e-05, (-3.1218869518e-05)), mv[106]);
   const symosc_v2 v2058 = SYMOSC_V2_MUL(mv[11], v2057);
@@ -2686,7 +2686,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part6(const casadi_real* x0, co
   const symosc_v2 v2413 = SYMOSC_V2_MUL(v2412, mv[68]);
   mv[133] = v2413;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part7(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part7(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v2414 = SYMOSC_V2_MUL(mv[133], mv[69]);
   const symosc_v2 v2415 = SYMOSC_V2_SUB(mv[134], v2414);
@@ -3030,7 +3030,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part7(const casadi_real* x0, co
   const casadi_real t4409 = m[8]*t4408;
   m[33] = t4409;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part8(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part8(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const symosc_v2 v4423 = SYMOSC_V2_MUL(mv[168], mv[7]);
   const symosc_v2 v4424 = SYMOSC_V2_MUL(mv[160], SYMOSC_V2_SET(0.00019931412428081187, (-0.00019931412428081187)));
@@ -3367,7 +3367,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part8(const casadi_real* x0, co
   const casadi_real t4870 = t4866+t4869;
   m[56] = t4870;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part9(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part9(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t4871 = 0.00033972674939235*m[46];
   const casadi_real t4872 = 0.002031334463349111*m[44];
@@ -3717,7 +3717,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part9(const casadi_real* x0, co
   const symosc_v2 v6516 = SYMOSC_V2_ADD(v6512, v6515);
   mv[247] = v6516;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part10(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part10(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1; (void)m;
   const symosc_v2 v6517 = SYMOSC_V2_MUL(mv[229], SYMOSC_V2_SET(0.0005375909399999997, (-0.0005375909399999997)));
   const symosc_v2 v6518 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(0.01713944777999999), mv[239]);
@@ -4053,7 +4053,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part10(const casadi_real* x0, c
   const symosc_v2 v6816 = SYMOSC_V2_MUL(mv[232], v6815);
   mv[281] = v6816;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part11(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part11(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1; (void)m;
   const symosc_v2 v6817 = SYMOSC_V2_SUB(mv[280], mv[281]);
   const symosc_v2 v6818 = SYMOSC_V2_ADD(mv[282], v6817);
@@ -4376,7 +4376,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part11(const casadi_real* x0, c
   const symosc_v2 v7116 = SYMOSC_V2_SUB(v7114, v7115);
   mv[340] = v7116;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part12(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part12(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)r1;
   const symosc_v2 v7117 = SYMOSC_V2_ADD(mv[339], mv[340]);
   const symosc_v2 v7118 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(0.007907382), mv[323]);
@@ -4714,7 +4714,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part12(const casadi_real* x0, c
   const symosc_v2 v7609 = SYMOSC_V2_MUL(mv[146], v7494);
   mv[388] = v7609;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part13(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part13(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x2; (void)x3; (void)x4; (void)x5; (void)x6; (void)x7; (void)r0; (void)r1;
   const symosc_v2 v7610 = SYMOSC_V2_SUB(mv[387], mv[388]);
   const symosc_v2 v7611 = SYMOSC_V2_MUL(mv[133], mv[389]);
@@ -5058,7 +5058,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part13(const casadi_real* x0, c
   const casadi_real t7934 = m[100]*t7933;
   m[135] = t7934;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part14(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part14(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x3; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t7935 = m[134]*m[101];
   m[227] = t7935;
@@ -5411,7 +5411,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part14(const casadi_real* x0, c
   const casadi_real t8244 = t8106*t7956;
   m[196] = t8244;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part15(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part15(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t8245 = m[195]+m[196];
   const casadi_real t8246 = m[197]*m[198];
@@ -5748,7 +5748,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part15(const casadi_real* x0, c
   const casadi_real t8563 = t8554+t8562;
   m[246] = t8563;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part16(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part16(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)x2; (void)x4; (void)x5; (void)x7; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t8564 = m[245]<=m[246];
   const casadi_real t8565 = 1.0&&t8564;
@@ -6077,7 +6077,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part16(const casadi_real* x0, c
   const casadi_real t8868 = SYMOSC_V2_LANE(mv[200], 0)*m[107];
   m[264] = t8868;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part17(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part17(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x2; (void)x3; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t8869 = m[3]-m[264];
   const casadi_real t8870 = SYMOSC_V2_LANE(mv[201], 0)*m[265];
@@ -6407,7 +6407,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part17(const casadi_real* x0, c
   const casadi_real t9174 = t9172-t9173;
   m[301] = t9174;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part18(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part18(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x2; (void)x3; (void)x8; (void)x9; (void)x10; (void)r0; (void)r1;
   const casadi_real t9175 = SYMOSC_V2_LANE(mv[377], 0)*m[300];
   const casadi_real t9176 = m[301]-t9175;
@@ -6719,7 +6719,7 @@ static SYMOSC_NOINLINE void symosc_kd_null_lanes_part18(const casadi_real* x0, c
   const casadi_real t9480 = m[111]*t9479;
   m[331] = t9480;
 }
-static SYMOSC_NOINLINE void symosc_kd_null_lanes_part19(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_tau_lanes_part19(const casadi_real* x0, const casadi_real* x1, const casadi_real* x2, const casadi_real* x3, const casadi_real* x4, const casadi_real* x5, const casadi_real* x6, const casadi_real* x7, const casadi_real* x8, const casadi_real* x9, const casadi_real* x10, casadi_real* r0, casadi_real* r1, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)x2; (void)x4; (void)x5; (void)x6; (void)x7; (void)x8; (void)x9; (void)x10;
   const casadi_real t9481 = m[330]-m[331];
   const casadi_real t9482 = t9481+m[332];
@@ -6939,26 +6939,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   (void)iw; (void)w; (void)mem;
   casadi_real m[348];
   symosc_v2 mv[417];
-  symosc_kd_null_lanes_part0(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part1(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part2(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part3(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part4(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part5(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part6(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part7(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part8(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part9(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part10(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part11(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part12(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part13(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part14(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part15(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part16(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part17(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part18(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
-  symosc_kd_null_lanes_part19(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part0(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part1(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part2(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part3(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part4(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part5(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part6(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part7(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part8(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part9(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part10(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part11(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part12(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part13(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part14(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part15(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part16(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part17(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part18(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
+  symosc_g1_upper_osc_tau_lanes_part19(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, r0, r1, m, mv);
   return 0;
 }
 
@@ -7109,7 +7109,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_tau_work_bytes(casadi_int *sz_arg, casadi_
 }
 
 /* g1_upper_osc_opspace:(q[17],dq[17])->(M[17x17],h[17],g[17],J1[6x17],dJdq1[6],Lambda1[6x6],mu1[6],p1[6],Jbar1[17x6],N1[17x17],N2[17x17],Jstack[6x17],Jstack_inv[17x6],status) */
-static SYMOSC_NOINLINE void symosc_dq_lanes_part0(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part0(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x1; (void)r1; (void)r2; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r12; (void)r13;
   casadi_real sc2[2]; symosc_sincos(x0[1], sc2, sc2 + 1);
   const casadi_real t2 = sc2[0];
@@ -7505,7 +7505,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part0(const casadi_real* x0, const c
   const symosc_v2 v1227 = SYMOSC_V2_MUL(v820, v1130);
   mv[1] = v1227;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part1(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part1(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x1; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v1228 = SYMOSC_V2_ADD(mv[0], mv[1]);
   const symosc_v2 v1229 = SYMOSC_V2_MUL(v1228, mv[2]);
@@ -7862,7 +7862,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part1(const casadi_real* x0, const c
   const symosc_v2 v1669 = SYMOSC_V2_SUB(v1668, SYMOSC_V2_ALL(5.50815892696211e-05));
   mv[35] = v1669;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part2(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part2(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v1670 = SYMOSC_V2_ADD(mv[35], mv[36]);
   const symosc_v2 v1671 = SYMOSC_V2_ADD(v1670, SYMOSC_V2_SET(0.2514539138302122, 0.25144686055618687));
@@ -8244,7 +8244,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part2(const casadi_real* x0, const c
   const symosc_v2 v1987 = SYMOSC_V2_MUL(SYMOSC_V2_SET(0.2756924541616272, (-0.2756924541616272)), v1949);
   mv[69] = v1987;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part3(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part3(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v1988 = SYMOSC_V2_ADD(mv[68], mv[69]);
   const symosc_v2 v1989 = SYMOSC_V2_MUL(mv[45], mv[70]);
@@ -8627,7 +8627,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part3(const casadi_real* x0, const c
   const symosc_v2 v2291 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(m[1]), v2250);
   mv[98] = v2291;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part4(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part4(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v2292 = SYMOSC_V2_SUB(mv[97], mv[98]);
   const symosc_v2 v2293 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(m[0]), v2292);
@@ -9044,7 +9044,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part4(const casadi_real* x0, const c
   const casadi_real t3344 = t3286+t3343;
   m[32] = t3344;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part5(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part5(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v4708 = SYMOSC_V2_MUL(mv[40], SYMOSC_V2_ALL(m[16]));
   const symosc_v2 v4709 = SYMOSC_V2_MUL(mv[26], SYMOSC_V2_ALL(m[17]));
@@ -9398,7 +9398,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part5(const casadi_real* x0, const c
   const symosc_v2 v4992 = SYMOSC_V2_SUB(v4890, v4991);
   mv[120] = v4992;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part6(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part6(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v4993 = SYMOSC_V2_MUL(mv[2], mv[120]);
   const symosc_v2 v4994 = SYMOSC_V2_MUL(SYMOSC_V2_ALL((-0.1032)), mv[121]);
@@ -9755,7 +9755,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part6(const casadi_real* x0, const c
   const symosc_v2 v5295 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(0.01713944777999999), v5209);
   mv[146] = v5295;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part7(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part7(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13; (void)m;
   const symosc_v2 v5296 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(4.886399999999997e-07), mv[145]);
   const symosc_v2 v5297 = SYMOSC_V2_SUB(mv[146], v5296);
@@ -10102,7 +10102,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part7(const casadi_real* x0, const c
   const symosc_v2 v5597 = SYMOSC_V2_SUB(v5595, v5596);
   mv[169] = v5597;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part8(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part8(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13; (void)m;
   const symosc_v2 v5598 = SYMOSC_V2_ADD(mv[168], mv[169]);
   const symosc_v2 v5599 = SYMOSC_V2_MUL(SYMOSC_V2_ALL(0.48404956), v5598);
@@ -10437,7 +10437,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part8(const casadi_real* x0, const c
   const symosc_v2 v5897 = SYMOSC_V2_ADD(v5895, v5896);
   mv[242] = v5897;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part9(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part9(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)r0; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r12; (void)r13;
   const symosc_v2 v5898 = SYMOSC_V2_ADD(mv[241], mv[242]);
   const symosc_v2 v5899 = SYMOSC_V2_MUL(SYMOSC_V2_ALL((-0.008348903999999999)), v5898);
@@ -10788,7 +10788,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part9(const casadi_real* x0, const c
   const casadi_real t6241 = 0.0039563*t6240;
   m[53] = t6241;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part10(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part10(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r12; (void)r13;
   const casadi_real t6242 = m[52]*m[4];
   m[195] = t6242;
@@ -11218,7 +11218,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part10(const casadi_real* x0, const 
   const casadi_real t6544 = t6274-t6326;
   m[58] = t6544;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part11(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part11(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r12; (void)r13;
   const casadi_real t6545 = m[58]*m[59];
   const casadi_real t6546 = m[60]-m[61];
@@ -11635,7 +11635,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part11(const casadi_real* x0, const 
   const symosc_v2 v7090 = SYMOSC_V2_MUL(v6928, mv[314]);
   mv[318] = v7090;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part12(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part12(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v7091 = SYMOSC_V2_SUB(mv[317], mv[318]);
   const symosc_v2 v7092 = SYMOSC_V2_MUL(mv[319], mv[320]);
@@ -11972,7 +11972,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part12(const casadi_real* x0, const 
   const casadi_real t7460 = t7457+t7459;
   m[112] = t7460;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part13(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part13(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const symosc_v2 v7461 = SYMOSC_V2_MUL(mv[350], mv[334]);
   mv[393] = v7461;
@@ -12317,7 +12317,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part13(const casadi_real* x0, const 
   const casadi_real t7778 = t7776+t7777;
   m[153] = t7778;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part14(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part14(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t7779 = SYMOSC_V2_LANE(mv[369], 0)*m[137];
   const casadi_real t7780 = m[145]-t7779;
@@ -12654,7 +12654,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part14(const casadi_real* x0, const 
   const casadi_real t8078 = t8075+t8077;
   m[191] = t8078;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part15(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part15(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t8079 = m[187]*m[187];
   const casadi_real t8080 = t8079*m[176];
@@ -12987,7 +12987,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part15(const casadi_real* x0, const 
   const casadi_real t8382 = t8380-t8381;
   m[226] = t8382;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part16(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part16(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t8383 = SYMOSC_V2_LANE(mv[339], 0)*m[225];
   const casadi_real t8384 = m[226]-t8383;
@@ -13326,7 +13326,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part16(const casadi_real* x0, const 
   if (r5) r5[4] = t8684;
   if (r5) r5[24] = t8684;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part17(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part17(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t8685 = m[252]*m[253];
   m[312] = t8685;
@@ -13701,7 +13701,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part17(const casadi_real* x0, const 
   const casadi_real t8991 = t8989-t8990;
   m[272] = t8991;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part18(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part18(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t8992 = m[272]*SYMOSC_V2_LANE(mv[410], 0);
   const casadi_real t8993 = m[273]+t8992;
@@ -14030,7 +14030,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part18(const casadi_real* x0, const 
   const casadi_real t9291 = t9287-t9290;
   m[281] = t9291;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part19(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part19(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t9292 = m[281]*SYMOSC_V2_LANE(mv[410], 1);
   const casadi_real t9293 = m[282]+t9292;
@@ -14362,7 +14362,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part19(const casadi_real* x0, const 
   const casadi_real t9591 = m[185]*m[234];
   m[291] = t9591;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part20(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part20(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t9592 = m[290]+m[291];
   m[391] = t9592;
@@ -14692,7 +14692,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part20(const casadi_real* x0, const 
   const casadi_real t9891 = t9889+t9890;
   m[307] = t9891;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part21(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part21(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r7; (void)r8; (void)r9; (void)r10; (void)r11; (void)r12; (void)r13;
   const casadi_real t9892 = SYMOSC_V2_LANE(mv[377], 0)*m[297];
   const casadi_real t9893 = m[307]-t9892;
@@ -15016,7 +15016,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part21(const casadi_real* x0, const 
   const casadi_real t10191 = m[398]*SYMOSC_V2_LANE(mv[409], 0);
   m[400] = t10191;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part22(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part22(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r9; (void)r10; (void)r11; (void)r13;
   const casadi_real t10192 = m[399]+m[400];
   const casadi_real t10193 = m[401]*SYMOSC_V2_LANE(mv[397], 1);
@@ -15378,7 +15378,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part22(const casadi_real* x0, const 
   const casadi_real t10491 = m[234]*m[321];
   m[428] = t10491;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part23(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part23(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r9; (void)r10; (void)r11; (void)r13; (void)mv;
   const casadi_real t10492 = m[427]-m[428];
   const casadi_real t10493 = m[297]*m[323];
@@ -15765,7 +15765,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part23(const casadi_real* x0, const 
   if (r8) r8[44] = t10791;
   if (r12) r12[44] = t10791;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part24(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part24(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r9; (void)r10; (void)r11; (void)r13; (void)mv;
   const casadi_real t10792 = m[343]*m[286];
   const casadi_real t10793 = m[356]*m[317];
@@ -16150,7 +16150,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part24(const casadi_real* x0, const 
   const casadi_real t11091 = t11089+t11090;
   m[429] = t11091;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part25(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part25(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r9; (void)r10; (void)r11; (void)r13; (void)mv;
   const casadi_real t11092 = m[363]*m[326];
   const casadi_real t11093 = m[429]+t11092;
@@ -16536,7 +16536,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part25(const casadi_real* x0, const 
   const casadi_real t11391 = t11389+t11390;
   m[430] = t11391;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part26(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part26(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r9; (void)r11; (void)r13; (void)mv;
   const casadi_real t11392 = m[388]*m[330];
   const casadi_real t11393 = m[430]+t11392;
@@ -16873,7 +16873,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part26(const casadi_real* x0, const 
   const casadi_real t11691 = -t11690;
   if (r10) r10[38] = t11691;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part27(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part27(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t11692 = m[107]*m[445];
   const casadi_real t11693 = m[131]*m[444];
@@ -17204,7 +17204,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part27(const casadi_real* x0, const 
   const casadi_real t11991 = t11989-t11990;
   m[468] = t11991;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part28(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part28(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t11992 = m[138]*m[465];
   const casadi_real t11993 = m[468]+t11992;
@@ -17534,7 +17534,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part28(const casadi_real* x0, const 
   const casadi_real t12291 = t12289+t12290;
   m[481] = t12291;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part29(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part29(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t12292 = m[80]*m[477];
   const casadi_real t12293 = m[481]+t12292;
@@ -17865,7 +17865,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part29(const casadi_real* x0, const 
   const casadi_real t12591 = -t12590;
   if (r10) r10[175] = t12591;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part30(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part30(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t12592 = m[106]*m[495];
   const casadi_real t12593 = m[130]*m[494];
@@ -18196,7 +18196,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part30(const casadi_real* x0, const 
   const casadi_real t12891 = t12889+t12890;
   m[518] = t12891;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part31(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part31(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)r13; (void)mv;
   const casadi_real t12892 = m[144]*m[515];
   const casadi_real t12893 = m[518]+t12892;
@@ -18526,7 +18526,7 @@ static SYMOSC_NOINLINE void symosc_dq_lanes_part31(const casadi_real* x0, const 
   const casadi_real t13191 = t13189+t13190;
   m[531] = t13191;
 }
-static SYMOSC_NOINLINE void symosc_dq_lanes_part32(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
+static SYMOSC_NOINLINE void symosc_g1_upper_osc_opspace_lanes_part32(const casadi_real* x0, const casadi_real* x1, casadi_real* r0, casadi_real* r1, casadi_real* r2, casadi_real* r3, casadi_real* r4, casadi_real* r5, casadi_real* r6, casadi_real* r7, casadi_real* r8, casadi_real* r9, casadi_real* r10, casadi_real* r11, casadi_real* r12, casadi_real* r13, casadi_real* m, symosc_v2* mv) {
   (void)x0; (void)x1; (void)r0; (void)r1; (void)r2; (void)r3; (void)r4; (void)r5; (void)r6; (void)r7; (void)r8; (void)r9; (void)r11; (void)r12; (void)mv;
   const casadi_real t13192 = m[223]*m[527];
   const casadi_real t13193 = m[531]+t13192;
@@ -18690,39 +18690,39 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   (void)iw; (void)w; (void)mem;
   casadi_real m[545];
   symosc_v2 mv[418];
-  symosc_dq_lanes_part0(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part1(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part2(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part3(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part4(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part5(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part6(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part7(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part8(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part9(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part10(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part11(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part12(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part13(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part14(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part15(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part16(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part17(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part18(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part19(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part20(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part21(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part22(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part23(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part24(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part25(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part26(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part27(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part28(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part29(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part30(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part31(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
-  symosc_dq_lanes_part32(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part0(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part1(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part2(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part3(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part4(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part5(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part6(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part7(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part8(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part9(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part10(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part11(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part12(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part13(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part14(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part15(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part16(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part17(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part18(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part19(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part20(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part21(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part22(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part23(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part24(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part25(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part26(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part27(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part28(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part29(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part30(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part31(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
+  symosc_g1_upper_osc_opspace_lanes_part32(x0, x1, r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, m, mv);
   if (r0) r0[288] = 0.001837104316423953;
   if (r0) r0[162] = 0.001837104316423953;
   if (r0) r0[61] = 0.0;
@@ -19436,7 +19436,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_opspace_work_bytes(casadi_int *sz_arg, cas
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) {
-  return "779fd1fc0c23b5c9faace322f2b7fbc6bcefa9db592e401d0971b8f2a8ad8d5e";
+  return "fe1a4ae0136c4a3de78cace274e4ed55c7f79ee80dd20e5b93655c8e944eab74";
 }
 
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_symosc_version(void) {
@@ -19536,7 +19536,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "779fd1fc0c23b5c9faace322f2b7fbc6bcefa9db592e401d0971b8f2a8ad8d5e"; }
+CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "fe1a4ae0136c4a3de78cace274e4ed55c7f79ee80dd20e5b93655c8e944eab74"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))
