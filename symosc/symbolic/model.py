@@ -49,6 +49,9 @@ class SymbolicModel:
         lanes: for a model built with ``lanes=True`` and mirrored subtrees, their
             :class:`~symosc.symbolic.lanes.Lanes` (per-body constants that differ are
             symbols); else None.
+        hydro: for a robot with a ``hydro.toml`` (an underwater robot), its
+            :class:`~symosc.hydro_symbolic.HydroTerms`, already in M (added mass), h (added-mass
+            Coriolis, damping, buoyancy) and g (buoyancy: g is G(ξ) of Basso eq. 89b); else None.
     """
 
     robot: RobotModel
@@ -62,6 +65,7 @@ class SymbolicModel:
     velocities: tuple
     accelerations: tuple
     lanes: Lanes | None = None
+    hydro: object = None
 
     def _frame(self, name: str):
         model = self.robot.model
@@ -267,10 +271,12 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
     for i, rotor in enumerate(model.armature):  # armature: rotor inertia on diag(M) (kg·m² or kg)
         if rotor != 0.0:  # zero terms are not added, so models without armature keep their SX graph
             M[i, i] = M[i, i] + float(rotor)
-    return SymbolicModel(
+    from symosc.hydro_symbolic import with_hydro  # it builds on this module's SymbolicModel
+
+    return with_hydro(SymbolicModel(  # hydrodynamic terms, for a robot with a hydro.toml
         robot=robot, q=q, dq=dq, M=M, h=h, g=g,
         placements=tuple(world), subspaces=tuple(subspaces),
         velocities=tuple(velocities), accelerations=tuple(accelerations),
         lanes=constants.lanes(model, q, dq),
-    )
+    ))
 
