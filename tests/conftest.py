@@ -12,7 +12,10 @@ import symosc
 from symosc.robot import builtin_robots
 
 DATA = Path(__file__).parent / "data"
-BUILTIN = builtin_robots()
+#: Built-in robots of the generic tests (rigid-body, fixed-base oracles, the default osc
+#: controller). aiauv (free flyer, hydrodynamics in M, h, g) has its own oracles in
+#: tests/robots/test_aiauv.py and tests/test_hydro.py.
+BUILTIN = [name for name in builtin_robots() if name != "aiauv"]
 
 
 def random_state(model: pin.Model, rng: np.random.Generator, margin: float = 0.9):
