@@ -16,7 +16,7 @@ from symosc.robot import RobotModel
 
 #: Controller name → builder (Vuong eqs. 6, 7, 25-32; Khatib OSC; the admittance paper's
 #: eqs. (6), (16), (24)-(29), (33) in joint space and (38), (50)-(53) in task space; Wu, Ott,
-#: Dietrich eqs. (8)-(9) osf and (12)-(14) pdmt).
+#: Dietrich eqs. (8)-(9) osf, (10a-e) hpdplus and hpdplus_eff, (12)-(14) pdmt).
 CONTROLLERS = {"osc": partial(build_osc, controller="osc"), "ct_task": partial(build_osc, controller="ct_task"),
                "ct_joint": build_ct_joint, "mrosc": build_mrosc,
                **{law: partial(build_admittance_joint, controller=law) for law in JOINT_LAWS},

@@ -1,4 +1,5 @@
-"""Controllers ``osf`` and ``pdmt`` of Wu, Ott, Dietrich on a square task hierarchy.
+"""Controllers ``osf``, ``hpdplus``, ``hpdplus_eff`` and ``pdmt`` of Wu, Ott, Dietrich on a
+square task hierarchy.
 
 For r levels with Σ m_i = n (the hierarchy of :mod:`symosc.hierarchy`: J (3), F_ext =
 J⁻ᵀ τ_ext (4), J̄, J̄⁻¹ (5-6), Λ = diag{Λ_i} (7b), μ, μ̄ (7c, 10b), B = J̄ J⁻¹, Ḃ (10)),
@@ -12,6 +13,17 @@ task coordinates x with ẋ = J q̇, errors x̃ = x − x_des, ẋ̃ = ẋ − �
 with M J⁻¹ = M J̄⁻¹ B = J̄ᵀ Λ B (from Λ = J̄⁻ᵀ M J̄⁻¹ and B = J̄ J⁻¹), so neither M⁻¹ nor
 J⁻¹ is formed. On the plant M q̈ + C q̇ + g = τ + τ_ext (Wu eq. 1) the closed loop is
 ẍ = ẍ_ref: Λ_des ẍ̃ + D ẋ̃ + K x̃ = F_ext per level.
+
+``hpdplus`` (HPD+ w/o eff) and ``hpdplus_eff`` (HPD+ w/ eff), the hierarchical PD+ tracking
+controller (Wu eqs. 10a-e):
+
+    τ = g + τ_μ + τ_pd + τ_ff [+ τ_comp^ext]                                 (Wu eq. 10a)
+    τ_ff = J̄ᵀ (Λ (B ẍ_des + Ḃ ẋ_des) + μ̄ B ẋ_des)                           (Wu eq. 10d)
+
+with τ_μ, τ_pd, τ_comp^ext as below; ``hpdplus`` omits (10e) and has no ``tau_ext`` input.
+With (7a) the closed loop is Wu eq. (11): Λ ẍ̃ + (μ̄ + D) ẋ̃ + K x̃ = F_ext − μ̄ (B − I) ẋ̃
+− Λ ((B − I) ẍ̃ + Ḃ ẋ̃) (``hpdplus_eff``), and the same with B⁻ᵀ F_ext in place of F_ext
+(``hpdplus``: the bottom-up coupling of external forces).
 
 ``pdmt``, the passive decoupled multi-task controller (Wu eqs. 10b-c, 10e, 12-14):
 
@@ -37,7 +49,7 @@ orientation). The references are the inputs of ``osc``: ``x<i>_d``/``R<i>_d`` (o
 ratio or a diagonal damping): D_i = D_ζ(Λ̂_i, K_i, ζ_i) + diag(``D<i>``), where D_ζ is the
 double diagonalisation of :func:`symosc.damping.double_diagonalization_damping`, computed in
 the generated code each tick, with Λ̂_i = diag(Λ_i,des) for ``osf`` (its closed loop's inertia)
-and the natural Λ_i(q) for ``pdmt``. Table I (Experiments #1) is the default:
+and the natural Λ_i(q) for ``hpdplus``, ``hpdplus_eff`` and ``pdmt``. Table I (Experiments #1) is the default:
 ζ_i = 0.7 and ``D<i>`` = 0 on Cartesian levels, ζ = 0 and ``D<i>`` = 20 on the joint level.
 
 **External forces.** ``tau_ext`` is the external joint torque: the ``observer`` function's
@@ -75,7 +87,12 @@ TABLE_I_ZETA = 0.7
 TABLE_I_JOINT = (150.0, 20.0)
 
 #: The laws of this module.
-LAWS = ("osf", "pdmt")
+LAWS = ("osf", "hpdplus", "hpdplus_eff", "pdmt")
+#: The laws that feed back the external force F_ext = J⁻ᵀ τ_ext (input ``tau_ext``).
+EXTERNAL_FORCE_LAWS = ("osf", "hpdplus_eff", "pdmt")
+#: Equations of each law, for docs and output descriptions.
+EQUATIONS = {"osf": "Wu eqs. 8-9", "hpdplus": "Wu eqs. 10a-d", "hpdplus_eff": "Wu eqs. 10a-e",
+             "pdmt": "Wu eqs. 12-14"}
 
 
 def table_i_defaults(tasks: tuple[Task, ...]) -> dict:
@@ -182,7 +199,27 @@ def pdmt_torque(sym: SymbolicModel, h: Hierarchy, w: ca.SX, x_tilde_terms: ca.SX
              + x_tilde_terms  # τ_pd (10c)
              + ca.mtimes(h.Lambda, ddx_des + ca.mtimes(coupling, ddx_ref) + ca.mtimes(h.dB, dx))  # (12)
              + ca.mtimes(h.mu_bar, dx_des + ca.mtimes(coupling, dx))
-             + h.F_ext - ca.mtimes(h.Jbar_inv.T, h.tau_ext))  # τ_comp^ext (10e)
+             + external_force_compensation(h))  # τ_comp^ext (10e)
+    return sym.g + ca.mtimes(h.Jbar.T, force)
+
+
+def external_force_compensation(h: Hierarchy) -> ca.SX:
+    """J̄⁻ᵀ-space part of τ_comp^ext (Wu eq. 10e): (I − B⁻ᵀ) F_ext = F_ext − J̄⁻ᵀ τ_ext."""
+    return h.F_ext - ca.mtimes(h.Jbar_inv.T, h.tau_ext)
+
+
+def hpdplus_torque(sym: SymbolicModel, h: Hierarchy, x_tilde_terms: ca.SX, dx_des, ddx_des,
+                   external_force: bool) -> ca.SX:
+    """Wu eq. (10a): τ = g + J̄ᵀ ((μ − μ̄) v − D ẋ̃ − K x̃ + Λ (B ẍ_des + Ḃ ẋ_des) + μ̄ B ẋ_des)
+    [+ J̄ᵀ (I − B⁻ᵀ) F_ext when ``external_force``]; ``x_tilde_terms`` = −D ẋ̃ − K x̃ (10c)."""
+    v = ca.mtimes(h.Jbar, sym.dq)
+    B_dx_des = ca.mtimes(h.B, dx_des)
+    force = (ca.mtimes(h.mu - h.mu_bar, v)  # τ_μ (10b)
+             + x_tilde_terms  # τ_pd (10c)
+             + ca.mtimes(h.Lambda, ca.mtimes(h.B, ddx_des) + ca.mtimes(h.dB, dx_des))  # τ_ff (10d)
+             + ca.mtimes(h.mu_bar, B_dx_des))
+    if external_force:
+        force = force + external_force_compensation(h)  # τ_comp^ext (10e)
     return sym.g + ca.mtimes(h.Jbar.T, force)
 
 
@@ -198,7 +235,8 @@ def natural_inertia_diagonal(sym: SymbolicModel, ops: OpspaceModel, q) -> dict:
 
 
 def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -> Draft:
-    """The ``tau`` role of ``osf`` (Wu eqs. 8-9) or ``pdmt`` (Wu eqs. 12-14)."""
+    """The ``tau`` role of ``osf`` (Wu eqs. 8-9), ``hpdplus`` (10a-d), ``hpdplus_eff`` (10a-e) or
+    ``pdmt`` (12-14)."""
     robot = sym.robot
     h = hierarchy(ops)
     refs, x_tilde, dx_des, ddx_des, rotation_status = references(sym, ops)
@@ -209,15 +247,19 @@ def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -
     if law == "osf":
         ddx_ref = ddx_des + (h.F_ext + pd) / Lambda_des  # Wu eq. 9, diagonal Λ_des
         tau = osf_torque(sym, h, ddx_ref)
-    else:
+    elif law == "pdmt":
         w = h.F_ext - ca.mtimes(h.mu_bar, dx_tilde) + pd
         tau = pdmt_torque(sym, h, w, pd, dx_des, ddx_des)
-    equations = "Wu eqs. 8-9" if law == "osf" else "Wu eqs. 12-14"
+    else:
+        tau = hpdplus_torque(sym, h, pd, dx_des, ddx_des, external_force=law == "hpdplus_eff")
+    equations = EQUATIONS[law]
+    external = law in EXTERNAL_FORCE_LAWS
     inputs = (state_inputs(sym) + refs
-              + [("tau_ext", h.tau_ext, "external joint torque τ_ext (N·m): the observer's tau_ext or ground "
-                                        "truth; F_ext = J⁻ᵀ τ_ext, Wu eq. 4")] + gains)
+              + ([("tau_ext", h.tau_ext, "external joint torque τ_ext (N·m): the observer's tau_ext or ground "
+                                         "truth; F_ext = J⁻ᵀ τ_ext, Wu eq. 4")] if external else [])
+              + gains)
     defaults = {**{f"{k}{i}_d": np.zeros(t.dim) for i, t in enumerate(ops.tasks, start=1) for k in ("v", "a")},
-                **table_i_defaults(ops.tasks), "tau_ext": np.zeros(robot.nv)}
+                **table_i_defaults(ops.tasks), **({"tau_ext": np.zeros(robot.nv)} if external else {})}
     if law == "osf":
         defaults.update(natural_inertia_diagonal(sym, ops, robot.q_rest))
     outputs = [("tau", tau, f"joint torque command (N·m), {equations}"),
@@ -226,7 +268,7 @@ def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -
 
 
 def build_wu(robot: RobotModel, controller: str) -> ControllerSpec:
-    """Generate-ready ``osf`` or ``pdmt`` (roles ``tau``, ``opspace``, ``hierarchy``,
+    """Generate-ready ``osf``, ``hpdplus``, ``hpdplus_eff`` or ``pdmt`` (roles ``tau``, ``opspace``, ``hierarchy``,
     ``observer``) for the square task hierarchy of ``robot.tasks``.
 
     Raises:

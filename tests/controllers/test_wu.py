@@ -1,7 +1,9 @@
-"""The compiled ``osf`` (Wu eqs. 8-9) and ``pdmt`` (Wu eqs. 12-14) torques of g1_upper's
+"""The compiled ``osf`` (Wu eqs. 8-9), ``hpdplus``/``hpdplus_eff`` (10a-e) and ``pdmt`` (12-14)
+torques of g1_upper's
 four-level hierarchy against numpy laws on Pinocchio (crba, computeCoriolisMatrix, frame
 Jacobians, J̄̇ and Ḃ by central differences, D by scipy's eigh), and their closed loops
-on the plant M q̈ = τ + τ_ext − h (pin.aba): ẍ = ẍ_ref (OSF) and Wu eq. (15) (PDMT)."""
+on the plant M q̈ = τ + τ_ext − h (pin.aba): ẍ = ẍ_ref (OSF), Wu eq. (11) (HPD+, with and
+without the bottom-up coupling B⁻ᵀ F_ext) and Wu eq. (15) (PDMT)."""
 
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ import symosc
 from conftest import frame_tasks, pinocchio_quantities, task_matrices
 from symosc.codegen.render import render, write_folder
 from symosc.controllers import build_controller
+from symosc.controllers.wu import EXTERNAL_FORCE_LAWS, LAWS
 from symosc.robot import load_robot, robots_dir
 from test_hierarchy import states, wu_oracle
 from test_osc import random_inputs
@@ -30,7 +33,7 @@ def robot():
 
 @pytest.fixture(scope="module")
 def specs(robot):
-    return {law: build_controller(robot, law) for law in ("osf", "pdmt")}
+    return {law: build_controller(robot, law) for law in LAWS}
 
 
 @pytest.fixture(scope="module")
@@ -116,12 +119,16 @@ def numpy_law(robot, law, q, v, inputs):
         return tau, parts | {"Lambda_des": Lambda_des}
     B, dB, mu = w["B"], w["dB"], w["mu"]
     I = np.eye(n)
-    ddx_ref = ddx_des + np.linalg.solve(Lambda, F - (mu_bar + D) @ dx_tilde - K * x_tilde)  # (13)
     tau_mu = Jbar.T @ (mu - mu_bar) @ (Jbar @ v)  # (10b)
     tau_pd = Jbar.T @ (-D @ dx_tilde - K * x_tilde)  # (10c)
+    tau_comp = Jbar.T @ (I - np.linalg.inv(B).T) @ F  # (10e)
+    parts |= {"B": B, "dB": dB}
+    if law.startswith("hpdplus"):
+        tau_ff = Jbar.T @ (Lambda @ (B @ ddx_des + dB @ dx_des) + mu_bar @ B @ dx_des)  # (10d)
+        return w["g"] + tau_mu + tau_pd + tau_ff + (tau_comp if law == "hpdplus_eff" else 0.0), parts  # (10a)
+    ddx_ref = ddx_des + np.linalg.solve(Lambda, F - (mu_bar + D) @ dx_tilde - K * x_tilde)  # (13)
     tau_ff = Jbar.T @ Lambda @ (ddx_des + (B - I) @ ddx_ref + dB @ (J @ v)) \
         + Jbar.T @ mu_bar @ (dx_des + (B - I) @ (J @ v))  # (12)
-    tau_comp = Jbar.T @ (I - np.linalg.inv(B).T) @ F  # (10e)
     return w["g"] + tau_mu + tau_pd + tau_ff + tau_comp, parts  # (14)
 
 
@@ -129,16 +136,18 @@ def relative(a, b) -> float:
     return float(np.max(np.abs(a - b)) / max(1.0, np.max(np.abs(b))))
 
 
-@pytest.mark.parametrize("law", ["osf", "pdmt"])
+@pytest.mark.parametrize("law", LAWS)
 def test_compiled_torque_matches_numpy_law(robot, compiled, law):
     """Generated τ = the numpy law to 1e-9 relative on 10 seeded states with cond(J) < 1e3."""
     rng = np.random.default_rng(23)
     worst = 0.0
     for q, v, tau_ext in states(robot, 10, seed=11):
         inputs = law_inputs(robot, law, q, rng) | {"tau_ext": tau_ext}
-        out = compiled[law].tau(q=q, dq=v, **inputs)
+        given = inputs if law in EXTERNAL_FORCE_LAWS else {k: x for k, x in inputs.items() if k != "tau_ext"}
+        out = compiled[law].tau(q=q, dq=v, **given)
         assert out["status"][0] == 0
-        expected, _ = numpy_law(robot, law, q, v, inputs)
+        expected, _ = numpy_law(robot, law, q, v, inputs if law in EXTERNAL_FORCE_LAWS
+                                else inputs | {"tau_ext": np.zeros(robot.nv)})
         worst = max(worst, relative(out["tau"], expected))
     print(law, worst)
     assert worst < 1e-9
@@ -201,6 +210,43 @@ def test_pdmt_closed_loop_is_decoupled(robot, compiled):
     assert max(worst.values()) < 1e-8, worst
 
 
+@pytest.mark.parametrize("law", ["hpdplus", "hpdplus_eff"])
+def test_hpdplus_closed_loop_is_eq_11(robot, compiled, law):
+    """Wu eq. (11) on the plant: Λ ẍ̃ + (μ̄ + D) ẋ̃ + K x̃ = F − μ̄ (B − I) ẋ̃ − Λ ((B − I) ẍ̃ + Ḃ ẋ̃)
+    with F = F_ext (``hpdplus_eff``) or B⁻ᵀ F_ext (``hpdplus``). A torque on L4's joints (F_ext on
+    L4 only) leaves L1 (B's first block row is [I 0 ...], constant) unaffected with (10e), and
+    moves it through the bottom-up coupling (B⁻ᵀ F_ext)_1 ≠ 0 without."""
+    rng = np.random.default_rng(37)
+    L4 = list(robot.tasks[3].rows)
+    n, I = robot.nv, np.eye(robot.nv)
+    L1 = slice(0, 6)
+    worst, moved = 0.0, []
+    for q, v, _ in states(robot, 5, seed=14):
+        inputs = law_inputs(robot, law, q, rng)
+        tau_ext = np.zeros(n)
+        tau_ext[L4] = rng.uniform(20, 40, len(L4)) * rng.choice([-1, 1], len(L4))  # N·m on the shoulder rolls
+        accelerations = []
+        for applied in (np.zeros(n), tau_ext):
+            given = inputs | {"tau_ext": applied} if law in EXTERNAL_FORCE_LAWS else inputs
+            tau = compiled[law].tau(q=q, dq=v, **given)["tau"]
+            _, p = numpy_law(robot, law, q, v, inputs | {"tau_ext": applied})
+            ddx = task_acceleration(robot, q, v, tau + applied, p)
+            B, ddx_tilde = p["B"], ddx - p["ddx_des"]
+            F = p["F"] if law == "hpdplus_eff" else np.linalg.solve(B.T, p["F"])
+            left = p["Lambda"] @ ddx_tilde + (p["mu_bar"] + p["D"]) @ p["dx_tilde"] + p["K"] * p["x_tilde"]
+            right = F - p["mu_bar"] @ (B - I) @ p["dx_tilde"] - p["Lambda"] @ ((B - I) @ ddx_tilde + p["dB"] @ p["dx_tilde"])
+            worst = max(worst, relative(left, right))
+            accelerations.append(ddx)
+        change = accelerations[1] - accelerations[0]
+        moved.append(np.max(np.abs(change[L1])) / np.max(np.abs(change)))
+    print(law, worst, moved)
+    assert worst < 1e-8
+    if law == "hpdplus_eff":
+        assert max(moved) < 1e-9  # L1 decoupled from the L4 torque
+    else:
+        assert min(moved) > 1e-3  # bottom-up coupling B⁻ᵀ F_ext reaches L1
+
+
 def test_roles_and_table_i_defaults(robot, specs):
     """Roles tau, opspace, hierarchy, observer (their 2-lane twins named apart); K, ζ, D defaults = Wu Table I (Experiments #1);
     Λ_des default = the diagonal of numpy's natural Λ_i at q_rest."""
@@ -219,4 +265,7 @@ def test_roles_and_table_i_defaults(robot, specs):
                 assert relative(defaults[f"Lambda{i}_des"], np.diag(w["Lambda"])[rows]) < 1e-9
             else:
                 assert f"Lambda{i}_des" not in defaults
-        assert np.array_equal(defaults["tau_ext"], np.zeros(robot.nv))
+        if law in EXTERNAL_FORCE_LAWS:
+            assert np.array_equal(defaults["tau_ext"], np.zeros(robot.nv))
+        else:
+            assert "tau_ext" not in [p.name for p in spec.functions[0].inputs]  # HPD+ w/o eff: no τ_ext
