@@ -127,7 +127,12 @@ class Ops:
     rotate_back: Callable  # (R, x) → Rᵀ x
 
 
-NUMPY = Ops(abs=np.abs, cross=np.cross, cat=lambda *parts: np.concatenate(parts),
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of 3-vectors (np.cross costs ~20 µs a call, a third of a plant step)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+NUMPY = Ops(abs=np.abs, cross=_cross, cat=lambda *parts: np.concatenate(parts),
             const=lambda a: np.asarray(a, dtype=float), rotate_back=lambda R, x: R.T @ x)
 
 
@@ -239,15 +244,26 @@ def _vector(value, n: int, path: Path, field: str, nonnegative: bool = False) ->
     return array
 
 
-def hydro_forces(hydro: HydroModel, model: pin.Model, q: np.ndarray, v: np.ndarray) -> HydroForces:
+def hydro_forces(hydro: HydroModel, model: pin.Model, q: np.ndarray, v: np.ndarray,
+                 coriolis: bool = True) -> HydroForces:
     """The generalized hydrodynamic terms at (q, v), numerically (numpy on Pinocchio).
 
     Velocities and body Jacobians come from Pinocchio (``forwardKinematics``,
     ``getJointJacobian`` and its time variation, LOCAL), moved to each hydrodynamic frame.
+
+    Args:
+        hydro: the hydrodynamic model.
+        model: the robot's Pinocchio model.
+        q, v: configuration (nq) and velocity (nv).
+        coriolis: also form the matrix C_A (needs J̇); False leaves it zero (h_A is
+            computed without it).
     """
     data = model.createData()
     pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-    pin.computeJointJacobiansTimeVariation(model, data, q, v)
+    if coriolis and hydro.with_added_mass:
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+    else:
+        pin.computeJointJacobians(model, data, q)
     nv = model.nv
     M_A, C_A, h_A, D, G_B = np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros(nv), np.zeros(nv), np.zeros(nv)
     for link in hydro.links:
@@ -259,9 +275,10 @@ def hydro_forces(hydro: HydroModel, model: pin.Model, q: np.ndarray, v: np.ndarr
         D -= J.T @ damping_wrench(NUMPY, link, nu)
         G_B -= J.T @ buoyancy_wrench(NUMPY, hydro, link, R_wc)
         if hydro.with_added_mass:
-            dJ = to_c @ pin.getJointJacobianTimeVariation(model, data, link.joint, pin.LOCAL)
             a = X.actInv(data.a[link.joint]).vector  # J̇ q̇ at c (spatial, q̈ = 0)
             M_A += J.T @ (link.added_mass[:, None] * J)
-            C_A += J.T @ (link.added_mass[:, None] * dJ + coriolis_added_mass(link, nu) @ J)
             h_A += J.T @ added_mass_reaction(NUMPY, link, nu, a)
+            if coriolis:
+                dJ = to_c @ pin.getJointJacobianTimeVariation(model, data, link.joint, pin.LOCAL)
+                C_A += J.T @ (link.added_mass[:, None] * dJ + coriolis_added_mass(link, nu) @ J)
     return HydroForces(M_A=M_A, C_A=C_A, h_A=h_A, D=D, G_B=G_B)

@@ -88,9 +88,12 @@ def state(plant: HydroPlant, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
 def acceleration(plant: HydroPlant, d: mujoco.MjData) -> np.ndarray:
     """Pinocchio acceleration of ``d.qacc``: a = Tᵀ q̈_mj, free flyer a_lin −= ω × v_lin
     (MuJoCo's world-frame linear acceleration → the spatial one in base-link axes)."""
-    model = plant.robot.model
     q, v = state(plant, d)
-    a = velocity_map(model, plant.mj_model, q).T @ d.qacc
+    return _acceleration(plant, d, velocity_map(plant.robot.model, plant.mj_model, q), v)
+
+
+def _acceleration(plant: HydroPlant, d: mujoco.MjData, T: np.ndarray, v: np.ndarray) -> np.ndarray:
+    a = T.T @ d.qacc
     if plant.robot.floating_base:
         a[0:3] -= np.cross(v[3:6], v[0:3])
     return a
@@ -112,12 +115,12 @@ def apply_forces(plant: HydroPlant, d: mujoco.MjData, tau: np.ndarray) -> np.nda
     q, v = state(plant, d)
     T = velocity_map(model, plant.mj_model, q)
     hydro = plant.hydro if not plant.fluid_model else plant.hydro.without_added_mass()
-    forces = hydro_forces(hydro, model, q, v)
+    forces = hydro_forces(hydro, model, q, v, coriolis=False)
     f = -forces.G_B if plant.fluid_model else -(forces.D + forces.G_B)
     d.qfrc_applied[:] = T @ (np.asarray(tau, dtype=float) + f)
     if hydro.with_added_mass:
         mujoco.mj_forward(plant.mj_model, d)
-        a_free = acceleration(plant, d)
+        a_free = _acceleration(plant, d, T, v)
         M = pin.crba(model, model.createData(), q)
         M = np.triu(M) + np.triu(M, 1).T
         a = np.linalg.solve(M + forces.M_A, M @ a_free - forces.h_A)

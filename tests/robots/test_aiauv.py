@@ -22,8 +22,8 @@ import pytest
 from conftest import random_state
 from symosc.hydro import hydro_forces, hydro_model
 from symosc.robot import load_robot, robots_dir
-from symosc.sim.hydro_plant import acceleration, apply_forces, build_hydro_plant, set_state
-from symosc.sim.plant import velocity_map
+from symosc.sim.hydro_plant import acceleration, apply_forces, build_hydro_plant, set_state, state, step
+from symosc.sim.plant import PlantOptions, velocity_map
 from symosc.symbolic import symbolic_model
 
 STATES = 10
@@ -200,3 +200,34 @@ def test_generate_osc_refuses_the_floating_base_in_one_line(tmp_path):
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and "root_joint" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_free_drift_loses_energy(robots):
+    """Zero τ from a rolled, bent pose: the energy ½ q̇ᵀ(M + M_A)q̇ + U, U = −Σ ρ V g (r_B − r_G)·z
+    (gravity + buoyancy), decreases over every 0.1 s of a 3 s plant run with added mass."""
+    robot = robots[True]
+    model = robot.model
+    plant = build_hydro_plant(robot, options=PlantOptions(timestep=0.002))
+    mj, d = plant.mj_model, mujoco.MjData(plant.mj_model)
+    q = robot.q_rest.copy()
+    q[3:7] = pin.Quaternion(pin.utils.rpyToMatrix(0.3, 0.0, 0.0)).coeffs()
+    q[7:] = 0.3
+    set_state(plant, d, q, np.zeros(model.nv))
+
+    def energy():
+        q, v = state(plant, d)
+        data = model.createData()
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T + hydro_forces(plant.hydro, model, q, v).M_A
+        pin.forwardKinematics(model, data, q)
+        U = -sum(plant.hydro.rho * link.volume * 9.81 * (data.oMi[link.joint].rotation @ link.rotation
+                                                          @ link.buoyancy)[2] for link in plant.hydro.links)
+        return 0.5 * v @ M @ v + U
+
+    energies = []
+    for k in range(1501):
+        if k % 50 == 0:
+            energies.append(energy())
+        step(plant, d, np.zeros(model.nv))
+    assert np.all(np.diff(energies) < 0.0), np.diff(energies)
+    assert energies[0] - energies[-1] > 0.1  # J: the motion did happen
