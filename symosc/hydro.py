@@ -103,7 +103,8 @@ class HydroForces:
 
     Attributes:
         M_A: Σ J_kᵀ M_A J_k (nv×nv, kg·m² or kg); zero without added mass.
-        C_A: Σ J_kᵀ (M_A J̇_k + C_A(ν_k) J_k) (nv×nv); zero without added mass.
+        C_A: Σ J_kᵀ (M_A J̇_k + C_A(ν_k) J_k) (nv×nv); zero without added mass or when
+            not asked for (``hydro_forces(..., coriolis=False)``).
         h_A: C_A ζ (N, N·m).
         D: D(θ, ζ) ζ (N, N·m).
         G_B: buoyancy part of G(ξ) (N, N·m).
