@@ -8,6 +8,7 @@ One public entry, :func:`verify`, returning a frozen :class:`VerificationResult`
 * ``osc``, ``ct_task``: discrete-time limit of the task-space loop (modes of
   Ω_x = Λ⁻¹Λ̂, Vuong Lemma 1, eqs. (17), (19)-(21)); ``ct_joint``: of the joint loop
   (Ω_q = A⁻¹Â, eqs. (16), (18));
+* ``osf``, ``hpdplus``, ``hpdplus_eff``, ``pdmt`` (Wu, Ott, Dietrich): :mod:`symosc.gains.wu`;
 * ``mrosc``: discrete limits of the outer task loop (ideal inner loop: λ = 1, at
   ``outer_dt``) and of the inner PI velocity loop (modes of Ω_q, at ``inner_dt``); P > 0
   (eq. (39)); Q > 0 as printed (eq. (41)), in the corrected block-norm form, in the exact
@@ -34,6 +35,7 @@ from symosc.gains.conditions import Condition, condition_dict, lyapunov_conditio
 from symosc.gains.config import ADM_CONTROLLERS, Gains, default_gains, with_overrides
 from symosc.gains.constants import Constant, robot_constants
 from symosc.gains.sampling import Evaluator, model_robot, sample_states, with_model
+from symosc.controllers.wu import LAWS as WU_LAWS
 from symosc.robot import RobotModel
 
 #: Vuong eq. (24): "the upper limit of the control gains is w < 200".
@@ -192,9 +194,9 @@ def verify(robot: RobotModel, controller: str, gains: Gains | dict | None = None
         InputError: unknown controller, bad gains or period.
     """
     say = progress or (lambda message: None)
-    dt = float(robot.control_dt if dt is None else dt)
-    if not (0.0 < dt < 1.0) or not math.isfinite(dt):
-        raise InputError(f"--dt: the sampling period must be in (0, 1) s, got {dt}")
+    dt = _period(robot, dt)
+    if controller in WU_LAWS:
+        return _verify_wu(robot, controller, gains, dt, model or mass_error, seed, samples, "gains", say)
     base = default_gains(robot, controller, dt)
     if isinstance(gains, Gains):
         base = gains
@@ -294,6 +296,25 @@ def _verify_admittance(robot: RobotModel, controller: str, g: Gains, dt: float, 
     return VerificationResult(robot.name, controller, g, dt, "nominal (Â = A)", constants, tuple(conditions), discrete)
 
 
+def _period(robot: RobotModel, dt: float | None) -> float:
+    """The control period T (s): ``dt`` or ``robot.control_dt``, checked."""
+    dt = float(robot.control_dt if dt is None else dt)
+    if not (0.0 < dt < 1.0) or not math.isfinite(dt):
+        raise InputError(f"--dt: the sampling period must be in (0, 1) s, got {dt}")
+    return dt
+
+
+def _verify_wu(robot: RobotModel, controller: str, gains, dt: float | None, model_error, seed: int, samples: int,
+               where: str, say: Callable[[str], None] | None) -> VerificationResult:
+    """The Wu laws' conditions (:mod:`symosc.gains.wu`): ``samples`` joint-box states, Â = A."""
+    from symosc.gains.wu import verify_wu
+
+    if model_error:
+        raise InputError(f"--mass-error: the {controller} conditions use the nominal model only (Â = A)")
+    return verify_wu(robot, controller, gains, _period(robot, dt), seed, box=samples, where=where,
+                     say=say or (lambda message: None))
+
+
 def run_verify(robot: str | Path, controller: str, config: str | Path | None = None, dt: float | None = None,
                frame: str | None = None, mass_error: float | None = None, seed: int | None = None,
                report: str | Path | None = None, json_path: str | Path | None = None,
@@ -306,15 +327,23 @@ def run_verify(robot: str | Path, controller: str, config: str | Path | None = N
     parsed = read_config(config) if config is not None else None
     robot_model = load_configured_robot(robot, parsed, frame)
     options = parsed.options if parsed else {}
-    if parsed and parsed.gains:
+    if controller in WU_LAWS:
+        if report is not None:
+            raise InputError(f"--report {report}: not available for {controller} (use --json)")
+        result = _verify_wu(robot_model, controller, parsed.gains if parsed else None, dt,
+                            mass_error if mass_error is not None else options.get("mass_error"),
+                            int(seed if seed is not None else options.get("seed", 0)),
+                            int(options.get("samples", 10_000)), str(parsed.path) if parsed else "gains", progress)
+    elif parsed and parsed.gains:
         base = default_gains(robot_model, controller, float(robot_model.control_dt if dt is None else dt))
         gains = with_overrides(base, parsed.gains, str(parsed.path))
     else:
         gains = None
-    result = verify(robot_model, controller, gains=gains, dt=dt,
-                    mass_error=mass_error if mass_error is not None else options.get("mass_error"),
-                    seed=int(seed if seed is not None else options.get("seed", 0)),
-                    samples=int(options.get("samples", 10_000)), options=options, progress=progress)
+    if controller not in WU_LAWS:
+        result = verify(robot_model, controller, gains=gains, dt=dt,
+                        mass_error=mass_error if mass_error is not None else options.get("mass_error"),
+                        seed=int(seed if seed is not None else options.get("seed", 0)),
+                        samples=int(options.get("samples", 10_000)), options=options, progress=progress)
     if json_path is not None:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
         Path(json_path).write_text(json.dumps(result.to_json(), indent=2) + "\n")
