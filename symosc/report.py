@@ -62,9 +62,17 @@ def fmt(x) -> str:
     return f"{float(x):.6g}"
 
 
+WU_PAPER = ("Equation and table numbers refer to Wu, Ott, Dietrich, *A Comparative Experimental Study of "
+            "Multi-Tasking Tracking and Interaction Control on a Torque-Controlled Humanoid Robot*; 'Vuong' to *An "
+            "Analysis of the Operational Space Control of Robots*.")
+
+
 def _blocks(result, images: bool) -> list[tuple]:
+    from symosc.controllers.wu import LAWS as WU_LAWS  # local: imports casadi
+
     d = result.to_json()
     g = result.gains
+    wu = result.controller in WU_LAWS
     b: list[tuple] = [("h", 1, f"Gain conditions: {result.robot} / {result.controller}"),
                       ("p", ("**All required conditions hold.**" if result.all_hold
                              else "**Some required condition fails** (exit code 1).")),
@@ -72,6 +80,7 @@ def _blocks(result, images: bool) -> list[tuple]:
                             + ("Equation, theorem and table numbers refer to the admittance paper, *Simplified Stable "
                                "Admittance Control Using End-Effector Orientations*; 'Vuong' to *An Analysis of the "
                                "Operational Space Control of Robots*." if result.controller.startswith("adm_") else
+                               WU_PAPER if wu else
                                "Equation numbers refer to Vuong, Ang, Lim, Lim, *An Analysis of the Operational "
                                "Space Control of Robots*."))]
     b += [("h", 2, "Gains"), ("table", ["gain", "value"], [[k, fmt(v)] for k, v in g.as_dict().items() if k != "source"]),
@@ -83,7 +92,9 @@ def _blocks(result, images: bool) -> list[tuple]:
     first = next(iter(result.constants.values()))
     b += [("h", 2, "Robot constants"),
           ("table", ["constant", "definition", "value", "how obtained", "guaranteed bound"], rows),
-          ("p", f"Set: {first.over}. Sampled estimates of a sup (inf) are from inside: lower (upper) bounds "
+          ("p", "Sets: " + "; ".join(sorted({c.over for c in result.constants.values()})) + ". Minima over the "
+                "sampled states, not refined: upper bounds of the true infimum." if wu else
+                f"Set: {first.over}. Sampled estimates of a sup (inf) are from inside: lower (upper) bounds "
                 "of the true value, refined by local optimisation; only the 'guaranteed' column is a bound "
                 "valid for every state."),
           ("h", 2, "Conditions"),
@@ -100,10 +111,11 @@ def _blocks(result, images: bool) -> list[tuple]:
         items += [f"{k}: {v}" for k, v in det.items() if isinstance(v, str) and k != "margin_units"]
         b.append(("list", items))
         b.append(("p", _smallest(c["id"], det, g)))
-    b += _admittance_blocks(d["discrete"]) if result.controller.startswith("adm_") else _discrete_blocks(d["discrete"])
+    b += (_admittance_blocks(d["discrete"]) if result.controller.startswith("adm_") else
+          _wu_blocks(d["discrete"]) if wu else _discrete_blocks(d["discrete"]))
     if result.controller == "mrosc":
         b += [("h", 2, "Assumptions the paper's sketch (Sec. IV) leaves implicit"), ("list", IMPLICIT)]
-    if images and not result.controller.startswith("adm_"):
+    if images and not result.controller.startswith("adm_") and not wu:
         b += [("h", 2, "Plots"), ("img", _plot_radius(result), "Spectral radius of the discrete loop against w "
                                   "(eq. (24) gains) for the extreme eigenvalues of Ω of each model-error case.")]
         if "q_min_eigenvalue" in result.plots:
@@ -114,6 +126,10 @@ def _blocks(result, images: bool) -> list[tuple]:
 
 def _smallest(cid: str, det: dict, g) -> str:
     """Sentence with the smallest (or largest) gains satisfying a condition."""
+    if cid.startswith("discrete_L"):  # the Wu level loops
+        return (f"Largest gains at this period: K_i → s²K_i, D_i → s D_i stay stable for s < "
+                f"{fmt(det['bandwidth_scale_max'])} (ω_max T = {fmt(det['omega_max_T'])} now)."
+                if "bandwidth_scale_max" in det else "")
     if cid.startswith("discrete_inner"):
         return f"Largest inner gain: k < {fmt(det['k_max'])} 1/s (α = {fmt(g.alpha)})."
     if cid.startswith("discrete"):
@@ -212,6 +228,17 @@ ADMITTANCE_GAPS = [
     "Every bound is a triangle-inequality bound over the tracking ball; sampled states (condition "
     "kbar_sampled) show how far the largest actual value stays below k̄.",
 ]
+
+
+def _wu_blocks(disc: dict) -> list[tuple]:
+    """The level loops' discrete limits of the Wu laws (:mod:`symosc.gains.wu`)."""
+    rows = [[f"L{lv['level']}", fmt(lv["omega_max"]), fmt(lv["omega_max_T"]), fmt(lv["spectral_radius"]),
+             fmt(lv["bandwidth_scale_max"])] for lv in disc["levels"]]
+    return [("h", 2, "Discrete-time limits of the level loops (Wu eqs. 8-9, 11, 15; as Vuong Lemma 1)"),
+            ("p", f"T = {fmt(disc['dt'])} s, force held over T (no delay); μ̄: {disc['mu_bar']}. With modes λ = 1, "
+                  f"Vuong eq. (24)'s w_max = {fmt(disc['w_max'])} 1/s (one-step delay {fmt(disc['w_max_delay'])})."),
+            ("table", ["level", "ω_max (rad/s)", "ω_max T", "ρ(Φ) worst", "s_max"], rows),
+            ("list", [f"{name}: {text}" for name, text in disc["sets"].items()])]
 
 
 def _admittance_blocks(disc: dict) -> list[tuple]:

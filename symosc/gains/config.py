@@ -28,6 +28,10 @@ scalar diagonal entries ``Kp``/``kp``, ``Kv``/``kv``, ``Lambda``, ``Ks``, ``Km``
     e_max = 0.05       # tracking ball ‖q − q_r‖ ≤ e_max (rad)
     v_max = 5.2        # ‖q̇‖ ≤ v_max (rad/s); default ‖velocity limits‖ of the robot
     d_max = 0.0        # ‖d‖ ≤ d̄ of eq. (19) (N·m): 0 = exact gravity regressor
+
+Wu laws (``osf``, ``hpdplus``, ``hpdplus_eff``, ``pdmt``): per-level ``[gains]`` keys ``experiment``
+(Wu Table I column 1 or 2), ``K<i>``, ``zeta<i>``, ``D<i>``, ``Lambda<i>_des`` of
+:mod:`symosc.gains.wu_gains`; ``[verify] samples`` is the number of joint-box states.
 """
 
 from __future__ import annotations

@@ -328,8 +328,6 @@ def run_verify(robot: str | Path, controller: str, config: str | Path | None = N
     robot_model = load_configured_robot(robot, parsed, frame)
     options = parsed.options if parsed else {}
     if controller in WU_LAWS:
-        if report is not None:
-            raise InputError(f"--report {report}: not available for {controller} (use --json)")
         result = _verify_wu(robot_model, controller, parsed.gains if parsed else None, dt,
                             mass_error if mass_error is not None else options.get("mass_error"),
                             int(seed if seed is not None else options.get("seed", 0)),

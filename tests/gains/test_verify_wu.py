@@ -223,3 +223,17 @@ def test_cli_exit_codes_and_contract_5_json(tmp_path):
                     config_with(tmp_path, "[gains]\nK5 = 1.0\n"))
     assert bad_field.returncode == 2 and "gains.K5" in bad_field.stderr
     assert len(bad_field.stderr.strip().splitlines()) == 1 and "Traceback" not in bad_field.stderr
+
+
+def test_report_markdown_and_html_carry_the_numbers(robot, samples, tmp_path):
+    from symosc.report import fmt, write_report
+
+    result = verify_wu(robot, "pdmt", samples=samples)
+    text = write_report(result, tmp_path / "r.md").read_text()
+    for level in range(1, 5):
+        assert fmt(result.condition(f"discrete_L{level}").details["bandwidth_scale_max"]) in text
+    assert fmt(result.constants["sigma_min_J_path"].value) in text and "Wu, Ott, Dietrich" in text
+    page = write_report(result, tmp_path / "r.html").read_text()
+    assert page.startswith("<!DOCTYPE html>") and "discrete_L4" in page
+    bad = verify_wu(robot, "osf", {"Lambda2_des": -1.0}, samples=samples)
+    assert "not positive definite" in write_report(bad, tmp_path / "bad.md").read_text()
