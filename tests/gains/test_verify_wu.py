@@ -237,3 +237,10 @@ def test_report_markdown_and_html_carry_the_numbers(robot, samples, tmp_path):
     assert page.startswith("<!DOCTYPE html>") and "discrete_L4" in page
     bad = verify_wu(robot, "osf", {"Lambda2_des": -1.0}, samples=samples)
     assert "not positive definite" in write_report(bad, tmp_path / "bad.md").read_text()
+
+
+def test_cli_refuses_a_non_square_hierarchy_and_model_error_in_one_line():
+    for args, text in ((("--controller", "pdmt"), "field tasks"),
+                       (("--controller", "osf", "--config", CONFIG, "--mass-error", "0.2"), "--mass-error")):
+        run = cli("verify", "g1_upper", *args)
+        assert run.returncode == 2 and text in run.stderr and len(run.stderr.strip().splitlines()) == 1
