@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 import symosc
-from conftest import DATA, frame_tasks, pinocchio_quantities, random_state, task_matrices, textbook_opspace
+from conftest import DATA, random_state
 from symosc.codegen.render import render, write_folder
 from symosc.controllers.spec import ControllerSpec, make_functions
 from symosc.errors import InputError
@@ -18,28 +18,9 @@ from symosc.hierarchy import hierarchy, hierarchy_draft
 from symosc.opspace import opspace, task_scales
 from symosc.robot import load_robot, robots_dir
 from symosc.symbolic import symbolic_model
+from wu_oracle import MAX_CONDITION, SPREAD, oracle, rate, relative, states, wu_oracle
 
 CONFIG = robots_dir() / "g1_upper" / "hierarchy.toml"
-#: States near the rest posture: q_rest + U(−SPREAD, SPREAD) rad, velocities N(0, 1) rad/s.
-SPREAD = 0.3
-#: Relative comparisons only on states with cond(J) below this (DESIGN: oracles).
-MAX_CONDITION = 1e3
-#: Step of the central differences along q̇ (s): their error is truncation-dominated down to
-#: ~1e-4 on these states (measured: 1e-3 gave 1e-7 relative on Ḃ, 1e-4 gives ~1e-11).
-STEP = 1e-4
-
-
-def relative(a, b) -> float:
-    """Error relative to the reference's largest entry, floored at 1 (SI units)."""
-    return float(np.max(np.abs(a - b)) / max(1.0, np.max(np.abs(b))))
-
-
-def rate(f, q, v):
-    """(d/dt) f(q) along q̇ = v: 4th-order central difference with step :data:`STEP`."""
-    h = STEP
-    return (8 * (f(q + h * v) - f(q - h * v)) - (f(q + 2 * h * v) - f(q - 2 * h * v))) / (12 * h)
-
-
 @pytest.fixture(scope="module")
 def robot():
     return load_robot("g1_upper", config=CONFIG)
@@ -69,46 +50,6 @@ def compiled(robot, tmp_path_factory):
     spec = ControllerSpec(robot=robot, controller="hierarchy_test", prefix=prefix, functions=functions,
                           config={"law": "hierarchy_test"})
     return symosc.load(write_folder(render(spec), tmp_path_factory.mktemp("generated") / "g1_upper" / "hierarchy_test"))
-
-
-def oracle(robot, q):
-    """numpy on Pinocchio: M, J (eq. 3), J̄ = [J_i N_iᵀ] (5), J̄⁻¹ (6) with explicit inverses."""
-    zero = np.zeros(robot.nv)
-    ref = pinocchio_quantities(robot.model, q, zero, frame_tasks(robot))
-    Js, dJdqs = task_matrices(robot, ref)
-    textbook = textbook_opspace(ref["M"], ref["h"], ref["g"], Js, dJdqs)
-    Jbar = np.vstack([J @ N.T for J, N in zip(Js, textbook["N"])])
-    return {"M": ref["M"], "g": ref["g"], "J": np.vstack(Js), "Jbar": Jbar, "Jbar_inv": np.hstack(textbook["Jbar"])}
-
-
-def wu_oracle(robot, q, v, tau_ext):
-    """Wu eqs. (4), (7b), (7c), (10) in numpy: C from pin.computeCoriolisMatrix, J̄̇ and Ḃ by
-    central differences of the numpy J̄ and B = J̄ J⁻¹."""
-    o = oracle(robot, q)
-    C = pin.computeCoriolisMatrix(robot.model, robot.model.createData(), q, v)
-    Jbar_inv = o["Jbar_inv"]
-    Lambda = Jbar_inv.T @ o["M"] @ Jbar_inv  # (7b), the definition
-    dJbar = rate(lambda x: oracle(robot, x)["Jbar"], q, v)
-    mu = (Jbar_inv.T @ C - Lambda @ dJbar) @ Jbar_inv  # (7c)
-
-    def coupling(x):
-        ox = oracle(robot, x)
-        return ox["Jbar"] @ np.linalg.inv(ox["J"])
-
-    return {"Lambda": Lambda, "mu": mu, "B": coupling(q), "dB": rate(coupling, q, v),
-            "F_ext": np.linalg.solve(o["J"].T, tau_ext), **o}
-
-
-def states(robot, count, seed):
-    """Seeded states near the rest posture with cond(J) < :data:`MAX_CONDITION`."""
-    rng = np.random.default_rng(seed)
-    q_rest = np.asarray(robot.q_rest)
-    out = []
-    while len(out) < count:
-        q = q_rest + rng.uniform(-SPREAD, SPREAD, robot.nv)
-        if np.linalg.cond(oracle(robot, q)["J"]) < MAX_CONDITION:
-            out.append((q, rng.standard_normal(robot.nv), 10.0 * rng.standard_normal(robot.nv)))
-    return out
 
 
 def blocks(h, X):

@@ -27,7 +27,7 @@ from symosc.sim.plant import PlantOptions, build_plant, joint_mapping
 from symosc.symbolic import symbolic_model
 from tests.conftest import DATA, random_state
 
-ROBOTS = ["panda", "g1_upper"]
+ROBOTS = ["panda", "g1_upper", str(DATA / "talos_upper")]  # Talos upper body: tests/data
 DT = 1e-3  # control period (s)
 
 
@@ -88,7 +88,7 @@ def test_generated_observer_matches_numpy(generated):
     assert function.role == "observer" and function.name == f"{robot.name}_observer_test_observer"
     assert [p.name for p in function.inputs] == ["q", "dq", "tau", "integral", "K_O", "dt"]
     assert [p.name for p in function.outputs] == ["tau_ext", "integral_next", "status"]
-    assert (function.lanes is not None) == (robot.name == "g1_upper")  # its two arms: 2-lane C
+    assert (function.lanes is not None) == (robot.name in ("g1_upper", "talos_upper"))  # two arms: 2-lane C
     rng = np.random.default_rng(17)
     nv = robot.nv
     K_O = rng.uniform(10.0, 75.0, nv)

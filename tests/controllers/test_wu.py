@@ -1,7 +1,6 @@
 """The compiled ``osf`` (Wu eqs. 8-9), ``hpdplus``/``hpdplus_eff`` (10a-e) and ``pdmt`` (12-14)
-torques of g1_upper's
-four-level hierarchy against numpy laws on Pinocchio (crba, computeCoriolisMatrix, frame
-Jacobians, J̄̇ and Ḃ by central differences, D by scipy's eigh), and their closed loops
+torques of g1_upper's four-level hierarchy against the numpy laws of tests/wu_oracle.py
+(Pinocchio; J̄̇ and Ḃ by central differences, D by scipy's eigh), and their closed loops
 on the plant M q̈ = τ + τ_ext − h (pin.aba): ẍ = ẍ_ref (OSF), Wu eq. (11) (HPD+, with and
 without the bottom-up coupling B⁻ᵀ F_ext) and Wu eq. (15) (PDMT)."""
 
@@ -12,16 +11,13 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 import pytest
-import scipy.linalg
 
 import symosc
-from conftest import frame_tasks, pinocchio_quantities, task_matrices
 from symosc.codegen.render import render, write_folder
 from symosc.controllers import build_controller
 from symosc.controllers.wu import EXTERNAL_FORCE_LAWS, LAWS
 from symosc.robot import load_robot, robots_dir
-from test_hierarchy import states, wu_oracle
-from test_osc import random_inputs
+from wu_oracle import law_inputs, levels, numpy_law, relative, states, torque_error, wu_oracle
 
 CONFIG = robots_dir() / "g1_upper" / "hierarchy.toml"
 
@@ -47,108 +43,10 @@ def compiled(specs, tmp_path_factory):
     return loaded
 
 
-def levels(robot):
-    """(i, task, row slice) of every level."""
-    out, start = [], 0
-    for i, task in enumerate(robot.tasks, start=1):
-        out.append((i, task, slice(start, start + task.dim)))
-        start += task.dim
-    return out
-
-
-def law_inputs(robot, law, q, rng):
-    """The references of ``osc``'s random_inputs near the current pose, random positive gains."""
-    inputs = {k: x for k, x in random_inputs(robot, q, rng).items()
-              if not k.startswith(("kp", "kd", "q_rest"))}
-    for i, task, _ in levels(robot):
-        inputs.update({f"K{i}": rng.uniform(50, 1500, task.dim), f"zeta{i}": np.array([rng.uniform(0.3, 1.2)]),
-                       f"D{i}": rng.uniform(0, 30, task.dim)})
-        if law == "osf":
-            inputs[f"Lambda{i}_des"] = rng.uniform(0.01, 10, task.dim)
-    return inputs
-
-
-def tracking_errors(robot, q, inputs):
-    """x̃ = x − x_des stacked: p − x_d, log3(R R_dᵀ) (= −log3(R_d Rᵀ)), joints q − q_d."""
-    ref = pinocchio_quantities(robot.model, q, np.zeros(robot.nv), frame_tasks(robot))
-    out, k = [], 0
-    for i, task, _ in levels(robot):
-        if task.kind == "joints":
-            out.append(q[list(task.rows)] - inputs[f"x{i}_d"])
-            continue
-        placement = ref["placement"][k]
-        k += 1
-        full = np.concatenate([placement.translation - inputs[f"x{i}_d"],
-                               pin.log3(placement.rotation @ inputs[f"R{i}_d"].T)])
-        out.append(full[list(task.rows)])
-    return np.concatenate(out)
-
-
-def damping(Lambda, K, zeta, D_extra):
-    """D = Λ Φ diag(2 ζ ω) Φᵀ Λ + diag(D_extra), Φᵀ Λ Φ = I, K Φ = Λ Φ diag(ω²) (scipy eigh)."""
-    w, Phi = scipy.linalg.eigh(np.diag(K), Lambda)
-    return Lambda @ Phi @ np.diag(2 * zeta * np.sqrt(np.maximum(w, 0))) @ Phi.T @ Lambda + np.diag(D_extra)
-
-
-def numpy_law(robot, law, q, v, inputs):
-    """Wu eqs. (8)-(9) or (10b-c, 10e, 12)-(14) with explicit inverses; returns τ and the parts."""
-    tau_ext = inputs["tau_ext"]
-    w = wu_oracle(robot, q, v, tau_ext)
-    ref = pinocchio_quantities(robot.model, q, v, frame_tasks(robot))
-    Js, dJdqs = task_matrices(robot, ref)
-    J, dJdq, Jbar, Jbar_inv, Lambda = np.vstack(Js), np.concatenate(dJdqs), w["Jbar"], w["Jbar_inv"], w["Lambda"]
-    C = pin.computeCoriolisMatrix(robot.model, robot.model.createData(), q, v)
-    x_tilde = tracking_errors(robot, q, inputs)
-    dx_des = np.concatenate([inputs[f"v{i}_d"] for i, _, _ in levels(robot)])
-    ddx_des = np.concatenate([inputs[f"a{i}_d"] for i, _, _ in levels(robot)])
-    dx_tilde = J @ v - dx_des
-    F = np.linalg.solve(J.T, tau_ext)  # Wu eq. 4
-    K = np.concatenate([inputs[f"K{i}"] for i, _, _ in levels(robot)])
-    n = robot.nv
-    D, mu_bar, Lambda_des = np.zeros((n, n)), np.zeros((n, n)), None
-    for i, _, rows in levels(robot):
-        inertia = np.diag(inputs[f"Lambda{i}_des"]) if law == "osf" else Lambda[rows, rows]
-        D[rows, rows] = damping(inertia, inputs[f"K{i}"], inputs[f"zeta{i}"][0], inputs[f"D{i}"])
-        mu_bar[rows, rows] = w["mu"][rows, rows]
-    parts = {"J": J, "dJdq": dJdq, "D": D, "K": K, "x_tilde": x_tilde, "dx_tilde": dx_tilde, "F": F,
-             "ddx_des": ddx_des, "Lambda": Lambda, "mu_bar": mu_bar}
-    if law == "osf":
-        Lambda_des = np.concatenate([inputs[f"Lambda{i}_des"] for i, _, _ in levels(robot)])
-        ddx_ref = ddx_des + (F - D @ dx_tilde - K * x_tilde) / Lambda_des  # (9)
-        tau = w["g"] + C @ v - tau_ext + w["M"] @ np.linalg.solve(J, ddx_ref - dJdq)  # (8)
-        return tau, parts | {"Lambda_des": Lambda_des}
-    B, dB, mu = w["B"], w["dB"], w["mu"]
-    I = np.eye(n)
-    tau_mu = Jbar.T @ (mu - mu_bar) @ (Jbar @ v)  # (10b)
-    tau_pd = Jbar.T @ (-D @ dx_tilde - K * x_tilde)  # (10c)
-    tau_comp = Jbar.T @ (I - np.linalg.inv(B).T) @ F  # (10e)
-    parts |= {"B": B, "dB": dB}
-    if law.startswith("hpdplus"):
-        tau_ff = Jbar.T @ (Lambda @ (B @ ddx_des + dB @ dx_des) + mu_bar @ B @ dx_des)  # (10d)
-        return w["g"] + tau_mu + tau_pd + tau_ff + (tau_comp if law == "hpdplus_eff" else 0.0), parts  # (10a)
-    ddx_ref = ddx_des + np.linalg.solve(Lambda, F - (mu_bar + D) @ dx_tilde - K * x_tilde)  # (13)
-    tau_ff = Jbar.T @ Lambda @ (ddx_des + (B - I) @ ddx_ref + dB @ (J @ v)) \
-        + Jbar.T @ mu_bar @ (dx_des + (B - I) @ (J @ v))  # (12)
-    return w["g"] + tau_mu + tau_pd + tau_ff + tau_comp, parts  # (14)
-
-
-def relative(a, b) -> float:
-    return float(np.max(np.abs(a - b)) / max(1.0, np.max(np.abs(b))))
-
-
 @pytest.mark.parametrize("law", LAWS)
 def test_compiled_torque_matches_numpy_law(robot, compiled, law):
     """Generated τ = the numpy law to 1e-9 relative on 10 seeded states with cond(J) < 1e3."""
-    rng = np.random.default_rng(23)
-    worst = 0.0
-    for q, v, tau_ext in states(robot, 10, seed=11):
-        inputs = law_inputs(robot, law, q, rng) | {"tau_ext": tau_ext}
-        given = inputs if law in EXTERNAL_FORCE_LAWS else {k: x for k, x in inputs.items() if k != "tau_ext"}
-        out = compiled[law].tau(q=q, dq=v, **given)
-        assert out["status"][0] == 0
-        expected, _ = numpy_law(robot, law, q, v, inputs if law in EXTERNAL_FORCE_LAWS
-                                else inputs | {"tau_ext": np.zeros(robot.nv)})
-        worst = max(worst, relative(out["tau"], expected))
+    worst = torque_error(robot, compiled[law], law, 10, 11, np.random.default_rng(23), EXTERNAL_FORCE_LAWS)
     print(law, worst)
     assert worst < 1e-9
 
