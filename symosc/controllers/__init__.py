@@ -10,6 +10,7 @@ from symosc.controllers.ct import build_ct_joint
 from symosc.controllers.mrosc import build_mrosc
 from symosc.controllers.osc import build_osc
 from symosc.controllers.spec import ControllerSpec, FunctionSpec, Port
+from symosc.controllers.tpfl import build_tpfl
 from symosc.controllers.wu import LAWS as WU_LAWS, build_wu
 from symosc.errors import InputError
 from symosc.robot import RobotModel
@@ -21,7 +22,7 @@ CONTROLLERS = {"osc": partial(build_osc, controller="osc"), "ct_task": partial(b
                "ct_joint": build_ct_joint, "mrosc": build_mrosc,
                **{law: partial(build_admittance_joint, controller=law) for law in JOINT_LAWS},
                **{law: partial(build_admittance_task, controller=law) for law in TASK_LAWS},
-               **{law: partial(build_wu, controller=law) for law in WU_LAWS}}
+               **{law: partial(build_wu, controller=law) for law in WU_LAWS}, "tpfl": build_tpfl}
 
 
 def build_controller(robot: RobotModel, controller: str = "osc") -> ControllerSpec:

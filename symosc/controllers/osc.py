@@ -28,11 +28,16 @@ from symosc.errors import InputError
 from symosc.opspace import OpspaceModel, damping_config, opspace, task_scales
 from symosc.robot import RobotModel
 from symosc.symbolic import SymbolicModel
-from symosc.symbolic.rotation import not_rotation, orientation_error
+from symosc.symbolic.rotation import log3, not_rotation, orientation_error
+from symosc.symbolic.spatial import quaternion_rotation
 
 
-def configuration_error(robot: RobotModel, q: ca.SX, q_ref: ca.SX) -> ca.SX:
-    """q ⊖ q_ref in the tangent space (nv): differences, wrapped angles for continuous joints."""
+def configuration_error(robot: RobotModel, q: ca.SX, q_ref: ca.SX, free_flyer: bool = False) -> ca.SX:
+    """q ⊖ q_ref in the tangent space (nv): differences, wrapped angles for continuous joints.
+
+    With ``free_flyer`` a free-flyer root is allowed: its 6 rows are p − p_ref (m, world)
+    and log3(R_refᵀ R) (rad, base axes, the axes of its angular velocity).
+    """
     model = robot.model
     parts = []
     for j in range(1, model.njoints):
@@ -42,6 +47,9 @@ def configuration_error(robot: RobotModel, q: ca.SX, q_ref: ca.SX) -> ca.SX:
         elif nq_j == 2 and nv_j == 1:  # (cos θ, sin θ): θ − θ_ref wrapped to (−π, π]
             c, s, c_r, s_r = q[iq], q[iq + 1], q_ref[iq], q_ref[iq + 1]
             parts.append(ca.atan2(s * c_r - c * s_r, c * c_r + s * s_r))
+        elif free_flyer and model.joints[j].shortname() == "JointModelFreeFlyer":
+            R, R_ref = (quaternion_rotation(*ca.vertsplit(x[iq + 3:iq + 7])) for x in (q, q_ref))  # (x, y, z, w)
+            parts += [q[iq:iq + 3] - q_ref[iq:iq + 3], log3(ca.mtimes(R_ref.T, R))]
         else:
             raise InputError(f"joint '{model.names[j]}': controllers do not support "
                              f"{model.joints[j].shortname()} joints yet (floating base or ball joint)")
