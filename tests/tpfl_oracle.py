@@ -127,7 +127,14 @@ def tpfl(robot, tasks, q, v, references, gains):
 
 
 def sentis_khatib(robot, tasks, q, v, references, gains):
-    """τ of the Sentis–Khatib law, Basso eqs. (20)-(25), with h = C q̇ + D q̇ + G."""
+    """τ of the Sentis–Khatib law, Basso eqs. (20)-(25), with h = C q̇ + D q̇ + G.
+
+    The coupling of eq. (22) is taken through the whole u_j = Λ_j a_j + d_j + p_j of the
+    higher-priority tasks, a_i = μ_i − J_i M⁻¹ Σ_{j<i} N_j J_jᵀ u_j: that is the law the
+    closed form (73)-(74) gives (Basso Sec. 4.2's equivalence). With only Λ_j a_j, as
+    (22) is printed, the forces d_j + p_j of task j leak into task i's acceleration by
+    J_i M⁻¹ N_j J_jᵀ (d_j + p_j) (measured on aiauv: 2.05 m/s² in ÿ_2 at a random state).
+    """
     M, h = dynamics(robot, q, v)
     Minv = np.linalg.inv(M)
     nv = robot.nv
@@ -139,7 +146,8 @@ def sentis_khatib(robot, tasks, q, v, references, gains):
         mu = references[f"a{i}_d"] - gains[f"Kd{i}"] * (J @ v - references[f"v{i}_d"]) - gains[f"Kp{i}"] * y  # (23)
         a = mu - J @ Minv @ coupling  # eq. (22)
         d_plus_p = Lambda @ (J @ Minv @ h - dJdq)  # eqs. (24)-(25)
-        tau += N @ J.T @ (Lambda @ a + d_plus_p)  # eqs. (20)-(21)
-        coupling += N @ J.T @ Lambda @ a
+        u = Lambda @ a + d_plus_p  # eq. (21)
+        tau += N @ J.T @ u  # eq. (20)
+        coupling += N @ J.T @ u
         N = (np.eye(nv) - N @ J.T @ Lambda @ J @ Minv) @ N  # eqs. (18)-(19b)
     return tau
