@@ -9,6 +9,7 @@ One public entry, :func:`verify`, returning a frozen :class:`VerificationResult`
   Ω_x = Λ⁻¹Λ̂, Vuong Lemma 1, eqs. (17), (19)-(21)); ``ct_joint``: of the joint loop
   (Ω_q = A⁻¹Â, eqs. (16), (18));
 * ``osf``, ``hpdplus``, ``hpdplus_eff``, ``pdmt`` (Wu, Ott, Dietrich): :mod:`symosc.gains.wu`;
+* ``tpfl`` (Basso & Pettersen, linearizability of the task list): :mod:`symosc.gains.basso`;
 * ``mrosc``: discrete limits of the outer task loop (ideal inner loop: λ = 1, at
   ``outer_dt``) and of the inner PI velocity loop (modes of Ω_q, at ``inner_dt``); P > 0
   (eq. (39)); Q > 0 as printed (eq. (41)), in the corrected block-norm form, in the exact
@@ -197,6 +198,8 @@ def verify(robot: RobotModel, controller: str, gains: Gains | dict | None = None
     dt = _period(robot, dt)
     if controller in WU_LAWS:
         return _verify_wu(robot, controller, gains, dt, model or mass_error, seed, samples, "gains", say)
+    if controller == "tpfl":
+        return _verify_tpfl(robot, gains, dt, model or mass_error, seed, samples, "gains", say)
     base = default_gains(robot, controller, dt)
     if isinstance(gains, Gains):
         base = gains
@@ -315,6 +318,17 @@ def _verify_wu(robot: RobotModel, controller: str, gains, dt: float | None, mode
                      say=say or (lambda message: None))
 
 
+def _verify_tpfl(robot: RobotModel, gains, dt: float, model_error, seed: int, samples: int | None, where: str,
+                 say: Callable[[str], None] | None) -> VerificationResult:
+    """The tpfl conditions (:mod:`symosc.gains.basso`): the start state and ``samples`` states, Â = A."""
+    from symosc.gains.basso import SAMPLES, verify_tpfl
+
+    if model_error:
+        raise InputError("--mass-error: the tpfl conditions use the nominal model only (Â = A)")
+    return verify_tpfl(robot, gains, dt, seed, SAMPLES if samples is None else samples, where,
+                       say=say or (lambda message: None))
+
+
 def run_verify(robot: str | Path, controller: str, config: str | Path | None = None, dt: float | None = None,
                frame: str | None = None, mass_error: float | None = None, seed: int | None = None,
                report: str | Path | None = None, json_path: str | Path | None = None,
@@ -332,12 +346,18 @@ def run_verify(robot: str | Path, controller: str, config: str | Path | None = N
                             mass_error if mass_error is not None else options.get("mass_error"),
                             int(seed if seed is not None else options.get("seed", 0)),
                             int(options.get("samples", 10_000)), str(parsed.path) if parsed else "gains", progress)
+    elif controller == "tpfl":
+        result = _verify_tpfl(robot_model, parsed.gains if parsed else None, _period(robot_model, dt),
+                              mass_error if mass_error is not None else options.get("mass_error"),
+                              int(seed if seed is not None else options.get("seed", 0)),
+                              int(options["samples"]) if "samples" in options else None,
+                              str(parsed.path) if parsed else "gains", progress)
     elif parsed and parsed.gains:
         base = default_gains(robot_model, controller, float(robot_model.control_dt if dt is None else dt))
         gains = with_overrides(base, parsed.gains, str(parsed.path))
     else:
         gains = None
-    if controller not in WU_LAWS:
+    if controller not in WU_LAWS and controller != "tpfl":
         result = verify(robot_model, controller, gains=gains, dt=dt,
                         mass_error=mass_error if mass_error is not None else options.get("mass_error"),
                         seed=int(seed if seed is not None else options.get("seed", 0)),
