@@ -17,8 +17,10 @@ import symosc
 import tpfl_oracle as oracle
 from conftest import random_state
 from symosc.codegen.render import render, write_folder
+from symosc.controllers import build_controller
 from symosc.controllers.osc import configuration_error
 from symosc.controllers.tpfl import build_tpfl
+from symosc.errors import InputError
 from symosc.robot import load_robot
 
 SIZES = (6, 3, 8)
@@ -191,3 +193,10 @@ def test_free_flyer_configuration_error(robot):
         R, R_ref = (pin.Quaternion(x[6], *x[3:6]).toRotationMatrix() for x in (q, r))
         expected = np.concatenate([q[0:3] - r[0:3], pin.log3(R_ref.T @ R), q[7:] - r[7:]])
         assert np.max(np.abs(e - expected)) < 1e-12
+
+
+def test_euler_task_is_refused_in_one_line():
+    """exo4's task is an Euler-angle task: InputError naming the task, one line."""
+    with pytest.raises(InputError, match=r"^task 'ee_orientation': controller tpfl does not take euler tasks") as error:
+        build_controller(load_robot("exo4"), "tpfl")
+    assert "\n" not in str(error.value)
