@@ -16,8 +16,9 @@ Task errors y_i = σ_i − σ_{d,i} and their Jacobians J_i = ∂y_i/∂q (nv co
 
 - ``pose`` (Basso eq. 91): y = (R_dᵀ (p − p_d), log(R_dᵀ R)∨) with J = (R_dᵀ J_p,
   J_l(φ)⁻¹ R_dᵀ J_ω), φ = log(R_dᵀ R), since d/dt Exp(φ) = [J_l(φ) φ̇]× Exp(φ) with the
-  left Jacobian J_l of SO(3); J̇q̇ adds (d/dt J_l⁻¹) R_dᵀ ω. J_l⁻¹ is singular at
-  ‖φ‖ = π, the paper's tr(R_dᵀ R) = −1. ``orientation``: the angular rows.
+  left Jacobian J_l of SO(3); J̇q̇ adds (d/dt J_l⁻¹) R_dᵀ ω. J_l⁻¹ stays bounded up to
+  ‖φ‖ = π, where y_1 itself jumps (the branch of log; the paper's exception
+  tr(R_dᵀ R) = −1). ``orientation``: the angular rows.
 - ``position``: y = p − p_d (m, world), J = J_p.
 - ``joints``: y = θ − θ_d (q ⊖ neutral, :func:`~symosc.controllers.osc.configuration_error`
   with a free-flyer root), J = the selection rows, J̇q̇ = 0.
@@ -47,8 +48,9 @@ from symosc.symbolic.rotation import log3, not_rotation
 #: 1/12 + θ²/720 + θ⁴/30240 (truncation < 1e-18); above, the closed form loses at most
 #: ~eps/θ² ≈ 2e-12 of it.
 SERIES_ANGLE2 = 1e-4
-#: Floor of sin‖φ‖ in J_l(φ)⁻¹, so that ‖φ‖ = π (tr(R_dᵀ R) = −1, where y_1 has no
-#: Jacobian) gives large finite numbers, not inf.
+#: Floor of sin‖φ‖ in J_l(φ)⁻¹: at ‖φ‖ = π (tr(R_dᵀ R) = −1) (1 + cos θ)/sin θ = cot(θ/2)
+#: is 0/0 but tends to 0, so the coefficient tends to 1/π²; the floor keeps it finite there
+#: (measured on aiauv at ‖φ‖ = π, π − 1e−9, π − 1e−5: |τ|max 462, 449, 456, finite).
 SIN_FLOOR = 1e-12
 
 
