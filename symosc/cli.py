@@ -56,10 +56,18 @@ def _simulate(args: argparse.Namespace) -> int:
 
     progress(f"loading {args.robot}")
     robot = load_robot(args.robot, frame=args.frame, config=args.config)
+    model_error = args.mass_error
+    if args.no_effort_limits or args.mass_scale is not None:
+        from symosc.campaign.sample import model_error as scaled_error, without_effort_limits
+
+        robot = without_effort_limits(robot) if args.no_effort_limits else robot
+        if args.mass_scale is not None:
+            model_error = scaled_error(robot, args.mass_scale, args.mass_error or 0.0, args.seed)
     progress(f"simulating {args.controller} on {robot.name}, scenario {args.scenario}")
-    result = simulate(robot, args.controller, args.scenario, model_error=args.mass_error, seed=args.seed,
+    result = simulate(robot, args.controller, args.scenario, model_error=model_error, seed=args.seed,
                       json_path=args.json, plot_path=args.plot, control_dt=args.control_dt,
-                      outer_dt=args.outer_dt, plant=args.plant, contacts=args.contacts, actuation=args.actuation)
+                      outer_dt=args.outer_dt, plant=args.plant, contacts=args.contacts, actuation=args.actuation,
+                      gains=dict(args.gain) or None)
     print(result.summary())
     return 1 if result.diverged else 0
 
@@ -73,6 +81,28 @@ def _verify(args: argparse.Namespace) -> int:
                         progress=progress)
     print(result.summary())
     return 0 if result.all_hold else 1
+
+
+def _campaign(args: argparse.Namespace) -> int:
+    from symosc.campaign import parse_spec, run_campaign
+    from symosc.campaign.report import write_report
+
+    spec = parse_spec(args.spec)
+    progress(f"campaign {spec.name}: {len(spec.samples)} samples")
+    run = run_campaign(spec, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+                       fmt=args.format)
+    report = write_report(spec, run.path)
+    print(f"{run.path}\n{report}\n{run.ran} run, {run.skipped} already done, {run.failed} failed")
+    return 0
+
+
+def _gain(text: str) -> tuple[str, list[float]]:
+    """``NAME=V[,V...]`` of ``simulate --gain``."""
+    name, _, values = text.partition("=")
+    try:
+        return name, [float(v) for v in values.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected NAME=V[,V...], got '{text}'") from None
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -156,7 +186,26 @@ def _parser() -> argparse.ArgumentParser:
                           help="MJCF file plant: motors (default: ctrl = tau / gear on the file's torque motors; "
                                "other actuators on the robot are refused) or direct (tau as qfrc_applied, the "
                                "file's actuators on the robot disabled)")
+    simulate.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=V[,V...]",
+                          help="constant controller input overriding the robot's, e.g. kp1=40000 (repeatable)")
+    simulate.add_argument("--mass-scale", type=float, metavar="LAMBDA",
+                          help="scale every link's mass and inertia in the controller by LAMBDA (times the "
+                               "--mass-error factors, if given); the plant stays nominal")
+    simulate.add_argument("--no-effort-limits", action="store_true", help="lift the robot's effort limits")
     simulate.set_defaults(run=_simulate)
+
+    campaign = commands.add_parser("campaign", help="run many closed loops from a spec on Dask, with a report",
+                                   description="Expand SPEC.toml into samples (docs/campaigns.md), run them on a "
+                                               "Dask LocalCluster or an existing scheduler, write DIR/results.parquet "
+                                               "and DIR/report.html.")
+    campaign.add_argument("spec", type=Path, help="campaign TOML (examples in campaigns/)")
+    campaign.add_argument("--scheduler", metavar="ADDRESS", help="existing Dask scheduler, e.g. tcp://host:8786")
+    campaign.add_argument("--workers", type=int, metavar="N",
+                          help="LocalCluster workers (default: one per core); 0: serially in this process")
+    campaign.add_argument("--out", type=Path, default=Path("campaign"), help="output folder (default: campaign/)")
+    campaign.add_argument("--resume", action="store_true", help="keep the finished samples in --out, run the rest")
+    campaign.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="results table format")
+    campaign.set_defaults(run=_campaign)
 
     verify = commands.add_parser("verify", help="check the gain conditions of a controller (Vuong et al.; "
                                                  "the admittance paper for adm_*)",

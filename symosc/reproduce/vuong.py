@@ -70,7 +70,7 @@ class StabilityCheck:
         return self.stable_below and self.diverged_above
 
 
-def _late_error(result) -> tuple[float, float]:
+def late_error(result) -> tuple[float, float]:
     """(initial error, largest error over the last quarter of the run): norm of task 1's
     position rows (m), or of its angle rows for an orientation-only task
     (:func:`~symosc.sim.metrics.position_angle_norms`)."""
@@ -79,16 +79,16 @@ def _late_error(result) -> tuple[float, float]:
     return float(error[0]), float(error[3 * len(error) // 4:].max())
 
 
-def _stable(result) -> bool:
+def is_stable(result) -> bool:
     """Converging: the error in the last quarter is below 1 % of the initial step."""
-    initial, late = _late_error(result)
+    initial, late = late_error(result)
     return not result.diverged and late < 0.01 * initial
 
 
-def _diverging(result) -> bool:
+def is_diverging(result) -> bool:
     """Diverging: stopped at the error threshold, or oscillating beyond the initial step
     (growth that the arm's nonlinearity turns into a limit cycle still counts)."""
-    initial, late = _late_error(result)
+    initial, late = late_error(result)
     return result.diverged or late > initial
 
 
@@ -115,7 +115,7 @@ def fig2(out: Path | None = None, robots: tuple[str, ...] = ("arm1", "pa10")) ->
                 runs = [simulate(nominal, controller, scenario, control_dt=T, model_error=errors[error],
                                  folder=folders[error, controller], gains=_pd_gains(controller, nominal, f * w_max))
                         for f in BRACKET]
-                checks.append(StabilityCheck(name, case, controller, w_max, _stable(runs[0]), _diverging(runs[1])))
+                checks.append(StabilityCheck(name, case, controller, w_max, is_stable(runs[0]), is_diverging(runs[1])))
         if plotted is None:  # the plots use the first robot, exact model
             plotted = nominal, {c: folders["exact", c] for c in FIG2_CONTROLLERS}
     path = None
