@@ -94,6 +94,19 @@ def test_tau_and_feedback_form_match_numpy_on_random_states(robot, controller):
     assert len(dropped) > 3  # which joint rows are dropped changes with the state
 
 
+def test_gains_default_to_robot_toml(robot, controller):
+    """Omitted K_p, K_d, σ̇_d, σ̈_d are robot.toml's K_p = 0.04, K_d = 0.4 (Basso Sec. 5) and 0."""
+    rng = np.random.default_rng(12)
+    q, v = random_state(robot.model, rng)
+    poses = {name: x for name, x in references(robot, q, rng).items() if name in POSES}
+    K = {f"K{kind}{i}": np.full(m, value) for i, m in enumerate(SIZES, start=1)
+         for kind, value in (("p", 0.04), ("d", 0.4))}
+    zeros = {f"{kind}{i}_d": np.zeros(m) for i, m in enumerate(SIZES, start=1) for kind in "va"}
+    tau = controller.tau(q=q, dq=v, **poses)["tau"]
+    assert np.array_equal(tau, controller.tau(q=q, dq=v, **poses, **K, **zeros)["tau"])
+    assert relative(tau, oracle.tpfl(robot, robot.tasks, q, v, {**poses, **zeros}, K)[0]) < 1e-9
+
+
 def test_incompatible_base_task_loses_its_x_direction(robot, controller):
     """Arm straight along world x (joints ~1e-7 rad, base level): the base position task can
     no longer move along the arm with the end-effector pose held, so Algorithm 1 drops its
