@@ -48,9 +48,11 @@ IMPLICIT = [
 
 
 def fmt(x) -> str:
-    """Number format of the report (6 significant digits; '—' for None)."""
+    """Number format of the report (6 significant digits; '—' for None; strings as they are)."""
     if x is None:
         return "—"
+    if isinstance(x, str):
+        return x
     if isinstance(x, (bool, np.bool_)):
         return "yes" if x else "no"
     if isinstance(x, (int, np.integer)):
@@ -67,12 +69,18 @@ WU_PAPER = ("Equation and table numbers refer to Wu, Ott, Dietrich, *A Comparati
             "Analysis of the Operational Space Control of Robots*.")
 
 
+BASSO_PAPER = ("Equation, theorem and corollary numbers refer to Basso & Pettersen, *MIMO Feedback Linearization "
+               "of Redundant Robotic Systems using Task-Priority Operational Space Control*; 'Vuong' to *An Analysis "
+               "of the Operational Space Control of Robots*.")
+
+
 def _blocks(result, images: bool) -> list[tuple]:
     from symosc.controllers.wu import LAWS as WU_LAWS  # local: imports casadi
 
     d = result.to_json()
     g = result.gains
     wu = result.controller in WU_LAWS
+    basso = result.controller == "tpfl"
     b: list[tuple] = [("h", 1, f"Gain conditions: {result.robot} / {result.controller}"),
                       ("p", ("**All required conditions hold.**" if result.all_hold
                              else "**Some required condition fails** (exit code 1).")),
@@ -80,7 +88,7 @@ def _blocks(result, images: bool) -> list[tuple]:
                             + ("Equation, theorem and table numbers refer to the admittance paper, *Simplified Stable "
                                "Admittance Control Using End-Effector Orientations*; 'Vuong' to *An Analysis of the "
                                "Operational Space Control of Robots*." if result.controller.startswith("adm_") else
-                               WU_PAPER if wu else
+                               WU_PAPER if wu else BASSO_PAPER if basso else
                                "Equation numbers refer to Vuong, Ang, Lim, Lim, *An Analysis of the Operational "
                                "Space Control of Robots*."))]
     b += [("h", 2, "Gains"), ("table", ["gain", "value"], [[k, fmt(v)] for k, v in g.as_dict().items() if k != "source"]),
@@ -93,7 +101,7 @@ def _blocks(result, images: bool) -> list[tuple]:
     b += [("h", 2, "Robot constants"),
           ("table", ["constant", "definition", "value", "how obtained", "guaranteed bound"], rows),
           ("p", "Sets: " + "; ".join(sorted({c.over for c in result.constants.values()})) + ". Minima over the "
-                "sampled states, not refined: upper bounds of the true infimum." if wu else
+                "sampled states, not refined: upper bounds of the true infimum." if wu or basso else
                 f"Set: {first.over}. Sampled estimates of a sup (inf) are from inside: lower (upper) bounds "
                 "of the true value, refined by local optimisation; only the 'guaranteed' column is a bound "
                 "valid for every state."),
@@ -107,15 +115,16 @@ def _blocks(result, images: bool) -> list[tuple]:
               ("p", f"Source: {c['source']}. Margin {fmt(c['margin'])} ({det.get('margin_units', 'see details')})."),
               ("math", c["latex"])]
         items = [f"{k}: {fmt(v) if not isinstance(v, dict) else ', '.join(f'{a} = {fmt(x)}' for a, x in v.items())}"
-                 for k, v in det.items() if k not in ("margin_units",) and not isinstance(v, str)]
+                 for k, v in det.items() if k not in ("margin_units",) and not isinstance(v, str)
+                 and not (isinstance(v, list) and v and isinstance(v[0], dict))]  # tables: family sections
         items += [f"{k}: {v}" for k, v in det.items() if isinstance(v, str) and k != "margin_units"]
         b.append(("list", items))
         b.append(("p", _smallest(c["id"], det, g)))
     b += (_admittance_blocks(d["discrete"]) if result.controller.startswith("adm_") else
-          _wu_blocks(d["discrete"]) if wu else _discrete_blocks(d["discrete"]))
+          _wu_blocks(d["discrete"]) if wu else _basso_blocks(d) if basso else _discrete_blocks(d["discrete"]))
     if result.controller == "mrosc":
         b += [("h", 2, "Assumptions the paper's sketch (Sec. IV) leaves implicit"), ("list", IMPLICIT)]
-    if images and not result.controller.startswith("adm_") and not wu:
+    if images and not result.controller.startswith("adm_") and not wu and not basso:
         b += [("h", 2, "Plots"), ("img", _plot_radius(result), "Spectral radius of the discrete loop against w "
                                   "(eq. (24) gains) for the extreme eigenvalues of Ω of each model-error case.")]
         if "q_min_eigenvalue" in result.plots:
@@ -130,6 +139,9 @@ def _smallest(cid: str, det: dict, g) -> str:
         return (f"Largest gains at this period: K_i → s²K_i, D_i → s D_i stay stable for s < "
                 f"{fmt(det['bandwidth_scale_max'])} (ω_max T = {fmt(det['omega_max_T'])} now)."
                 if "bandwidth_scale_max" in det else "")
+    if cid.startswith("discrete") and "task" in det:  # the tpfl error loops
+        return (f"Largest gains at this period: K_p,i → s²K_p,i, K_d,i → s K_d,i stay stable for s < "
+                f"{fmt(det['bandwidth_scale_max'])}.")
     if cid.startswith("discrete_inner"):
         return f"Largest inner gain: k < {fmt(det['k_max'])} 1/s (α = {fmt(g.alpha)})."
     if cid.startswith("discrete"):
@@ -239,6 +251,35 @@ def _wu_blocks(disc: dict) -> list[tuple]:
                   f"Vuong eq. (24)'s w_max = {fmt(disc['w_max'])} 1/s (one-step delay {fmt(disc['w_max_delay'])})."),
             ("table", ["level", "ω_max (rad/s)", "ω_max T", "ρ(Φ) worst", "s_max"], rows),
             ("list", [f"{name}: {text}" for name, text in disc["sets"].items()])]
+
+
+def _basso_blocks(d: dict) -> list[tuple]:
+    """Controllable dimensions at the start and over the samples, and the discrete loops (tpfl)."""
+    details = {c["id"]: c["details"] for c in d["conditions"]}
+    start = [[t["task"], fmt(t["m"]), fmt(t["m_check"]), fmt(t["kept_rows"]), fmt(t["sigma"][-1]),
+              fmt(t["kept_over_threshold"]), fmt(t["dropped_over_threshold"])]
+             for t in details["compatible_start"]["tasks"]]
+    sampled = details["rank_sampled"]
+    rows = [[t["task"], fmt(t["m_check_generic"]), ", ".join(f"{k}: {v}" for k, v in t["m_check_counts"].items()),
+             fmt(t["states_losing_a_dimension"]), fmt(t["sigma_min"]), fmt(t["smallest_kept_sigma"])]
+            for t in sampled["per_task"]]
+    disc = d["discrete"]
+    return [("h", 2, "Controllable dimensions m̌_i (Algorithm 1)"),
+            ("p", f"At the start state: m = {details['compatible_start']['m']}, m̌ = "
+                  f"{details['compatible_start']['m_check']}, n = {details['compatible_start']['n']}. Rank rule: "
+                  f"{details['compatible_start']['rank_rule']}."),
+            ("table", ["task", "m_i", "m̌_i", "kept rows", "σ_min(Ň_i J_iᵀ)", "smallest kept |R_kk| / threshold",
+                       "largest dropped |R_kk| / threshold"], start),
+            ("p", f"Over {fmt(sampled['states'])} states ({sampled['set']}): {fmt(sampled['states_losing_a_dimension'])} "
+                  f"lose a dimension of some task, {fmt(details['input_to_state_sampled']['states_below_n'])} have "
+                  "m̌ < n."),
+            ("table", ["task", "generic m̌_i", "m̌_i: states", "states losing a dimension", "min σ_min",
+                       "min σ of a kept dimension"], rows),
+            ("h", 2, "Discrete-time limits of the error loops (eq. 100, as Vuong Lemma 1, λ = 1)"),
+            ("p", f"T = {fmt(disc['dt'])} s: w_max = {fmt(disc['w_max'])} 1/s (one-step delay "
+                  f"{fmt(disc['w_max_delay'])})."),
+            ("table", ["task", "ρ(Φ) worst row", "s_max"],
+             [[t["task"], fmt(t["spectral_radius"]), fmt(t["bandwidth_scale_max"])] for t in disc["tasks"]])]
 
 
 def _admittance_blocks(disc: dict) -> list[tuple]:
