@@ -107,7 +107,7 @@ def error_distribution(rows: list[dict], metric: str) -> str | None:
     if not groups:
         return None
     figure, axis = plt.subplots(figsize=(6, 3.5))
-    axis.boxplot(list(groups.values()), vert=False)
+    axis.boxplot(list(groups.values()), orientation="horizontal")
     axis.set_yticks(range(1, len(groups) + 1), list(groups))
     axis.set(xscale="log", xlabel=metric, title=f"{metric} per controller (samples that did not diverge)")
     figure.tight_layout()
