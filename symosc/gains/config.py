@@ -32,6 +32,10 @@ scalar diagonal entries ``Kp``/``kp``, ``Kv``/``kv``, ``Lambda``, ``Ks``, ``Km``
 Wu laws (``osf``, ``hpdplus``, ``hpdplus_eff``, ``pdmt``): per-level ``[gains]`` keys ``experiment``
 (Wu Table I column 1 or 2), ``K<i>``, ``zeta<i>``, ``D<i>``, ``Lambda<i>_des`` of
 :mod:`symosc.gains.wu_gains`; ``[verify] samples`` is the number of joint-box states.
+
+``tpfl`` (Basso & Pettersen, :mod:`symosc.gains.basso`): ``[gains]`` keys ``Kp<i>``, ``Kd<i>`` (a number
+or a list of m_i numbers, default the tasks' kp, kd); ``[verify] samples`` (default 1000) states
+beyond the start state q_rest, ``seed``; ``[[tasks]]`` tables give the task list under test.
 """
 
 from __future__ import annotations

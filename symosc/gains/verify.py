@@ -174,7 +174,9 @@ def verify(robot: RobotModel, controller: str, gains: Gains | dict | None = None
 
     Args:
         robot: the plant (A, J).
-        controller: ``osc``, ``ct_task``, ``ct_joint`` or ``mrosc``.
+        controller: ``osc``, ``ct_task``, ``ct_joint``, ``mrosc``, an ``adm_*`` law, a Wu law
+            (:mod:`symosc.gains.wu`) or ``tpfl`` (:mod:`symosc.gains.basso`; ``gains`` its
+            ``Kp<i>``, ``Kd<i>`` overrides, ``samples`` the states beyond q_rest).
         gains: a :class:`Gains`, a dict of overrides (``kp, kv, k, alpha, inner_dt,
             outer_dt``), or None for the defaults (:func:`~symosc.gains.config.default_gains`).
         dt: control period T (s); default ``robot.control_dt``. For mrosc the inner period
