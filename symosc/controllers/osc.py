@@ -3,10 +3,19 @@
 Task-priority form of Khatib's OSC (Basso eqs. 20-23; for one task Vuong eq. 7 with
 references, u_x as in Vuong eq. 26):
 
-    a_i = u_i − J_i M⁻¹ Σ_{j<i} N_j J_jᵀ Λ_j a_j                        (Basso eq. 22)
+    a_i = u_i − J_i M⁻¹ Σ_{j<i} N_j J_jᵀ (Λ_j a_j + μ_j + p_j)          (Basso eq. 22, corrected)
     u_i = ẍ_{d,i} + K_{d,i}(ẋ_{d,i} − ẋ_i) + K_{p,i}(x_{d,i} ⊖ x_i)      (Vuong eq. 26)
     τ   = Σ_i N_i J_iᵀ (Λ_i a_i + μ_i + p_i) + N_{k+1}(g + τ_null)       (Basso eqs. 20-21)
     τ_null = −K_nd q̇ − K_np (q ⊖ q_rest)                                 (Vuong eqs. 31-32)
+
+Every task then has ẍ_i = u_i exactly (while its Λ_i is undamped): J_i M⁻¹ N_j = 0 for
+j > i and J_i M⁻¹ N_i J_iᵀ = Λ_i⁻¹, so the higher-priority forces enter task i only through
+J_i M⁻¹ Σ_{j<i} N_j J_jᵀ u_j, which a_i cancels. **Basso eq. (22) as printed** couples only
+Λ_j a_j and leaves J_i M⁻¹ Σ_{j<i} N_j J_jᵀ (μ_j + p_j) in task i's acceleration (Coriolis
+and gravity forces of the higher tasks seen by the lower ones; measured in
+tests/controllers/test_osc_priority.py); it is exact for one task only. The paper's own
+claim that its feedback-linearising law equals (20) (Basso Sec. 4.2) holds with the
+corrected coupling, which is what its closed-form A⁻¹ (73)-(74) implies.
 
 N_{k+1} g completes the gravity compensation: for one task Jᵀp + N_2 g = g exactly, so
 the posture is not pulled by gravity; N_{k+1} leaves every task's dynamics unchanged
@@ -135,20 +144,21 @@ def single_task_torque(sym: SymbolicModel, ops: OpspaceModel, u: ca.SX, tau_null
 
 
 def osc_torque(sym: SymbolicModel, ops: OpspaceModel, commands: list, tau_null: ca.SX) -> ca.SX:
-    """Basso eqs. (20-22) with the null-space torque projected by N_{k+1}."""
+    """Basso eqs. (20-22), (22) with the whole u_j coupled (see the module docstring), and
+    the null-space torque projected by N_{k+1}."""
     if len(commands) == 1:
         return single_task_torque(sym, ops, commands[0], tau_null)
     tau = ca.SX.zeros(sym.robot.nv, 1)
-    forces = []  # N_j J_jᵀ Λ_j a_j of higher-priority tasks
+    forces = []  # N_j J_jᵀ (Λ_j a_j + μ_j + p_j) of higher-priority tasks
     for k, u in enumerate(commands):
         a = u
         if forces:
             coupling = sum(forces[1:], forces[0])
             # J_i M⁻¹ x = (M⁻¹ J_iᵀ)ᵀ x
             a = u - ca.mtimes(ops.Minv_JT[k].T, coupling)
-        force = ca.mtimes(ops.Lambda[k], a)
-        tau = tau + ops.apply_N(k + 1, ca.mtimes(ops.J[k].T, force + ops.mu[k] + ops.p[k]))
-        forces.append(ops.apply_N(k + 1, ca.mtimes(ops.J[k].T, force)))
+        pushed = ops.apply_N(k + 1, ca.mtimes(ops.J[k].T, ca.mtimes(ops.Lambda[k], a) + ops.mu[k] + ops.p[k]))
+        tau = tau + pushed
+        forces.append(pushed)
     return tau + ops.apply_N(len(commands) + 1, sym.g + tau_null)
 
 

@@ -15,15 +15,9 @@ from euler_oracle import numpy_euler
 from symosc.robot import load_robot
 
 
-def reference_torque(robot, q, v, inputs):
-    """τ = Σ N_i J_iᵀ(Λ_i a_i + μ_i + p_i) + N_{k+1}(g − K_nd q̇ − K_np(q − q_rest))."""
-    ref = pinocchio_quantities(robot.model, q, v, frame_tasks(robot))
-    Js, dJdqs = task_matrices(robot, ref)
-    ops = textbook_opspace(ref["M"], ref["h"], ref["g"], Js, dJdqs)
-    Minv = np.linalg.inv(ref["M"])
-    tau = np.zeros(robot.nv)
-    pushed = np.zeros(robot.nv)  # Σ_j N_j J_jᵀ Λ_j a_j
-    frame_index = 0
+def task_commands(robot, q, v, inputs, ref, Js):
+    """u_i = ẍ_d,i + K_d,i(ẋ_d,i − J_i q̇) + K_p,i(x_d,i ⊖ x_i) of every task (Vuong eq. 26)."""
+    commands, frame_index = [], 0
     for i, task in enumerate(robot.tasks, start=1):
         if task.kind == "joints":
             error = inputs[f"x{i}_d"] - pin.difference(robot.model, pin.neutral(robot.model), q)[list(task.rows)]
@@ -41,12 +35,27 @@ def reference_torque(robot, q, v, inputs):
                 full[3:] = pin.log3(inputs[f"R{i}_d"] @ placement.rotation.T)
             error = full[list(task.rows)]
         J = Js[i - 1]
-        u = inputs[f"a{i}_d"] + inputs[f"kd{i}"] * (inputs[f"v{i}_d"] - J @ v) + inputs[f"kp{i}"] * error
+        commands.append(inputs[f"a{i}_d"] + inputs[f"kd{i}"] * (inputs[f"v{i}_d"] - J @ v) + inputs[f"kp{i}"] * error)
+    return commands
+
+
+def reference_torque(robot, q, v, inputs, printed_coupling=False):
+    """τ = Σ N_i J_iᵀ(Λ_i a_i + μ_i + p_i) + N_{k+1}(g − K_nd q̇ − K_np(q − q_rest)), with
+    a_i = u_i − J_i M⁻¹ Σ_{j<i} N_j J_jᵀ(Λ_j a_j + μ_j + p_j) (Basso eq. 22 corrected), or
+    with only Λ_j a_j coupled when ``printed_coupling`` (eq. 22 as printed)."""
+    ref = pinocchio_quantities(robot.model, q, v, frame_tasks(robot))
+    Js, dJdqs = task_matrices(robot, ref)
+    ops = textbook_opspace(ref["M"], ref["h"], ref["g"], Js, dJdqs)
+    Minv = np.linalg.inv(ref["M"])
+    tau = np.zeros(robot.nv)
+    pushed = np.zeros(robot.nv)  # Σ_j N_j J_jᵀ (Λ_j a_j + μ_j + p_j), or Σ_j N_j J_jᵀ Λ_j a_j
+    for i, u in enumerate(task_commands(robot, q, v, inputs, ref, Js), start=1):
+        J = Js[i - 1]
         a = u - J @ Minv @ pushed
         force = ops["Lambda"][i - 1] @ a
         N = ops["N"][i - 1]
         tau += N @ J.T @ (force + ops["mu"][i - 1] + ops["p"][i - 1])
-        pushed += N @ J.T @ force
+        pushed += N @ J.T @ (force if printed_coupling else force + ops["mu"][i - 1] + ops["p"][i - 1])
     tau_null = -inputs["kd_null"] * v - inputs["kp_null"] * pin.difference(robot.model, inputs["q_rest"], q)
     return tau + ops["N"][-1] @ (ref["g"] + tau_null), np.linalg.cond(Js[0])
 
