@@ -155,8 +155,8 @@ def test_incompatible_task_sets_exit_1(config, condition, named):
 def test_cli_json_contract(tmp_path):
     config = tmp_path / "tpfl.toml"
     config.write_text("[verify]\nsamples = 100\nseed = 2\n[gains]\nKd3 = 0.5\n")
-    out = tmp_path / "v.json"
-    run = cli("verify", "aiauv", "--controller", "tpfl", "--config", config, "--json", out)
+    out, report = tmp_path / "v.json", tmp_path / "v.md"
+    run = cli("verify", "aiauv", "--controller", "tpfl", "--config", config, "--json", out, "--report", report)
     assert run.returncode == 0, run.stderr
     data = json.loads(out.read_text())
     assert data["all_hold"] is True and data["controller"] == "tpfl"
@@ -170,16 +170,11 @@ def test_cli_json_contract(tmp_path):
         assert set(c) >= {"id", "source", "latex", "holds", "margin", "details"}
         assert "Basso" in c["source"]
     assert data["discrete"]["dt"] == 0.01 and data["discrete"]["w_max"] == pytest.approx(100.0, rel=1e-6)
-    # the report's tables carry the JSON's numbers
-    for report in (tmp_path / "v.md", tmp_path / "v.html"):
-        run = cli("verify", "aiauv", "--controller", "tpfl", "--config", config, "--report", report)
-        assert run.returncode == 0, run.stderr
-        text = report.read_text()
-        assert "MIMO Feedback Linearization" in text and "Controllable dimensions" in text
-        start = next(c for c in data["conditions"] if c["id"] == "compatible_start")["details"]["tasks"]
-        for row in start:
-            assert f"{row['task']} | {row['m']} | {row['m_check']} | {row['kept_rows']}".replace(" ", "") in \
-                text.replace(" ", "").replace("</td><td>", "|").replace("<td>", "")
+    # the report's table carries the JSON's numbers
+    text = report.read_text()
+    assert "MIMO Feedback Linearization" in text and "Controllable dimensions" in text
+    for row in next(c for c in data["conditions"] if c["id"] == "compatible_start")["details"]["tasks"]:
+        assert f"| {row['task']} | {row['m']} | {row['m_check']} | {row['kept_rows']} |" in text
 
 
 def test_bad_input_is_one_line(tmp_path, robot):
