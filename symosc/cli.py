@@ -54,6 +54,9 @@ def _simulate(args: argparse.Namespace) -> int:
     from symosc.robot import load_robot
     from symosc.sim.run import simulate
 
+    from symosc.sim.render import check_request
+
+    check_request(args.video, args.snapshot, args.view)  # bad paths refused before the run
     progress(f"loading {args.robot}")
     robot = load_robot(args.robot, frame=args.frame, config=args.config)
     model_error = args.mass_error
@@ -69,7 +72,28 @@ def _simulate(args: argparse.Namespace) -> int:
                       outer_dt=args.outer_dt, plant=args.plant, contacts=args.contacts, actuation=args.actuation,
                       gains=dict(args.gain) or None)
     print(result.summary())
+    _pictures(args, result)
     return 1 if result.diverged else 0
+
+
+def _pictures(args: argparse.Namespace, result) -> None:
+    """``simulate``'s --video, --snapshot and --view (:mod:`symosc.sim.render`)."""
+    from symosc.sim import render
+
+    options = render.RenderOptions(*args.size)
+    if args.video:
+        progress(f"{render.write_video(result, args.video, options)} frames written to {args.video}")
+    if args.snapshot:
+        render.write_snapshot(result, args.snapshot, args.snapshot_time, options)
+    if args.view:
+        render.view_run(result, options)
+
+
+def _size(text: str) -> tuple[int, int]:
+    width, _, height = text.lower().partition("x")
+    if not (width.isdigit() and height.isdigit() and 16 <= int(width) <= 4096 and 16 <= int(height) <= 4096):
+        raise argparse.ArgumentTypeError(f"'{text}' is not WIDTHxHEIGHT with sides 16..4096 pixels")
+    return int(width), int(height)
 
 
 def _verify(args: argparse.Namespace) -> int:
@@ -186,6 +210,14 @@ def _parser() -> argparse.ArgumentParser:
                           help="MJCF file plant: motors (default: ctrl = tau / gear on the file's torque motors; "
                                "other actuators on the robot are refused) or direct (tau as qfrc_applied, the "
                                "file's actuators on the robot disabled)")
+    simulate.add_argument("--video", type=Path, metavar="FILE.mp4",
+                          help="render the run offscreen to an MP4 (30 frames per simulated second, task "
+                               "frames and references drawn; headless: EGL, see docs/visualisation.md)")
+    simulate.add_argument("--snapshot", type=Path, metavar="FILE.png", help="render one frame of the run to a PNG")
+    simulate.add_argument("--snapshot-time", type=float, metavar="T", help="time of the snapshot in s (default: the end)")
+    simulate.add_argument("--size", type=_size, default=(640, 480), metavar="WxH",
+                          help="image size of --video and --snapshot in pixels (default: 640x480)")
+    simulate.add_argument("--view", action="store_true", help="replay the run in MuJoCo's viewer (needs a display)")
     simulate.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=V[,V...]",
                           help="constant controller input overriding the robot's, e.g. kp1=40000 (repeatable)")
     simulate.add_argument("--mass-scale", type=float, metavar="LAMBDA",

@@ -30,7 +30,7 @@ from symosc.sim.plant import PlantOptions, build_plant
 from symosc.sim.policies import make_policy
 from symosc.sim.reference import ReferenceOSC
 from symosc.sim.scenario import Scenario, load_scenario
-from symosc.sim.trajectory import build_references
+from symosc.sim.trajectory import References, build_references
 
 MAX_TIMESTEP = 1e-3  # s: default physics step is the largest <= 1 ms dividing control_dt
 PLANTS = ("auto", "file", "rebuilt")
@@ -48,6 +48,8 @@ class SimulationResult:
         controller_robot: the robot the controller was generated from (perturbed or not).
         folder: the generated controller folder (None for the numpy implementation).
         plant: the file plant (None for a rebuilt plant).
+        references: the reference trajectories of the run (what :mod:`symosc.sim.render`
+            draws as markers).
     """
 
     metrics: dict
@@ -57,6 +59,7 @@ class SimulationResult:
     controller_robot: RobotModel
     folder: Path | None
     plant: FilePlant | None = None
+    references: References | None = None
 
     @property
     def diverged(self) -> bool:
@@ -304,7 +307,7 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
             f", mass error ±{perturbation.scale:.0%} seed {perturbation.seed}" if perturbation.scale is not None
             else ", mass error (given factors)")
         plot_record(nominal, record, plot_path, title=f"{nominal.name} {name} {spec.name}{error}")
-    return SimulationResult(metrics, record, spec, nominal, ctrl_robot, generated, file_plant)
+    return SimulationResult(metrics, record, spec, nominal, ctrl_robot, generated, file_plant, references)
 
 
 def _file_plant(robot: RobotModel, plant: str, step: float, spec: Scenario, contacts: bool,
