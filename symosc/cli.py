@@ -133,7 +133,8 @@ def _bench(args: argparse.Namespace) -> int:
     from symosc.benchmarking.bench import bench, format_table, write_json
 
     result = bench(args.robot, args.controller, states=args.states, repeats=args.repeats,
-                   pinocchio_cpp=not args.no_cpp, python=not args.no_python, progress=progress)
+                   pinocchio_cpp=not args.no_cpp, python=not args.no_python, batch=not args.no_batch,
+                   progress=progress, config=args.config)
     print(format_table(result))
     if args.json:
         write_json(result, args.json)
@@ -179,6 +180,9 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=int, default=15, help="timing repeats, median reported (default: 15)")
     bench.add_argument("--no-cpp", action="store_true", help="skip the Pinocchio C++ baseline")
     bench.add_argument("--no-python", action="store_true", help="skip the Python contenders")
+    bench.add_argument("--no-batch", action="store_true", help="skip the batched evaluation")
+    bench.add_argument("--config", type=Path,
+                       help="TOML overriding tasks and gains, e.g. robots/g1_upper/hierarchy.toml for the Wu laws")
     bench.set_defaults(run=_bench)
 
     simulate = commands.add_parser("simulate", help="run a controller on the MuJoCo plant (closed loop)",

@@ -8,7 +8,9 @@ ratio to the Pinocchio C++ baseline:
 - ``symosc batch``: :mod:`symosc.batch` over all states at once (both cores, SIMD), per
   state;
 - ``Pinocchio C++``: the same torque hand-written with Pinocchio + Eigen
-  (:mod:`symosc.benchmarking.pinocchio_cpp`), checked against symosc's torque;
+  (:mod:`symosc.benchmarking.pinocchio_cpp` for ``osc``,
+  :mod:`symosc.benchmarking.pinocchio_cpp_wu` for the Wu laws ``osf``, ``hpdplus``,
+  ``hpdplus_eff``, ``pdmt``), checked against symosc's torque;
 - ``Pinocchio Python + numpy`` and ``MuJoCo + numpy`` (robosuite style), checked too
   (:mod:`symosc.benchmarking.python_contenders`);
 - ``symosc Python call``: a loaded function called from Python with preallocated
@@ -25,13 +27,14 @@ from pathlib import Path
 from symosc.api import generate, load
 from symosc.benchmarking import python_contenders, timing
 from symosc.benchmarking.pinocchio_cpp import BaselineUnavailable, run_baseline
+from symosc.benchmarking.pinocchio_cpp_wu import run_wu_baseline, wu_law, wu_states
 from symosc.benchmarking.states import bench_states, relative_error, resolve_robot
 from symosc.robot import DEFAULT_ROBOT, RobotModel
 
 
 def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", states: int = 64, repeats: int = 15,
           pinocchio_cpp: bool = True, python: bool = True, batch: bool = True, progress=None,
-          rounds: int = 3) -> dict:
+          rounds: int = 3, config: str | Path | None = None) -> dict:
     """Run every contender on the same states; returns the result (see :func:`format_table`).
 
     Args:
@@ -47,10 +50,12 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
         rounds: the C loops, the C++ baseline and the batches are timed in this many interleaved
             rounds (each a median of ``repeats``); the lowest round median is reported,
             so a burst of load from other processes does not hit one contender only.
+        config: TOML overriding the robot's tasks and gains (``--config``; e.g. the task
+            hierarchy ``robots/g1_upper/hierarchy.toml`` of the Wu laws).
     """
 
     say = progress or (lambda message: None)
-    model = resolve_robot(robot)
+    model = resolve_robot(robot, config)
     rows: list[dict] = []
     checks: dict = {}
     notes: list[str] = []
@@ -60,16 +65,20 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
         start = time.perf_counter()
         folder = generate(model, controller, out=out, build=False)
         generation = time.perf_counter() - start
+        if python and wu_law(controller):
+            notes.append(f"Python contenders skipped: they implement the osc law, not '{controller}'")
+            python = False
         start = time.perf_counter()
-        loaded = load(folder)
-        compile_seconds = time.perf_counter() - start
-        meta = loaded.meta
+        loaded = load(folder) if batch or python else None  # the C loops compile their own object
+        compile_seconds = time.perf_counter() - start if loaded is not None else None
+        meta = loaded.meta if loaded is not None else json.loads(Path(folder, "meta.json").read_text())
         tau_entry = next((f for f in meta["functions"] if f["role"] == "tau"), meta["functions"][0])
-        values = {}
+        hierarchy_law = wu_law(controller) and tau_entry["role"] == "tau"
+        values = wu_states(model, tau_entry, states) if hierarchy_law else {}
         for entry in meta["functions"]:  # every function's inputs, the same states
             if any(p["name"] not in values for p in entry["inputs"]):
                 values.update({k: v for k, v in bench_states(model, entry, states).items() if k not in values})
-        if controller != "osc" or tau_entry["role"] != "tau":
+        if not hierarchy_law and (controller != "osc" or tau_entry["role"] != "tau"):
             if pinocchio_cpp or python:
                 notes.append(f"baselines skipped: they implement the osc law, not '{controller}'")
             pinocchio_cpp = python = False
@@ -95,8 +104,16 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                 iterations = max(2000, int(2e8 / (50 * model.nv ** 2 + 1000)))
                 baseline = Path(out, "pinocchio")
                 baseline.mkdir()
-                median, best, tau, rerun = run_baseline(model, values, repeats, iterations, progress=say, keep=baseline)
-                rows.append({"name": "Pinocchio C++ (crba WORLD+nle, sparse UDU^T)", "ns": median, "best_ns": best})
+                if hierarchy_law:
+                    median, best, tau, rerun = run_wu_baseline(model, controller, values, repeats, iterations,
+                                                               progress=say, keep=baseline)
+                    passes = "nle, LU of J" if controller == "osf" else "Coriolis, UDU^T, block LDL^T"
+                    name = f"Pinocchio C++ {controller} (crba WORLD+{passes})"
+                else:
+                    median, best, tau, rerun = run_baseline(model, values, repeats, iterations, progress=say,
+                                                            keep=baseline)
+                    name = "Pinocchio C++ (crba WORLD+nle, sparse UDU^T)"
+                rows.append({"name": name, "ns": median, "best_ns": best})
                 reruns.append((rows[-1], rerun))
                 checks["pinocchio_cpp_tau_max_rel_err"] = relative_error(tau, reference)
             except BaselineUnavailable as error:

@@ -82,28 +82,33 @@ def find_cxx() -> str:
                         "no C++ compiler found (install g++ or set CXX)")
 
 
-def build_baseline(progress=None) -> Path:
-    """Compile (or reuse from the cache) the baseline program; returns its path.
+def build_baseline(progress=None, program: str = "pinocchio_osc") -> Path:
+    """Compile (or reuse from the cache) a baseline program; returns its path.
+
+    Args:
+        progress: callable(str) for progress lines, or None.
+        program: the template ``templates/<program>.cpp.j2`` (it may include
+            ``pinocchio_model.hpp.j2``, the model reader and timing loop they share).
 
     Raises:
         BaselineUnavailable: headers or compiler missing, or the build failed.
     """
-    source = jinja2.Template((templates_dir() / "pinocchio_osc.cpp.j2").read_text(),
-                             keep_trailing_newline=True).render(symosc_version=__version__)
+    environment = jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates_dir())), keep_trailing_newline=True)
+    source = environment.get_template(f"{program}.cpp.j2").render(symosc_version=__version__)
     cxx = find_cxx()
     includes = include_dirs()
     command_tail = [*CXX_FLAGS, *tuning_flags(), *PINOCCHIO_DEFINES, *[f"-I{p}" for p in includes]]
     key = hashlib.sha256((source + cxx + " ".join(command_tail)).encode() + machine_key(tuple(command_tail))).hexdigest()[:16]
-    binary = cache_dir() / f"pinocchio_osc-{key}"
+    binary = cache_dir() / f"{program}-{key}"
     if binary.is_file():
         return binary
     binary.parent.mkdir(parents=True, exist_ok=True)
     if progress:
-        progress("building the Pinocchio C++ baseline (header-only, about a minute, once)")
+        progress("building the Pinocchio C++ baseline (header-only, minutes, once)")
     with tempfile.TemporaryDirectory(prefix="symosc-pin-") as work:
-        cpp = Path(work, "pinocchio_osc.cpp")
+        cpp = Path(work, f"{program}.cpp")
         cpp.write_text(source)
-        temporary = Path(work, "pinocchio_osc")
+        temporary = Path(work, program)
         result = subprocess.run([cxx, *command_tail, "-o", str(temporary), str(cpp)], capture_output=True, text=True)
         if result.returncode != 0:
             raise BaselineUnavailable(f"C++ baseline build failed: {first_error(result.stderr)[:300]}")
@@ -115,16 +120,14 @@ def _numbers(values) -> str:
     return " ".join(repr(float(v)) for v in np.asarray(values, dtype=float).ravel())
 
 
-def model_text(robot: RobotModel) -> str:
-    """The baseline's model file: joints, placements, inertias, task frame and rows.
+def joints_text(robot: RobotModel) -> list[str]:
+    """The joints of the baseline's model file (``read_joints`` of ``pinocchio_model.hpp.j2``):
+    their count, then per joint kind, parent, axis, placement, mass, lever and inertia.
 
     Raises:
-        BaselineUnavailable: a joint kind or task the baseline does not implement.
+        BaselineUnavailable: a joint kind the baseline does not implement.
     """
     model = robot.model
-    task = robot.tasks[0]
-    if not baseline_applies(robot):
-        raise BaselineUnavailable("the C++ baseline implements one frame task (pose, position or orientation)")
     lines = [str(model.njoints - 1)]
     for j in range(1, model.njoints):
         kind = model.joints[j].shortname().removeprefix("JointModel")
@@ -136,10 +139,28 @@ def model_text(robot: RobotModel) -> str:
         lines.append(" ".join([kind, str(model.parents[j]), _numbers(axis), _numbers(placement.rotation),
                                _numbers(placement.translation), repr(float(inertia.mass)),
                                _numbers(inertia.lever), _numbers(inertia.inertia)]))
-    frame = model.frames[model.getFrameId(task.frame)]
-    lines.append(" ".join([str(frame.parentJoint), _numbers(frame.placement.rotation),
-                           _numbers(frame.placement.translation)]))
-    lines.append(_numbers(model.gravity.linear))
+    return lines
+
+
+def frame_text(robot: RobotModel, frame: str) -> str:
+    """A frame of the model file: parent joint, placement rotation (row-major) and translation."""
+    model = robot.model
+    data = model.frames[model.getFrameId(frame)]
+    return " ".join([str(data.parentJoint), _numbers(data.placement.rotation), _numbers(data.placement.translation)])
+
+
+def model_text(robot: RobotModel) -> str:
+    """The baseline's model file: joints, placements, inertias, task frame and rows.
+
+    Raises:
+        BaselineUnavailable: a joint kind or task the baseline does not implement.
+    """
+    task = robot.tasks[0] if robot.tasks else None
+    if not baseline_applies(robot):
+        raise BaselineUnavailable("the C++ baseline implements one frame task (pose, position or orientation)")
+    lines = joints_text(robot)
+    lines.append(frame_text(robot, task.frame))
+    lines.append(_numbers(robot.model.gravity.linear))
     lines.append(" ".join([str(len(task.rows)), *[str(r) for r in task.rows]]))
     return "\n".join(lines) + "\n"
 
@@ -148,9 +169,43 @@ def model_text(robot: RobotModel) -> str:
 STATE_ORDER = ("q", "dq", "x1_d", "R1_d", "v1_d", "a1_d", "kp1", "kd1", "q_rest", "kp_null", "kd_null")
 
 
+def run_program(binary: Path, arguments: list[str], text: str, states: np.ndarray, nv: int, repeats: int,
+                iterations: int, keep: Path | None = None):
+    """Run a baseline program: ``binary *arguments MODEL STATES OUT REPEATS ITERATIONS``.
+
+    Args:
+        text: the model file's text.
+        states: (N, per state) doubles, the states file.
+        keep: a folder to keep the files in; a fourth result is then a callable timing
+            the program again → (median, best) ns.
+
+    Returns:
+        (median ns/call, best ns/call, tau (N, nv) of the first pass[, rerun]).
+
+    Raises:
+        InputError: the program failed (one line, its message).
+    """
+    context = tempfile.TemporaryDirectory(prefix="symosc-pin-run-") if keep is None else contextlib.nullcontext(keep)
+    with context as work:
+        work = Path(work)
+        model_file, states_file, out_file = (work / n for n in ("model.txt", "states.bin", "tau.bin"))
+        model_file.write_text(text)
+        np.ascontiguousarray(states, dtype=float).tofile(states_file)
+        command = [str(binary), *arguments, str(model_file), str(states_file), str(out_file), str(repeats),
+                   str(iterations)]
+        try:
+            median, best = run_timed(command)
+        except subprocess.CalledProcessError as error:
+            raise InputError(f"Pinocchio C++ baseline failed: {error.stderr.strip()[:300]}") from None
+        tau = np.fromfile(out_file).reshape(len(states), nv)
+    if keep is not None:
+        return median, best, tau, lambda: run_timed(command)
+    return median, best, tau
+
+
 def run_baseline(robot: RobotModel, inputs: dict[str, np.ndarray], repeats: int, iterations: int,
                  progress=None, keep: Path | None = None):
-    """Time the baseline on the states ``inputs`` ({name: (N, rows, cols)}).
+    """Time the ``osc`` baseline on the states ``inputs`` ({name: (N, rows, cols)}).
 
     Args:
         keep: a folder to keep the model and states in; a fourth result is then a
@@ -161,22 +216,7 @@ def run_baseline(robot: RobotModel, inputs: dict[str, np.ndarray], repeats: int,
     """
     binary = build_baseline(progress)
     text = model_text(robot)
-    count = len(inputs["q"])
     names = [name for name in STATE_ORDER if name in inputs]
     values = {name: np.asarray(inputs[name], dtype=float) for name in names}
     ports = [{"name": name, "shape": [len(values[name][0]), -1]} for name in names]  # (N, rows) or (N, rows, cols)
-    context = tempfile.TemporaryDirectory(prefix="symosc-pin-run-") if keep is None else contextlib.nullcontext(keep)
-    with context as work:
-        work = Path(work)
-        model_file, states_file, out_file = (work / n for n in ("model.txt", "states.bin", "tau.bin"))
-        model_file.write_text(text)
-        flat_column_major(values, ports).tofile(states_file)
-        command = [str(binary), str(model_file), str(states_file), str(out_file), str(repeats), str(iterations)]
-        try:
-            median, best = run_timed(command)
-        except subprocess.CalledProcessError as error:
-            raise InputError(f"Pinocchio C++ baseline failed: {error.stderr.strip()[:300]}") from None
-        tau = np.fromfile(out_file).reshape(count, robot.nv)
-    if keep is not None:
-        return median, best, tau, lambda: run_timed(command)
-    return median, best, tau
+    return run_program(binary, [], text, flat_column_major(values, ports), robot.nv, repeats, iterations, keep)

@@ -94,7 +94,7 @@ def relative_error(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.linalg.norm(a - b, axis=1) / np.maximum(np.linalg.norm(b, axis=1), 1.0)))
 
 
-def talos_robot() -> RobotModel:
+def talos_robot(config=None) -> RobotModel:
     """example-robot-data's full Talos, fixed base, 32 DOF, task: pose of the left gripper.
 
     ``talos_full_v2.urdf`` has 44 revolute joints; the 12 passive (mimic) gripper joints
@@ -121,11 +121,12 @@ def talos_robot() -> RobotModel:
         "", "[posture]", "kp = 10.0", "kd = 2.0", ""])
     if not (folder / "robot.toml").is_file() or (folder / "robot.toml").read_text() != toml:
         (folder / "robot.toml").write_text(toml)
-    return load_robot(folder)
+    return load_robot(folder, config=config)
 
 
-def resolve_robot(name: str | RobotModel) -> RobotModel:
-    """A built-in robot, a path, or ``talos`` (see :func:`talos_robot`)."""
+def resolve_robot(name: str | RobotModel, config=None) -> RobotModel:
+    """A built-in robot, a path, or ``talos`` (see :func:`talos_robot`), with the
+    ``--config`` TOML ``config`` (a path, or None) applied."""
     if isinstance(name, RobotModel):
         return name
-    return talos_robot() if name == "talos" else load_robot(name)
+    return talos_robot(config) if name == "talos" else load_robot(name, config=config)
