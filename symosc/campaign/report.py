@@ -28,8 +28,9 @@ from symosc.gains.discrete import w_max_closed_form
 from symosc.plotting import pyplot
 from symosc.sim.scenario import SENSOR_AXES, Scenario
 
-VERDICTS = ("stable", "bounded", "diverged", "error")
-COLOURS = {"stable": "tab:green", "bounded": "tab:orange", "diverged": "tab:red", "error": "black"}
+VERDICTS = ("stable", "tracked", "bounded", "diverged", "error")
+COLOURS = {"stable": "tab:green", "tracked": "tab:blue", "bounded": "tab:orange", "diverged": "tab:red",
+           "error": "black"}
 WORST = 10
 
 
@@ -37,9 +38,17 @@ def outcome(row: dict) -> str:
     return row["verdict"] if row["status"] == "ok" else "error"
 
 
+#: Controllers whose loop is the PD computed torque of Vuong eqs. 6-7 at the control period
+#: (mrosc's task loop runs at its outer period: eq. 24 at T does not apply).
+PREDICTED = ("ct_joint", "ct_task", "osc")
+
+
 def predicted_stable(row: dict) -> bool | None:
-    """Vuong eq. 24 for Ω = λ I: w < w_max(λ, T, delay); None without a PD bandwidth."""
-    return None if row["w_used"] is None else row["w_used"] < row["w_max_predicted"]
+    """Vuong eq. 24 for Ω = λ I: w < w_max(λ, T, delay); None without a PD bandwidth, for
+    random link factors (Ω is not λ I) or a controller outside :data:`PREDICTED`."""
+    if row["w_used"] is None or row["mass_error"] > 0 or row["controller"] not in PREDICTED:
+        return None
+    return row["w_used"] < row["w_max_predicted"]
 
 
 def agrees(row: dict) -> bool | None:
@@ -47,7 +56,7 @@ def agrees(row: dict) -> bool | None:
     prediction = predicted_stable(row)
     if prediction is None or row["status"] != "ok":
         return None
-    return row["verdict"] == ("stable" if prediction else "diverged")
+    return row["verdict"] in (("stable", "tracked") if prediction else ("diverged",))
 
 
 def _png(figure) -> str:
@@ -75,7 +84,7 @@ def stability_maps(rows: list[dict]) -> list[str]:
     """One map per (robot, controller, delay) whose samples vary w and λ."""
     plt = pyplot()
     images = []
-    for (robot, controller, delay), group in _groups([r for r in rows if r["w_used"] is not None],
+    for (robot, controller, delay), group in _groups([r for r in rows if predicted_stable(r) is not None],
                                                      "robot", "controller", "delay_steps").items():
         if len({r["mass_scale"] for r in group}) < 2 or len({r["w_used"] for r in group}) < 2:
             continue
@@ -101,7 +110,7 @@ def stability_maps(rows: list[dict]) -> list[str]:
 def error_distribution(rows: list[dict], metric: str) -> str | None:
     """Histogram of ``metric`` per controller over the samples that did not diverge."""
     plt = pyplot()
-    groups = {c: [r[metric] for r in g if outcome(r) in ("stable", "bounded") and r[metric] is not None and r[metric] > 0]
+    groups = {c: [r[metric] for r in g if outcome(r) in ("stable", "tracked", "bounded") and r[metric] is not None and r[metric] > 0]
               for (c,), g in _groups(rows, "controller").items()}
     groups = {c: v for c, v in groups.items() if v}
     if not groups:
@@ -161,7 +170,7 @@ def replay_command(spec: CampaignSpec, row: dict, out: Path) -> str:
 
 def worst(rows: list[dict], metric: str) -> list[dict]:
     """Errors first, then diverged samples, then the largest ``metric``."""
-    rank = {"error": 0, "diverged": 1, "bounded": 2, "stable": 3}
+    rank = {"error": 0, "diverged": 1, "bounded": 2, "tracked": 3, "stable": 3}
     return sorted(rows, key=lambda r: (rank[outcome(r)], -(r.get(metric) or 0.0), r["index"]))[:WORST]
 
 

@@ -137,6 +137,16 @@ def _metrics(result, names: tuple[str, ...]) -> dict:
     return out
 
 
+def verdict(result) -> str:
+    """``stable``, ``diverged`` or ``bounded`` after a step (the Fig. 2 verdicts of
+    :mod:`symosc.reproduce.vuong`); a run that starts on its reference (initial error 0,
+    e.g. ``line``) is ``tracked`` unless it reached the divergence threshold."""
+    initial, _ = late_error(result)
+    if result.diverged or initial > 0.0:
+        return "stable" if is_stable(result) else "diverged" if is_diverging(result) else "bounded"
+    return "tracked"
+
+
 def run_sample(settings: Settings, sample: Sample, folder: str | None, spec_sha256: str | None,
                build_error: str | None = None) -> dict:
     """Run one sample; every exception becomes the row's ``error`` (status ``error``).
@@ -165,8 +175,8 @@ def run_sample(settings: Settings, sample: Sample, folder: str | None, spec_sha2
         result = simulate(robot, p["controller"], scenario, model_error=model_error(
             robot, p["mass_scale"], p["mass_error"], p["mass_seed"]), folder=generated, gains=gains,
             control_dt=control_dt)
-        verdict = "stable" if is_stable(result) else "diverged" if is_diverging(result) else "bounded"
-        row.update(status="ok", verdict=verdict, w_used=limits["w"], w_max_exact=limits["w_max_exact"],
+        row["verdict"] = verdict(result)
+        row.update(status="ok", w_used=limits["w"], w_max_exact=limits["w_max_exact"],
                    w_max_predicted=limits["w_max_predicted"], control_dt=control_dt,
                    **_metrics(result, settings.metrics))
     except Exception as error:  # noqa: BLE001 - a failing sample is a result, the campaign goes on
