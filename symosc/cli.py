@@ -117,7 +117,7 @@ def _campaign(args: argparse.Namespace) -> int:
                        fmt=args.format)
     report = write_report(spec, run.path)
     print(f"{run.path}\n{report}\n{run.ran} run, {run.skipped} already done, {run.failed} failed")
-    return 0
+    return 1 if run.failed else 0
 
 
 def _gain(text: str) -> tuple[str, list[float]]:

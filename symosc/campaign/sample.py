@@ -23,7 +23,7 @@ from symosc.gains.discrete import w_max_closed_form
 from symosc.reproduce.vuong import is_diverging, is_stable, late_error
 from symosc.robot import RobotModel, load_robot
 from symosc.sim.perturb import MassPerturbation, link_factors
-from symosc.sim.run import controller_folder, controller_robot
+from symosc.sim.run import controller_folder, controller_robot, simulate
 from symosc.sim.scenario import Scenario, load_scenario
 
 
@@ -154,8 +154,6 @@ def run_sample(settings: Settings, sample: Sample, folder: str | None, spec_sha2
     Returns:
         The result row (see :func:`symosc.campaign.results.schema`).
     """
-    from symosc.sim.run import simulate
-
     p = dict(sample.params)
     row = {"index": sample.index, "key": sample.key, "seed": sample.seed, **p,
            "symosc_version": symosc.__version__, "campaign_sha256": settings.campaign_sha256,
