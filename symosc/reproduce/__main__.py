@@ -1,4 +1,4 @@
-"""``python -m symosc.reproduce fig2|fig4|admittance [--out DIR]``: run one reproduction and
+"""``python -m symosc.reproduce fig2|fig4|admittance|wu [--out DIR] [--quick]``: run one reproduction and
 print the path of its Markdown report."""
 
 from __future__ import annotations
@@ -12,10 +12,14 @@ import symosc.reproduce
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m symosc.reproduce",
                                      description=symosc.reproduce.__doc__.split("\n\n")[0])
-    parser.add_argument("figure", choices=("fig2", "fig4", "admittance"))
+    parser.add_argument("figure", choices=("fig2", "fig4", "admittance", "wu"))
     parser.add_argument("--out", type=Path, default=Path("reports"), help="report folder (default: reports/)")
+    parser.add_argument("--quick", action="store_true", help="wu: short runs (the test's path)")
     args = parser.parse_args(argv)
-    if args.figure == "admittance":
+    if args.figure == "wu":
+        from symosc.reproduce.wu import reproduce
+        _, path = reproduce(args.out, quick=args.quick)
+    elif args.figure == "admittance":
         from symosc.reproduce.admittance import reproduce
         _, path = reproduce(args.out)
     else:
