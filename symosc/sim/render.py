@@ -65,7 +65,7 @@ class RenderOptions:
     height: int = 480
     fps: float = 30.0
     markers: bool = True
-    azimuth: float = 135.0
+    azimuth: float = 160.0
     elevation: float = -25.0
 
 
