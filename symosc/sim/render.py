@@ -19,7 +19,7 @@ What is drawn:
   marker.
 * A floor under the robot and a camera fixed on the centre of the robot's start pose.
 
-Offscreen OpenGL: ``MUJOCO_GL`` (``egl``, ``osmesa``, ``glfw``) chooses the backend; unset,
+Offscreen OpenGL: ``MUJOCO_GL`` (``egl``, ``osmesa``, ``glfw``, ``cgl``) chooses the backend; unset,
 a display (``DISPLAY``/``WAYLAND_DISPLAY``) means GLFW, none means EGL (headless, Mesa's
 libEGL). Files are written to a temporary name in the target folder, then renamed.
 """
@@ -114,7 +114,7 @@ def _gl_context(width: int, height: int):
         InputError: the backend cannot start (one line naming it and what to set).
     """
     backend = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if backend not in ("egl", "osmesa", "glfw"):
+    if backend not in ("egl", "osmesa", "glfw", "cgl"):
         headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
         backend = "egl" if headless and sys.platform.startswith("linux") else "glfw"
     try:

@@ -10,6 +10,7 @@ EGL (no display is set here).
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import imageio.v2 as imageio
 import mujoco
@@ -153,3 +154,41 @@ def test_frame_indices():
     t = np.arange(301) * 1e-3
     assert render.frame_indices(t, 0.3, 30.0).tolist() == [0, 33, 67, 100, 133, 167, 200, 233, 267]
     assert render.frame_indices(t[:101], 0.3, 30.0).tolist() == [0, 33, 67, 100]  # stopped at 0.1 s
+
+
+def _still(robot, plant=None, q=None) -> tuple[np.ndarray, np.ndarray, render.RobotView]:
+    """(without, with) the stick figure and markers of ``robot`` at ``q`` (default q_start)."""
+    view = render.RobotView(robot, plant, SMALL)
+    offscreen = render.Offscreen(view.model, SMALL)
+    view.aim(offscreen.camera, SMALL)
+    view.set(np.asarray(robot.q_start if q is None else q, float))
+    targets = [{"p": pose.translation + [0.0, 0.05, 0.0], "R": pose.rotation} if pose is not None else {}
+               for pose in view.frames()]
+    images = offscreen.render(view.data), offscreen.render(view.data, lambda scene: view.decorate(scene, targets))
+    offscreen.close()
+    return *images, view
+
+
+def test_mjcf_robot_shows_its_own_file():
+    from symosc.robot import load_robot
+    from symosc.sim.mjcf_plant import build_file_plant
+
+    robot = load_robot(Path(__file__).parents[1] / "data" / "mjcf" / "features_arm.xml")
+    plant = build_file_plant(robot, 1e-3)
+    before = plant.model.vis.global_.offwidth
+    bare, marked, view = _still(robot, plant)
+    assert view.model is not plant.model and plant.model.vis.global_.offwidth == before  # plant untouched
+    assert view.model.ngeom == plant.model.ngeom > 0
+    assert bare.astype(float).std() > 10.0 and np.any(bare != marked, axis=2).sum() > 30
+    moved = np.asarray(robot.q_start, float) + 0.5
+    assert np.any(_still(robot, plant, moved)[0] != bare, axis=2).sum() > 100  # the file's geoms follow q
+
+
+def test_robot_without_visuals_is_a_stick_figure():
+    from symosc.robot import load_robot
+
+    robot = load_robot("pa10")  # its URDF has no <visual>
+    bare, sticks, view = _still(robot)
+    assert view.sticks and not view.bindings
+    changed = np.any(bare != sticks, axis=2)
+    assert changed.sum() > 500  # pixels: capsules between the joint origins
