@@ -34,13 +34,13 @@ import numpy as np
 from symosc.benchmarking.pinocchio_cpp_wu import wu_states
 from symosc.controllers.spec import state_inputs
 from symosc.controllers.wu import gain_inputs, pdmt_torque, references
-from symosc.hierarchy import Hierarchy, block_diagonal, hierarchy, time_derivative
+from symosc.hierarchy import Hierarchy, hierarchy, time_derivative
 from symosc.opspace import opspace, task_scales
 from symosc.robot import load_robot, robots_dir
 from symosc.symbolic import symbolic_model
 
 
-def directional_torque(sym, h: Hierarchy, w_terms, pd, dx_des, ddx_des) -> ca.SX:
+def directional_torque(sym, h: Hierarchy, pd, dx_des, ddx_des) -> ca.SX:
     """pdmt (Wu eqs. 12-14) with μ v, μ̄ blocks and Ḃ ẋ as directional derivatives."""
     ops, n, o = h.ops, sym.robot.nv, h.offsets
     C = sym.coriolis_matrix()
@@ -56,7 +56,15 @@ def directional_torque(sym, h: Hierarchy, w_terms, pd, dx_des, ddx_des) -> ca.SX
                               - ca.mtimes(h.Lambda[rows, rows], ca.mtimes(dJbar_i, Jbar_i)))
     y = ca.SX.sym("y", n)
     dB_dx = ca.substitute(ca.jtimes(ca.mtimes(h.B, y), sym.q, sym.dq), y, dx)  # Ḃ ẋ (10d)
-    w = h.F_ext - ca.mtimes(blocks, ca.mtimes(h.J, sym.dq) - dx_des) + pd
+    return pdmt_from_products(sym, h, mu_v, blocks, dB_dx, pd, dx_des, ddx_des)
+
+
+def pdmt_from_products(sym, h: Hierarchy, mu_v, blocks, dB_dx, pd, dx_des, ddx_des) -> ca.SX:
+    """Wu eqs. (12)-(14) from μ v, μ̄ (``blocks``, n×n block-diagonal) and Ḃ ẋ."""
+    ops, n, o = h.ops, sym.robot.nv, h.offsets
+    dx = ca.mtimes(h.J, sym.dq)
+    v = ca.mtimes(h.Jbar, sym.dq)
+    w = h.F_ext - ca.mtimes(blocks, dx - dx_des) + pd
     Lambda_inv_w = ca.vertcat(*[ops.J_Minv(i, ops.apply_N(i, ca.mtimes(ops.J[i - 1].T, w[o[i - 1]:o[i]])))
                                 for i in range(1, len(ops.J) + 1)])
     ddx_ref = ddx_des + Lambda_inv_w  # (13)
@@ -73,7 +81,7 @@ def algebraic_torque(sym, h: Hierarchy, pd, dx_des, ddx_des) -> ca.SX:
     stacked task Jacobian and Ṁ = C + Cᵀ (Christoffel C), from J M⁻¹ Jᵀ = B⁻¹ Λ⁻¹ B⁻ᵀ:
 
     Ȧ = J̇ G + Gᵀ J̇ᵀ − Gᵀ Ṁ G (G = M⁻¹ Jᵀ), Ḃ y = −lower(B Ȧ Bᵀ) Λ B y,
-    μ v = Λ (B (G ᵀ C q̇ − J̇ q̇) − Ḃ ẋ), μ_ii = J̄_iᵀ C J̄_i − Λ_i B_i· J̇ J̄_i
+    μ v = Λ (B (Gᵀ C q̇ − J̇ q̇) − Ḃ ẋ), μ_ii = J̄_iᵀ C J̄_i − Λ_i B_i· J̇ J̄_i
     (the route of templates/pinocchio_wu.cpp.j2)."""
     ops, n, o = h.ops, sym.robot.nv, h.offsets
     r = len(ops.J)
@@ -82,7 +90,6 @@ def algebraic_torque(sym, h: Hierarchy, pd, dx_des, ddx_des) -> ca.SX:
     G = ca.horzcat(*ops.Minv_JT)
     Mdot = C + C.T
     dx = ca.mtimes(h.J, sym.dq)
-    v = ca.mtimes(h.B, dx)
 
     def Bdot(x):
         u = ca.mtimes(h.Lambda, ca.mtimes(h.B, x))
@@ -102,17 +109,7 @@ def algebraic_torque(sym, h: Hierarchy, pd, dx_des, ddx_des) -> ca.SX:
         Jbar_i = h.Jbar_inv[:, rows]
         blocks[rows, rows] = (ca.mtimes(Jbar_i.T, ca.mtimes(C, Jbar_i))
                               - ca.mtimes(h.Lambda[rows, rows], ca.mtimes(h.B[rows, :], ca.mtimes(dJ, Jbar_i))))
-    dx_tilde = dx - dx_des
-    w = h.F_ext - ca.mtimes(blocks, dx_tilde) + pd
-    Lambda_inv_w = ca.vertcat(*[ops.J_Minv(i, ops.apply_N(i, ca.mtimes(ops.J[i - 1].T, w[o[i - 1]:o[i]])))
-                                for i in range(1, r + 1)])
-    ddx_ref = ddx_des + Lambda_inv_w  # (13)
-    coupling = h.B - ca.SX.eye(n)
-    force = (mu_v - ca.mtimes(blocks, v) + pd
-             + ca.mtimes(h.Lambda, ddx_des + ca.mtimes(coupling, ddx_ref) + dB_dx)
-             + ca.mtimes(blocks, dx_des + ca.mtimes(coupling, dx))
-             + h.F_ext - ca.mtimes(h.Jbar_inv.T, h.tau_ext))
-    return sym.g + ca.mtimes(h.Jbar.T, force)
+    return pdmt_from_products(sym, h, mu_v, blocks, dB_dx, pd, dx_des, ddx_des)
 
 
 def main() -> None:
@@ -133,7 +130,7 @@ def main() -> None:
     inputs = [x for _, x, _ in state_inputs(sym) + refs] + [h.tau_ext] + [x for _, x, _ in gains]
     names = [name for name, _, _ in state_inputs(sym) + refs] + ["tau_ext"] + [name for name, _, _ in gains]
     variants = {"current": pdmt_torque(sym, h, w, pd, dx_des, ddx_des),
-                "directional": directional_torque(sym, h, w, pd, dx_des, ddx_des),
+                "directional": directional_torque(sym, h, pd, dx_des, ddx_des),
                 "algebraic": algebraic_torque(sym, h, pd, dx_des, ddx_des)}
     print(f"SX built in {time.perf_counter() - start:.1f} s")
     parameters = [s for s, _ in sym.lanes.parameters] if sym.lanes is not None else []
