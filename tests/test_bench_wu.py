@@ -105,6 +105,6 @@ def test_pinocchio_cpp_baseline_computes_the_wu_torque(robot, law, tmp_path):
     print(law, relative_error(tau_cpp, generated), relative_error(tau_cpp, oracle))
     assert np.max(np.abs(values["tau_ext"])) > 1.0  # the F_ext terms are exercised
     assert relative_error(tau_cpp, generated) < 1e-12
-    # The numpy osf law is exact; pdmt's has J̄̇ and Ḃ by 4th-order central differences
-    # (tests/wu_oracle.py: ~1e-11 relative on Ḃ), so that comparison is to its accuracy.
-    assert relative_error(tau_cpp, oracle) < (1e-12 if law == "osf" else 1e-8)
+    # pdmt's numpy law has J̄̇ and Ḃ by 4th-order central differences (tests/wu_oracle.py);
+    # on these 8 states its torque is within 3.0e-13 (osf, exact: 4.5e-14).
+    assert relative_error(tau_cpp, oracle) < 1e-12
