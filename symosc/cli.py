@@ -56,7 +56,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
     from symosc.sim.render import check_request
 
-    check_request(args.video, args.snapshot, args.view)  # bad paths refused before the run
+    check_request(args.video, args.snapshot, args.view, args.snapshot_time)  # refused before the run
     progress(f"loading {args.robot}")
     robot = load_robot(args.robot, frame=args.frame, config=args.config)
     model_error = args.mass_error

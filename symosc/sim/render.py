@@ -85,9 +85,12 @@ def check_output(path: str | Path, suffixes: tuple[str, ...], what: str) -> Path
     return path
 
 
-def check_request(video: str | Path | None, snapshot: str | Path | None, view: bool) -> None:
+def check_request(video: str | Path | None, snapshot: str | Path | None, view: bool,
+                  snapshot_time: float | None = None) -> None:
     """Refuse, before a run, pictures it could not give (see :func:`check_output`,
-    :func:`require_display`)."""
+    :func:`require_display`; a snapshot time without a snapshot, or negative)."""
+    if snapshot_time is not None and (snapshot is None or not snapshot_time >= 0.0):
+        raise InputError(f"--snapshot-time {snapshot_time:g} s: needs --snapshot FILE.png and a time >= 0")
     if video is not None:
         check_output(video, VIDEO_SUFFIXES, "a video")
     if snapshot is not None:
@@ -96,13 +99,17 @@ def check_request(video: str | Path | None, snapshot: str | Path | None, view: b
         require_display()
 
 
+def _has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 def require_display() -> None:
     """Raise unless a display exists for MuJoCo's (GLFW) viewer.
 
     Raises:
         InputError: neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` is set (Linux).
     """
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    if sys.platform.startswith("linux") and not _has_display():
         raise InputError("--view needs a display (DISPLAY or WAYLAND_DISPLAY is not set); "
                          "use --video FILE.mp4 or --snapshot FILE.png to render offscreen")
 
@@ -115,8 +122,7 @@ def _gl_context(width: int, height: int):
     """
     backend = os.environ.get("MUJOCO_GL", "").strip().lower()
     if backend not in ("egl", "osmesa", "glfw", "cgl"):
-        headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-        backend = "egl" if headless and sys.platform.startswith("linux") else "glfw"
+        backend = "egl" if not _has_display() and sys.platform.startswith("linux") else "glfw"
     try:
         context = importlib.import_module(f"mujoco.{backend}").GLContext(width, height)
         context.make_current()

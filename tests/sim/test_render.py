@@ -134,6 +134,13 @@ def test_bad_paths_are_one_line(tmp_path, capsys, flag, name, expected):
     assert err.count("\n") == 1 and expected in err and str(tmp_path) in err
 
 
+@pytest.mark.parametrize("extra", [[], ["--snapshot", "x.png", "--snapshot-time", "-1"]])
+def test_snapshot_time_needs_a_snapshot(capsys, extra):
+    assert main(["simulate", "panda", "--snapshot-time", "0.5", *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--snapshot-time" in err
+
+
 def test_snapshot_time_outside_the_run(run, tmp_path):
     with pytest.raises(InputError, match="outside the recorded run"):
         render.write_snapshot(run, tmp_path / "late.png", 5.0, SMALL)
