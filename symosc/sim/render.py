@@ -314,13 +314,19 @@ class RobotView:
                     continue
                 body = spec.worldbody.add_body(name=f"visual{index}", mocap=True)
                 rgba = item.meshColor if np.any(np.asarray(item.meshColor)[:3] > 0) else [0.8, 0.8, 0.8, 1.0]
-                if _coal_geom(spec, body, f"visual{index}", item.geometry, rgba):
+                if _coal_geom(spec, body, f"visual{index}", item.geometry, rgba):  # mocap i ↔ bindings[i]
                     self.bindings.append((robot.model.getFrameId(frame.name), frame.placement.inverse() * item.placement))
+                else:
+                    spec.delete(body)
             self.sticks = not self.bindings
             self.model = spec.compile()
         self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, options.width)
         self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, options.height)
         self.data = mujoco.MjData(self.model)
+
+    def capacity(self) -> int:
+        """Scene geoms needed: the model's, the stick figure's, every task's markers and path."""
+        return self.model.ngeom + self.robot.model.njoints + len(self.robot.tasks) * (12 + PATH_SAMPLES)
 
     def set(self, q: np.ndarray) -> None:
         """Show configuration ``q`` (Pinocchio convention)."""
@@ -409,7 +415,7 @@ def render_frames(result, indices, options: RenderOptions = RenderOptions()):
         One RGB image per index.
     """
     view = RobotView(result.robot, result.plant, options)
-    renderer = Offscreen(view.model, options, max_geom=view.model.ngeom + 100 + PATH_SAMPLES * len(result.robot.tasks))
+    renderer = Offscreen(view.model, options, max_geom=view.capacity())
     view.aim(renderer.camera, options)
     record = result.record
     paths = view.reference_paths(result.references, record.t[-1]) if options.markers else None

@@ -102,7 +102,7 @@ def test_markers_drawn_at_the_task_frame(run):
     plain = next(render.render_frames(run, index, dataclasses.replace(SMALL, markers=False)))
     marked = next(render.render_frames(run, index, SMALL))
     view = render.RobotView(run.robot, None, SMALL)
-    offscreen = render.Offscreen(view.model, SMALL)
+    offscreen = render.Offscreen(view.model, SMALL, view.capacity())
     view.aim(offscreen.camera, SMALL)
     view.set(run.record.q[-1])
     offscreen.render(view.data)
@@ -166,12 +166,13 @@ def test_frame_indices():
 def _still(robot, plant=None, q=None) -> tuple[np.ndarray, np.ndarray, render.RobotView]:
     """(without, with) the stick figure and markers of ``robot`` at ``q`` (default q_start)."""
     view = render.RobotView(robot, plant, SMALL)
-    offscreen = render.Offscreen(view.model, SMALL)
+    offscreen = render.Offscreen(view.model, SMALL, view.capacity())
     view.aim(offscreen.camera, SMALL)
     view.set(np.asarray(robot.q_start if q is None else q, float))
     targets = [{"p": pose.translation + [0.0, 0.05, 0.0], "R": pose.rotation} if pose is not None else {}
                for pose in view.frames()]
     images = offscreen.render(view.data), offscreen.render(view.data, lambda scene: view.decorate(scene, targets))
+    assert offscreen.scene.ngeom < offscreen.scene.maxgeom  # no marker or stick dropped for want of room
     offscreen.close()
     return *images, view
 
