@@ -136,13 +136,16 @@ def tpfl_defaults(tasks) -> dict:
     return defaults
 
 
-def build_tpfl(robot: RobotModel, tasks: tuple[Task, ...] | None = None) -> ControllerSpec:
+def build_tpfl(robot: RobotModel, tasks: tuple[Task, ...] | None = None,
+               rank_tolerance: float = RANK_TOLERANCE) -> ControllerSpec:
     """Generate-ready ``tpfl`` controller (roles ``tau`` and ``opspace``).
 
     Args:
         robot: the robot (its symbolic model, with hydrodynamics if it has a hydro.toml).
         tasks: tasks in priority order (default: the robot's, e.g. aiauv's ee pose, base
             position and joint regulation of Basso Sec. 5).
+        rank_tolerance: Algorithm 1's relative rank threshold (step 2; default
+            :data:`~symosc.controllers.tpfl_form.RANK_TOLERANCE`).
 
     The ``opspace`` function takes the state and the references (the task errors and
     their Jacobians depend on R_d) and returns per task y<i>, J<i>, dJdq<i>, E<i>, and A,
@@ -172,7 +175,7 @@ def build_tpfl(robot: RobotModel, tasks: tuple[Task, ...] | None = None) -> Cont
             ys.append(y)
             Js.append(J)
             dJdqs.append(dJdq)
-        form = feedback_form(sym, Js, dJdqs, thresholds)
+        form = feedback_form(sym, Js, dJdqs, thresholds, rank_tolerance)
         E = ca.vertcat(*form.E)
         u = ca.mtimes(form.A_inv, E * ca.vertcat(*mus) - form.b)  # eqs. (71), (98)
         status = form.damped + NOT_ROTATION_BIT * not_rotations
@@ -197,4 +200,4 @@ def build_tpfl(robot: RobotModel, tasks: tuple[Task, ...] | None = None) -> Cont
     functions = make_functions(robot, drafts)
     return ControllerSpec(robot=robot, controller="tpfl", prefix=prefix, functions=functions,
                           config={"law": "tpfl", "tasks": [task.__dict__ for task in tasks],
-                                  "rank_tolerance": RANK_TOLERANCE, **damping_config(scales)})
+                                  "rank_tolerance": rank_tolerance, **damping_config(scales)})

@@ -87,7 +87,8 @@ def _row_norm_max(J: ca.SX) -> ca.SX:
     return largest
 
 
-def feedback_form(sym: SymbolicModel, J: list, dJdq: list, thresholds) -> FeedbackForm:
+def feedback_form(sym: SymbolicModel, J: list, dJdq: list, thresholds,
+                  rank_tolerance: float = RANK_TOLERANCE) -> FeedbackForm:
     """Algorithm 1 and A, b, A⁻¹ (Basso eqs. 65-66, 73-74, 97) for tasks with Jacobians ``J``.
 
     Args:
@@ -95,6 +96,7 @@ def feedback_form(sym: SymbolicModel, J: list, dJdq: list, thresholds) -> Feedba
         J: per task its m_i×nv Jacobian of the task error y_i.
         dJdq: per task J̇_i q̇ (m_i×1).
         thresholds: per task the m_i pivot thresholds of :func:`symosc.linalg.spd_ldl`.
+        rank_tolerance: the relative rank threshold of step 2 (default :data:`RANK_TOLERANCE`).
     """
     nv = sym.robot.nv
     factor = tree_ldl(sym.M, dof_parents(sym.robot.model))
@@ -103,7 +105,7 @@ def feedback_form(sym: SymbolicModel, J: list, dJdq: list, thresholds) -> Feedba
     damped = ca.SX(0)
     for i, J_i in enumerate(J):
         m = J_i.shape[0]
-        qr = pivoted_qr(ca.mtimes(N, J_i.T), RANK_TOLERANCE * _row_norm_max(J_i))  # step 2
+        qr = pivoted_qr(ca.mtimes(N, J_i.T), rank_tolerance * _row_norm_max(J_i))  # step 2
         E = qr.kept
         J_hat = ca.mtimes(ca.diag(E), J_i)  # step 3
         Z = ca.mtimes(N.T, factor.solve(J_hat.T))  # M⁻¹ Ň_i Ĵ_iᵀ = Ň_iᵀ M⁻¹ Ĵ_iᵀ

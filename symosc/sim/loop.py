@@ -9,6 +9,11 @@ torque applied over [t_k, t_k+1) is the one computed at t_(k-1) (at k = 0 the on
 computed at t_0). The applied torque is clipped at the effort limits (N·m or N); a
 (step, joint) pair whose command exceeded its limit counts as one saturation.
 
+Floating base: the free joint has no actuators; τ (base wrench in base-link axes, then
+joint torques) enters ``qfrc_applied = T τ`` (:func:`symosc.sim.plant.velocity_map`), or a
+``plant_step`` (the hydrodynamic plant, :mod:`symosc.sim.hydro_plant`) applies it with its
+own forces at every physics step.
+
 Divergence: the run stops early (``diverged = True``) when the state is not finite,
 MuJoCo reports a bad acceleration, |q̇| exceeds 1e3, or a task error exceeds the
 scenario's thresholds (m, rad).
@@ -40,7 +45,7 @@ import pinocchio as pin
 
 from symosc.robot import RobotModel
 from symosc.sim.plant import (frame_site, joint_mapping, mujoco_state_from_pinocchio, pinocchio_state_from_mujoco,
-                              task_sites)
+                              task_sites, velocity_map)
 from symosc.sim.operator import OperatorWrench
 from symosc.sim.scenario import DivergenceSpec, WrenchSpec
 from symosc.sim.trajectory import References
@@ -164,8 +169,10 @@ class StateMap:
         else:
             self.actuators, self.act_dofs = np.array(drive.ctrl_index, int), np.array(drive.dofs, int)
             self.ctrl_scale = np.array(drive.ctrl_per_torque, float)
-        if any(jm.kind == "free_flyer" for jm in maps):
-            raise NotImplementedError("closed loop: floating-base robots are not supported")
+        # a floating base (free joint) has no actuators: τ enters qfrc_applied = T τ
+        self.floating = any(jm.kind == "free_flyer" for jm in maps)
+        if self.floating and drive is not None:
+            raise NotImplementedError("closed loop: a floating-base robot runs on the rebuilt plant only")
 
     def read(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in Pinocchio conventions from MuJoCo's qpos, qvel."""
@@ -185,6 +192,9 @@ class StateMap:
         """Actuator controls (or applied forces) from a Pinocchio-order torque (N·m or N)."""
         if self.drive is not None and self.drive.direct:
             d.qfrc_applied[self.dof_index] = tau
+            return
+        if self.floating:  # base wrench in base-link axes, joint torques: qfrc = T τ
+            d.qfrc_applied[:] = velocity_map(self.model, self.mj_model, self.read(d)[0]) @ tau
             return
         d.ctrl[self.actuators] = tau[self.act_dofs] * self.ctrl_scale
 
@@ -274,7 +284,7 @@ def _wrench_at_body(d: mujoco.MjData, site: int, body: int, wrench: np.ndarray) 
 
 def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: References,
              options: LoopOptions, shadow=None, extra_inputs: dict | None = None,
-             states: StateMap | None = None) -> SimRecord:
+             states: StateMap | None = None, plant_step=None) -> SimRecord:
     """Simulate ``policy`` on the plant from ``robot.q_start`` at rest.
 
     Args:
@@ -290,6 +300,9 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
             ``policy`` and ``shadow`` at every step, overriding their defaults.
         states: the state and torque map of the pair (a file plant's, with its
             :class:`~symosc.sim.mjcf_plant.Drive`); default: the rebuilt plant's.
+        plant_step: ``plant_step(d, tau)`` advances the plant one physics step with τ held
+            (e.g. :func:`symosc.sim.hydro_plant.step`, which adds the hydrodynamic forces);
+            default: τ through :meth:`StateMap.set_ctrl`, then ``mj_step``.
 
     Returns:
         The :class:`SimRecord`.
@@ -375,7 +388,8 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
         previous = tau_cmd[k]
         saturated[k] = np.abs(applied) > limits
         tau_log[k] = np.clip(applied, -limits, limits)
-        states.set_ctrl(d, tau_log[k])
+        if plant_step is None:
+            states.set_ctrl(d, tau_log[k])
         for s in range(substeps):
             time_now = t[k] + s * timestep
             pushed = wrench is not None and wrench.start <= time_now < wrench.end
@@ -388,7 +402,10 @@ def run_loop(robot: RobotModel, mj_model: mujoco.MjModel, policy, references: Re
                 if pushing:
                     d.xfrc_applied[operator_body] += _wrench_at_body(d, operator_site, operator_body,
                                                                      operator(time_now))
-            mujoco.mj_step(mj_model, d)
+            if plant_step is None:
+                mujoco.mj_step(mj_model, d)
+            else:
+                plant_step(d, tau_log[k])
     wall = time.perf_counter() - start
     n = k if diverged else steps  # control steps taken
     cut = slice(0, k + 1)

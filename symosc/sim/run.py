@@ -189,7 +189,9 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
     """Run a controller on the MuJoCo plant of ``robot`` through ``scenario``.
 
     Args:
-        robot: built-in name, robot folder, URDF/MJCF path or a loaded robot (nominal).
+        robot: built-in name, robot folder, URDF/MJCF path or a loaded robot (nominal);
+            a floating-base robot runs :func:`symosc.sim.floating.simulate_floating`
+            (controller ``tpfl``, floating scenarios such as ``basso``).
         controller: controller name (``osc``, ``ct_task``, ``ct_joint``, ``mrosc``; see
             :func:`symosc.sim.policies.make_policy` for how each is driven).
         scenario: built-in scenario name (``line``, ``hold``, ``sine``, ``push``,
@@ -232,11 +234,21 @@ def simulate(robot: str | Path | RobotModel = DEFAULT_ROBOT, controller: str = "
         InputError: unknown robot, controller, scenario or implementation; bad options.
     """
     nominal = robot if isinstance(robot, RobotModel) else load_robot(robot)
+    if nominal.floating_base:  # tpfl on the hydro (or rigid) plant, floating scenarios
+        from symosc.sim.floating import simulate_floating
+
+        extra = {"model_error": model_error is not None, "implementation": implementation != "generated",
+                 "compare_reference": compare_reference, "probe_null_space": probe_null_space,
+                 "outer_dt": outer_dt is not None, "plant": plant != "auto", "contacts": contacts,
+                 "actuation": actuation != "motors"}
+        if any(extra.values()):
+            raise InputError(f"robot '{nominal.name}' has a floating base: option "
+                             f"{next(k for k, v in extra.items() if v)} is not supported for it")
+        return simulate_floating(nominal, controller, scenario, folder=folder, json_path=json_path,
+                                 plot_path=plot_path, control_dt=control_dt, timestep=timestep, gains=gains)
     spec = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     if implementation not in ("generated", "numpy"):
         raise InputError(f"unknown implementation '{implementation}' (generated, numpy)")
-    if nominal.floating_base:
-        raise InputError(f"robot '{nominal.name}': simulate supports fixed-base robots only")
     perturbation, ctrl_robot = controller_robot(nominal, model_error, seed)
     control_dt = control_dt or nominal.control_dt
     step = timestep or spec.plant.timestep or default_timestep(control_dt)
