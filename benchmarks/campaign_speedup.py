@@ -45,7 +45,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder)
         settings = Settings.of(spec)
-        built = {s.build_key(): build(*s.build_key()) for s in spec.samples}  # warm the cache
+        keys = sorted({s.build_key() for s in spec.samples})
+        build_time, built = timed(lambda: {key: build(*key) for key in keys})  # warm: no compile
         direct, _ = timed(lambda: [run_sample(settings, s, *built[s.build_key()]) for s in spec.samples])
         serial, a = timed(lambda: run_campaign(spec, out / "serial", workers=0))
         parallel, b = timed(lambda: run_campaign(spec, out / "two", workers=2, say=quiet))
@@ -61,6 +62,7 @@ def main() -> None:
     rows = [("closed loops called directly (sum)", direct, direct / n),
             ("campaign, serial", serial, serial / n),
             ("campaign, 2-worker LocalCluster", parallel, parallel / n),
+            (f"controller builds, {len(keys)} keys (cache warm: regeneration, no compile)", build_time, None),
             ("LocalCluster start-up + close (2 workers)", start, None),
             ("engine only (no closed loop), serial", empty_serial, empty_serial / n),
             ("engine only (no closed loop), 2 workers", empty_two, empty_two / n)]
@@ -75,9 +77,11 @@ on {os.cpu_count()} cores shared with other work (1-min load average at the end:
 {chr(10).join(lines)}
 
 Speed-up, 2 workers vs serial: **{serial / parallel:.2f}×** (start-up included;
-{(serial) / max(parallel - start, 1e-9):.2f}× without it). Engine overhead per sample: serial
-{1e3 * (serial - direct) / n:.1f} ms (campaign minus direct calls), Dask
-{1e3 * empty_two / n:.1f} ms wall per sample with no closed loop (2 workers, start-up included).
+{serial / max(parallel - start, 1e-9):.2f}× without it). Engine overhead per sample: serial
+{1e3 * (serial - direct) / n:.1f} ms (campaign minus direct calls; the {len(keys)} builds alone
+{1e3 * build_time / n:.1f} ms), on 2 workers {1e3 * max(empty_two - start, 0.0) / n:.1f} ms per
+sample with no closed loop, start-up excluded (the builds run as Dask tasks there, and each
+worker imports symosc, Pinocchio and CasADi once).
 Tables of the serial and the 2-worker runs identical: {same}.
 
 Reproduce: `python benchmarks/campaign_speedup.py` ({sys.version.split()[0]}).
