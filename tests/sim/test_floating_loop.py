@@ -7,6 +7,9 @@ the closed-form solution of Basso eq. (100) for the closed loop.
 from __future__ import annotations
 
 import dataclasses
+import json
+import subprocess
+import sys
 
 import mujoco
 import numpy as np
@@ -18,7 +21,7 @@ from symosc.api import load
 from symosc.errors import InputError
 from symosc.robot import load_robot
 from symosc.sim.floating import floating_plant, tpfl_folder
-from symosc.sim.floating_scenario import basso_setup, load_floating_scenario
+from symosc.sim.floating_scenario import basso_setup, floating_scenarios_dir, load_floating_scenario
 from symosc.sim.hydro_plant import acceleration
 from symosc.sim.loop import LoopOptions, StateMap, run_loop
 from symosc.sim.plant import build_plant
@@ -139,3 +142,25 @@ def test_simulate_refuses_what_floating_robots_do_not_support(robot):
         simulate(robot, "tpfl", "basso", model_error=0.1)
     with pytest.raises(InputError, match=r"^unknown floating-base scenario 'line'"):
         simulate(robot, "tpfl", "line")
+
+
+def test_cli_simulate_basso_from_a_shorter_scenario_file(tmp_path):
+    """symosc simulate aiauv --controller tpfl --scenario FILE.toml (the basso file with
+    duration = 3 s): exit 0, the summary, contract-4 JSON and the start's m̌."""
+    text = (floating_scenarios_dir() / "basso.toml").read_text().replace("duration = 600.0", "duration = 3.0")
+    (tmp_path / "short.toml").write_text(text)
+    result = subprocess.run([sys.executable, "-m", "symosc.cli", "simulate", "aiauv", "--controller", "tpfl",
+                             "--scenario", str(tmp_path / "short.toml"), "--json", str(tmp_path / "r.json")],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert "aiauv tpfl basso: 300 control steps" in result.stdout
+    doc = json.loads((tmp_path / "r.json").read_text())
+    assert doc["duration"] == 3.0 and doc["control_dt"] == 0.01 and doc["dt"] == 0.01 and not doc["diverged"]
+    assert [t["name"] for t in doc["tasks"]] == ["ee", "base", "joints"]
+    assert doc["compatibility"]["m_check_start"] == [6, 3, 5] and doc["plant"] == "hydro"
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("speed = 0.0005", "sped = 0.0005"))
+    result = subprocess.run([sys.executable, "-m", "symosc.cli", "simulate", "aiauv", "--controller", "tpfl",
+                             "--scenario", str(bad)], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 2 and result.stderr.strip().count("\n") == 0
+    assert "field reference.sped: unknown field" in result.stderr
