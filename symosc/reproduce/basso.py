@@ -36,6 +36,7 @@ and the PNGs of :mod:`symosc.reproduce.basso_report`).
 from __future__ import annotations
 
 import dataclasses
+import tempfile
 import time
 from pathlib import Path
 
@@ -44,7 +45,7 @@ import pinocchio as pin
 from scipy.linalg import expm
 
 from symosc.robot import RobotModel, load_robot
-from symosc.sim.floating import simulate_floating, tpfl_folder
+from symosc.sim.floating import compatibility, simulate_floating, tpfl_folder
 from symosc.sim.floating_scenario import FloatingScenario, basso_setup, load_floating_scenario
 
 QUICK = {"duration": 80.0, "crossing_time": 40.0}  # s: the quick path (tests)
@@ -52,6 +53,9 @@ MIN_SEGMENT = 5.0  # s: shorter constant-E intervals are not compared with (100)
 EQ100_TOLERANCE = 2e-3  # relative: K_d T / 2 at T = 10 ms
 GROWTH_FLOOR = 1e-3  # m: a base row "stops converging" when its final |y| exceeds this
 JUMP_RATIO = 10.0
+G1_CONTROL_DT = 0.01  # s
+G1_DURATION = 30.0  # s: six time constants 1/ω = 5 s of K_p = 0.04
+G1_HAND_OFFSET = np.array([0.05, 0.0, 0.05])  # m, world: both hand references from their start
 
 
 def scenario(quick: bool = False) -> FloatingScenario:
@@ -138,26 +142,71 @@ def tau_jump(trace: dict) -> dict:
             "holds": bool(nearest is not None and abs(nearest - k) <= 1 and jumps[k - 1] > JUMP_RATIO * median)}
 
 
-def generate_g1() -> dict:
-    """Claim (d)'s measurement: generate tpfl for the free-flying G1 (zero gravity) and
-    report the time and the size of the C file. Heavy (minutes, see the report)."""
-    import tempfile
-
+def g1_robot(config_dir: Path) -> RobotModel:
+    """The free-flying G1 (29 joints on a free flyer, zero gravity) with :func:`g1_config`'s tasks."""
     from symosc._paths import example_robot_data_dir
+
+    path = example_robot_data_dir() / "g1_description/urdf/g1_29dof_rev_1_0.urdf"
+    config = Path(config_dir) / "g1_tpfl.toml"
+    config.write_text(g1_config(load_robot(path, floating_base=True)))
+    robot = load_robot(path, floating_base=True, config=config)
+    robot.model.gravity.linear[:] = 0.0  # free flying
+    return dataclasses.replace(robot, control_dt=G1_CONTROL_DT)
+
+
+def generate_g1(out: Path) -> tuple[Path, dict]:
+    """Generate tpfl for the free-flying G1 into ``out``; (folder, cost: seconds, file sizes)."""
     from symosc.codegen.render import render, write_folder
     from symosc.controllers.tpfl import build_tpfl
 
-    path = example_robot_data_dir() / "g1_description/urdf/g1_29dof_rev_1_0.urdf"
+    robot = g1_robot(out)
+    start = time.perf_counter()
+    folder = write_folder(render(build_tpfl(robot)), Path(out) / robot.name / "tpfl")
+    cost = {"seconds": time.perf_counter() - start, "files_bytes": {p.name: p.stat().st_size for p in folder.iterdir()}}
+    return folder, cost
+
+
+def g1_hold(folder: Path, duration: float = G1_DURATION) -> dict:
+    """Claim (d): tpfl on the free-flying G1 (rigid MuJoCo plant, zero gravity, τ = 6 base
+    wrench + 29 joint torques) from its start pose, references held at the start poses with
+    the hands moved by :data:`G1_HAND_OFFSET`; the kept rows vs eq. (100)."""
+    from symosc.api import load
+    from symosc.sim.loop import LoopOptions, StateMap, run_loop
+    from symosc.sim.plant import PlantOptions, build_plant
+    from symosc.sim.tpfl_policy import TpflPolicy
+
     with tempfile.TemporaryDirectory() as scratch:
-        config = Path(scratch) / "g1_tpfl.toml"
-        config.write_text(g1_config(load_robot(path, floating_base=True)))
-        robot = load_robot(path, floating_base=True, config=config)
-        robot.model.gravity.linear[:] = 0.0  # free flying
-        start = time.perf_counter()
-        folder = write_folder(render(build_tpfl(robot)), Path(scratch) / "g1" / "tpfl")
-        seconds = time.perf_counter() - start
-        sizes = {p.name: p.stat().st_size for p in folder.iterdir()}
-    return {"seconds": seconds, "files_bytes": sizes, "tasks": [(t.name, t.dim) for t in robot.tasks]}
+        robot = g1_robot(Path(scratch))
+    controller = load(folder)
+    model, data = robot.model, robot.model.createData()
+    q0 = np.asarray(robot.q_start, dtype=float)
+    pin.framesForwardKinematics(model, data, q0)
+    inputs, targets = {"q_rest": np.asarray(robot.q_rest, dtype=float)}, []
+    for i, task in enumerate(robot.tasks, start=1):
+        if task.kind == "joints":
+            inputs[f"x{i}_d"] = q0[7:].copy()  # θ_d = the start joints (revolute: q = θ)
+            targets.append({"q": inputs[f"x{i}_d"]})
+            continue
+        pose = data.oMf[model.getFrameId(task.frame)]
+        p = pose.translation + (G1_HAND_OFFSET if task.kind == "pose" else 0.0)
+        inputs[f"x{i}_d"] = p
+        if task.kind == "pose":
+            inputs[f"R{i}_d"] = pose.rotation.copy()
+        targets.append({"p": p, "R": pose.rotation.copy()})
+    references = type("Hold", (), {"at": lambda self, t: (dict(inputs), targets)})()
+    mj_model = build_plant(model, PlantOptions(timestep=robot.control_dt))
+    record = run_loop(robot, mj_model, TpflPolicy(controller), references,
+                      LoopOptions(duration=duration, control_dt=robot.control_dt),
+                      states=StateMap(model, mj_model))
+    n = record.tau.shape[0]
+    trace = {"t": record.t[:n], "y": record.signals["y"], "dy": record.signals["dy"], "E": record.signals["E"],
+             "sizes": [task.dim for task in robot.tasks], "names": [task.name for task in robot.tasks]}
+    bounds = np.cumsum([0] + trace["sizes"])
+    changes = compatibility(record, trace["sizes"])["changes"]
+    return {"diverged": record.diverged, "changes": len(changes), "first_changes": changes[:5], "duration": duration, "control_dt": robot.control_dt,
+            "wall_time_s": record.wall_time, "eq100": eq100_deviation(trace),
+            "m_check_start": [int(record.signals["E"][0, a:b].sum()) for a, b in zip(bounds[:-1], bounds[1:])],
+            "max_abs_tau": float(np.max(np.abs(record.tau)))}
 
 
 def g1_config(robot: RobotModel) -> str:
@@ -182,14 +231,16 @@ def claims(traces: dict) -> dict:
     return doc
 
 
-def reproduce(out: Path | None = None, quick: bool = False, g1: bool = False,
+def reproduce(out: Path | None = None, quick: bool = False, g1: bool | str | Path = False,
               default_tolerance: bool = True) -> tuple[dict, Path | None]:
     """Run the case study and write the report.
 
     Args:
         out: report folder (None: no report).
         quick: the 80 s scenario (crossing at 40 s) instead of 600 s.
-        g1: also generate tpfl for the free-flying G1 and report its cost (claim d).
+        g1: claim (d): True generates tpfl for the free-flying G1 (minutes, GBs of memory:
+            the cost is reported) and runs it; a path runs an already generated folder
+            (``<dir>/g1_29dof_rev_1_0/tpfl``); False skips it.
         default_tolerance: also run the quick scenario with the controller's default rank
             tolerance (run 2).
 
@@ -205,7 +256,16 @@ def reproduce(out: Path | None = None, quick: bool = False, g1: bool = False,
         traces["default_tolerance"] = run(robot, dataclasses.replace(scenario(True), rank_tolerance=None))
     doc = {"scenario": dataclasses.asdict(spec), "quick": quick, "claims": claims(traces),
            "metrics": {key: trace["metrics"] for key, trace in traces.items()},
-           "g1": generate_g1() if g1 else None}
+           "g1": _g1(g1, out)}
     if out is None:
         return doc, None
     return doc, basso_report.write(Path(out), doc, traces)
+
+
+def _g1(g1: bool | str | Path, out: Path | None) -> dict | None:
+    if g1 is False:
+        return None
+    cost = None
+    if g1 is True:
+        g1, cost = generate_g1(Path(out or ".") / "g1_controller")
+    return {"generation": cost, "folder": str(g1), **g1_hold(Path(g1))}

@@ -94,6 +94,24 @@ def _eq100_table(claim: dict) -> str:
     return "\n".join(lines)
 
 
+def _g1_text(g1: dict | None) -> str:
+    if g1 is None:
+        return ("not run. `reproduce(g1=True)` generates its tpfl (measured once, 2026-12-16: 279 s of CPU, "
+                "2.3 GB peak memory, a 73 MB C file and a 9.4 MB library: too heavy for the default run); "
+                "`reproduce(g1=FOLDER)` runs an already generated one.")
+    cost = g1["generation"]
+    made = ("" if cost is None else f"generated in {cost['seconds']:.0f} s, files "
+            f"{ {k: f'{v / 1e6:.1f} MB' for k, v in cost['files_bytes'].items()} }; ")
+    a = g1["eq100"]
+    worst = max((s["max_rel"] for s in a["segments"]), default=float("nan"))
+    return (f"{made}{g1['duration']:g} s at {g1['control_dt'] * 1e3:g} ms, both hand references 5 cm off, "
+            f"m̌ = {g1['m_check_start']} at the start, {g1['changes']} E changes (first: "
+            f"{[(round(c['t'], 2), c['m_check']) for c in g1['first_changes']]}), diverged {g1['diverged']}, "
+            f"max |τ| {g1['max_abs_tau']:.3g}; eq. (100) "
+            f"{_verdict(a['holds'] and not g1['diverged'])} (worst max deviation {worst:.3g} of the initial "
+            f"error {a['scale']:.3g}).")
+
+
 def _default_text(default: dict | None) -> str:
     if default is None:
         return "- Run 2 (the controller's default rank tolerance) was not run."
@@ -113,10 +131,7 @@ def markdown(doc: dict, figures: list[str]) -> str:
     changes = metrics["compatibility"]["changes"]
     change_text = "; ".join(f"t = {ch['t']:.2f} s: m̌ = {ch['m_check']}, dropped rows {ch['dropped']}"
                             for ch in changes) or "none"
-    g1 = doc.get("g1")
-    g1_text = ("not run here (`reproduce(g1=True)`): generating tpfl for the 35-DOF G1 (tasks 6 + 6 + 3 + 29 "
-               "rows) is the heavy step; see the commit notes for the measured time") if g1 is None else (
-        f"generation {g1['seconds']:.0f} s, files {g1['files_bytes']} bytes, tasks {g1['tasks']}")
+    g1_text = _g1_text(doc.get("g1"))
     return f"""# Basso & Pettersen, Sec. 5: task-priority feedback linearization of the AIAUV
 
 Robot `aiauv` (floating base + 8 joints, hydrodynamic plant: buoyancy, damping, added
@@ -125,11 +140,11 @@ mass), controller `tpfl` (Algorithm 1, eqs. 86, 98-99), tasks y1 = end-effector 
 physics step = {metrics['control_dt'] * 1e3:g} ms. Scenario `basso`{' (quick)' if doc['quick'] else ''}:
 {spec['duration']:g} s, the ee reference moves along the arm axis at {spec['speed'] * 1e3:g} mm/s
 and reaches the straight-arm reach from the held base reference at t_c =
-{spec['crossing_time']:g} s; start: arm bent, base {spec['base_offset']} m off. Rank
+{spec['crossing_time']:g} s; start: arm bent, base {spec['base_offset']} m off, rolled by {spec['base_rotation']} rad. Rank
 tolerance of Algorithm 1: {spec['rank_tolerance']}.
 
 E changes: {change_text}. Max |τ| {metrics['max_abs_tau']:.3g} (N, N·m); diverged:
-{metrics['diverged']} {metrics['diverged_reason']}.
+{metrics['diverged_reason'] or 'no'}.
 
 ## Claims
 
@@ -145,7 +160,7 @@ E changes: {change_text}. Max |τ| {metrics['max_abs_tau']:.3g} (N, N·m); diver
   {[round(t, 2) for t in jump['t_changes']]} s; median ‖Δτ‖ {jump['median_jump']:.3g}, ratio required
   > {JUMP_RATIO:g}).
 {_default_text(default)}
-- (d) the same law on the free-flying G1: {g1_text}.
+- (d) the same law on the free-flying G1: {g1_text}
 
 ### Eq. (100) per interval (m, rad)
 

@@ -15,6 +15,7 @@ and a joint task (y3 = θ − θ_d)::
     joints = 0.0                # rad: θ_d of the joint task
     [start]
     base_offset = [0, 0.2, -0.1]  # m, world: start base position minus its reference
+    base_rotation = [0.1, 0, 0]   # rad, rotation vector (world) of the start base orientation
     bend = [1, 0, -1, 0, -1, 0, 1, 0]  # start joint pattern (times a, see below)
     [controller]
     rank_tolerance = 0.05       # Algorithm 1's relative rank threshold the tpfl law is
@@ -32,9 +33,10 @@ and moves along the unit axis â from the base frame to the ee at q_rest, reach 
 so for t > t_c it lies beyond the reach of an arm whose base is at p_{d,b}. In y1's
 coordinates (eq. 91) σ̇_d = (R_dᵀ ṗ_{d,e}, 0) and σ̈_d = 0.
 
-Start state (at rest): base at p_{d,b} + base_offset, joints a·bend, with a ∈ (0, π/2]
-found by bisection so that the ee's distance along â from the base is ℓ − s t_c (the
-x of p_{d,e}(0)): the arm starts bent, inside its workspace.
+Start state (at rest): base at p_{d,b} + base_offset with orientation exp(base_rotation),
+joints a·bend, with a ∈ (0, π/2] found by bisection (at the base pose of q_rest) so that
+the ee's distance along â from the base is ℓ − s t_c (the x of p_{d,e}(0)): the arm
+starts bent, inside its workspace.
 """
 
 from __future__ import annotations
@@ -66,6 +68,7 @@ class FloatingScenario:
     speed: float
     joints: float
     base_offset: tuple[float, float, float]
+    base_rotation: tuple[float, float, float]
     bend: tuple[float, ...]
     rank_tolerance: float | None = None
     divergence: DivergenceSpec = DivergenceSpec()
@@ -123,6 +126,7 @@ def parse_floating_scenario(data: dict, where: str, name: str) -> FloatingScenar
         speed=reference.number("speed", 0.002, 0.0),
         joints=reference.number("joints", 0.0),
         base_offset=start.vector("base_offset", (0.0, 0.0, 0.0)),
+        base_rotation=start.vector("base_rotation", (0.0, 0.0, 0.0)),
         bend=start.vector("bend", (1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0, 0.0), None),
         rank_tolerance=None if law is None else law.number("rank_tolerance", None, 0.0, strict=True),
         divergence=divergence, source=where)
@@ -215,6 +219,8 @@ def basso_setup(robot: RobotModel, spec: FloatingScenario) -> tuple[np.ndarray, 
         lo, hi = (mid, hi) if distance(mid) > target else (lo, mid)
     q_start = bent(0.5 * (lo + hi))
     q_start[0:3] += np.asarray(spec.base_offset)  # free-flyer translation (root placement: identity)
+    rotation = pin.exp3(np.asarray(spec.base_rotation)) @ pin.Quaternion(q_start[6], *q_start[3:6]).toRotationMatrix()
+    q_start[3:7] = pin.Quaternion(rotation).coeffs()  # (x, y, z, w)
     theta_d = np.full(joints.dim, spec.joints)
     references = BassoReferences(p_base=p_base, axis=axis, start_distance=target, speed=spec.speed,
                                  R_d=ee_rest.rotation.copy(), theta_d=theta_d, rows=tuple(ee.rows), q_rest=q_rest)

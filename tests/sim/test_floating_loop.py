@@ -111,9 +111,10 @@ def _deviation(record, kp=0.04, kd=0.4) -> tuple[float, float]:
 
 
 def test_constant_reference_errors_follow_eq_100(robot, controller):
-    """Hydro plant, constant reachable references (arm bent, base 0.22 m off its reference),
-    the paper's K_p = 0.04, K_d = 0.4 (critically damped, ω = 0.2 rad/s), 30 s: every kept
-    error row follows the solution of Basso eq. (100) up to the zero-order hold.
+    """Hydro plant, constant reachable references (arm bent, base 0.22 m off its reference
+    and rolled 0.1 rad), the paper's K_p = 0.04, K_d = 0.4 (critically damped,
+    ω = 0.2 rad/s), 30 s: every kept error row follows the solution of Basso eq. (100) up
+    to the zero-order hold.
 
     Tolerance: the torque is held over the control period T (and the plant integrates
     with h = T), so the sampled loop differs from (100) at first order in T; its poles
