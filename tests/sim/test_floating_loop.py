@@ -122,7 +122,7 @@ def test_constant_reference_errors_follow_eq_100(robot, controller):
     deviation 3.1e-4, 6.2e-4, 1.25e-3 of the initial error (0.445) at T = 5, 10, 20 ms:
     exactly first order. Asserted also: the ratio between 20 and 10 ms in [1.8, 2.2] (a
     model error, e.g. a wrong hydrodynamic force, would not shrink with T)."""
-    spec = load_floating_scenario("basso")
+    spec = dataclasses.replace(load_floating_scenario("basso"), base_rotation=(0.1, 0.0, 0.0))
     q_start, references = basso_setup(robot, spec)
     constant = dataclasses.replace(references, speed=0.0)
     deviations = []
