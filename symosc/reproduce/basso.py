@@ -203,7 +203,8 @@ def g1_hold(folder: Path, duration: float = G1_DURATION) -> dict:
              "sizes": [task.dim for task in robot.tasks], "names": [task.name for task in robot.tasks]}
     bounds = np.cumsum([0] + trace["sizes"])
     changes = compatibility(record, trace["sizes"])["changes"]
-    return {"diverged": record.diverged, "changes": len(changes), "first_changes": changes[:5], "duration": duration, "control_dt": robot.control_dt,
+    return {"diverged": record.diverged, "changes": len(changes), "first_changes": changes[:5],
+            "duration": duration, "control_dt": robot.control_dt,
             "wall_time_s": record.wall_time, "eq100": eq100_deviation(trace),
             "m_check_start": [int(record.signals["E"][0, a:b].sum()) for a, b in zip(bounds[:-1], bounds[1:])],
             "max_abs_tau": float(np.max(np.abs(record.tau)))}

@@ -64,14 +64,15 @@ def plots(out: Path, trace: dict) -> list[str]:
             ("base position p_ib (m, world; dashed: reference)",
              [(f"p_b {a}", trace["q"][:, i], "-") for i, a in enumerate(axes)]
              + [(f"p_d,b {a}", np.full(len(trace["t"]), trace["base_ref"][i]), "--") for i, a in enumerate(axes)], "m")]
-    fig3 = [("joint angles θ (rad)", [(f"θ{j + 1}", trace["q"][:, 7 + j], "-") for j in range(trace["q"].shape[1] - 7)],
-             "rad"),
+    joints = range(trace["q"].shape[1] - 7)
+    fig3 = [("joint angles θ (rad)", [(f"θ{j + 1}", trace["q"][:, 7 + j], "-") for j in joints], "rad"),
             ("end-effector roll-pitch-yaw (rad; dashed: desired)",
              [(name, trace["ee_rpy"][:, i], "-") for i, name in enumerate(("ϕ", "θ", "ψ"))]
              + [(f"{name}_d", np.full(len(trace["t"]), trace["rpy_ref"][i]), "--")
                 for i, name in enumerate(("ϕ", "θ", "ψ"))], "rad")]
     tau = trace["tau"]
-    fig4 = [("base wrench τ[0:6] (N, N·m, base-link axes)", [(f"τ{i + 1}", tau[:, i], "-") for i in range(6)], "N, N·m"),
+    fig4 = [("base wrench τ[0:6] (N, N·m, base-link axes)", [(f"τ{i + 1}", tau[:, i], "-") for i in range(6)],
+             "N, N·m"),
             ("joint torques τ[6:] (N·m)", [(f"τ{i + 1}", tau[:, i], "-") for i in range(6, tau.shape[1])], "N·m")]
     bounds = np.cumsum([0] + trace["sizes"])
     mcheck = [("controllable dimensions m̌_i = ΣE_i (Algorithm 1)",
@@ -140,8 +141,8 @@ mass), controller `tpfl` (Algorithm 1, eqs. 86, 98-99), tasks y1 = end-effector 
 physics step = {metrics['control_dt'] * 1e3:g} ms. Scenario `basso`{' (quick)' if doc['quick'] else ''}:
 {spec['duration']:g} s, the ee reference moves along the arm axis at {spec['speed'] * 1e3:g} mm/s
 and reaches the straight-arm reach from the held base reference at t_c =
-{spec['crossing_time']:g} s; start: arm bent, base {spec['base_offset']} m off, rolled by {spec['base_rotation']} rad. Rank
-tolerance of Algorithm 1: {spec['rank_tolerance']}.
+{spec['crossing_time']:g} s; start: arm bent, base {spec['base_offset']} m off, rolled by
+{spec['base_rotation']} rad. Rank tolerance of Algorithm 1: {spec['rank_tolerance']}.
 
 E changes: {change_text}. Max |τ| {metrics['max_abs_tau']:.3g} (N, N·m); diverged:
 {metrics['diverged_reason'] or 'no'}.
@@ -168,7 +169,7 @@ E changes: {change_text}. Max |τ| {metrics['max_abs_tau']:.3g} (N, N·m); diver
 
 {chr(10).join(f"![{f}]({f})" for f in figures)}
 
-Reproduce: `python -m symosc.reproduce basso --out DIR` (the quick path: `reproduce(quick=True)`).
+Reproduce: `python -m symosc.reproduce basso --out DIR` (80 s path: `--quick`; the G1: `reproduce(out, g1=True)`).
 """
 
 

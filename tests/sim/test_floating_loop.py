@@ -165,3 +165,14 @@ def test_cli_simulate_basso_from_a_shorter_scenario_file(tmp_path):
                              "--scenario", str(bad)], capture_output=True, text=True, timeout=600)
     assert result.returncode == 2 and result.stderr.strip().count("\n") == 0
     assert "field reference.sped: unknown field" in result.stderr
+
+
+def test_scenario_errors_name_the_field(robot):
+    spec = dataclasses.replace(load_floating_scenario("basso"), bend=(1.0, 0.0))
+    with pytest.raises(InputError, match=r"basso.toml: field start.bend: expected 8 values \(joint task 'joints'\)"):
+        basso_setup(robot, spec)
+    far = dataclasses.replace(load_floating_scenario("basso"), speed=0.01)  # start 3.5 m short of the reach
+    with pytest.raises(InputError, match=r"the ee start distance 0.6 m .* is not reachable"):
+        basso_setup(robot, far)
+    with pytest.raises(InputError, match=r"^robot 'panda': the basso scenario needs a floating base"):
+        basso_setup(load_robot("panda"), load_floating_scenario("basso"))
