@@ -139,7 +139,7 @@ def _inf(value) -> float:
 def _fmt(value, spread=None) -> str:
     if value is None:
         return "div."
-    return f"{value:.4f}" if spread is None else f"{value:.4f} ± {spread:.4f}"
+    return f"{value:.3g}" if spread is None else f"{value:.3g} ± {spread:.2g}"
 
 
 def _table(doc: dict, case: str, paper: dict | None) -> str:
