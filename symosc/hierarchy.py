@@ -36,10 +36,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
+import pinocchio as pin
 
 from symosc.controllers.spec import STATUS_DOC, Draft, state_inputs
 from symosc.errors import InputError
 from symosc.opspace import OpspaceModel
+from symosc.robot import RobotModel
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,3 +168,21 @@ def hierarchy_draft(prefix: str, ops: OpspaceModel) -> Draft:
         ("status", ops.status, STATUS_DOC),
     ]
     return Draft(f"{prefix}_hierarchy", "hierarchy", inputs, outputs)
+
+
+def numeric_stacked_jacobian(robot: RobotModel, q: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
+    """J = [J_1; …; J_r] (Wu eq. 3) at q in numpy, from Pinocchio: frame rows at the frame
+    origin in world axes (``LOCAL_WORLD_ALIGNED``, the kept rows of each task), joint rows unit."""
+    model = robot.model
+    data = model.createData() if data is None else data
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    rows = []
+    for task in robot.tasks:
+        if task.kind == "joints":
+            rows.append(np.eye(model.nv)[list(task.rows)])
+        else:
+            J = pin.getFrameJacobian(model, data, model.getFrameId(task.frame), pin.LOCAL_WORLD_ALIGNED)
+            rows.append(J[list(task.rows)])
+    return np.vstack(rows)
+

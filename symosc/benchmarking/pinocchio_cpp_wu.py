@@ -45,18 +45,10 @@ def wu_law(controller: str) -> bool:
 
 
 def stacked_jacobian(robot: RobotModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
-    """J = [J_1; …; J_r] (Wu eq. 3) at q: frame rows in world axes, joint rows unit."""
-    model = robot.model
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    rows = []
-    for task in robot.tasks:
-        if task.kind == "joints":
-            rows.append(np.eye(model.nv)[list(task.rows)])
-        else:
-            J = pin.getFrameJacobian(model, data, model.getFrameId(task.frame), pin.LOCAL_WORLD_ALIGNED)
-            rows.append(J[list(task.rows)])
-    return np.vstack(rows)
+    """J = [J_1; …; J_r] (Wu eq. 3) at q: :func:`symosc.hierarchy.numeric_stacked_jacobian`."""
+    from symosc.hierarchy import numeric_stacked_jacobian  # via symosc.controllers: no import cycle
+
+    return numeric_stacked_jacobian(robot, q, data)
 
 
 def wu_states(robot: RobotModel, entry: dict, count: int = 64, seed: int = 0) -> dict[str, np.ndarray]:

@@ -36,11 +36,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from symosc._paths import robots_dir, templates_dir
 from symosc.api import load
 from symosc.controllers.wu import LAWS
+from symosc.hierarchy import numeric_stacked_jacobian
 from symosc.reproduce import wu_scenarios as sc
 from symosc.robot import RobotModel, load_robot
 from symosc.sim.hierarchy_policy import HierarchyPolicy
@@ -135,17 +135,7 @@ def closed_loop(robot: RobotModel, folder: Path, references, duration: float, ga
 
 def smallest_singular_value(robot: RobotModel, q: np.ndarray) -> float:
     """σ_min of the square stacked J (Wu eq. 3) at q (Pinocchio frame Jacobians, world axes)."""
-    model, data = robot.model, robot.model.createData()
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    rows = []
-    for task in robot.tasks:
-        if task.kind == "joints":
-            rows.append(np.eye(robot.nv)[list(task.rows)])
-        else:
-            J = pin.getFrameJacobian(model, data, model.getFrameId(task.frame), pin.LOCAL_WORLD_ALIGNED)
-            rows.append(J[list(task.rows)])
-    return float(np.linalg.svd(np.vstack(rows), compute_uv=False)[-1])
+    return float(np.linalg.svd(numeric_stacked_jacobian(robot, q), compute_uv=False)[-1])
 
 
 def level_rms(robot: RobotModel, record: SimRecord) -> dict:
