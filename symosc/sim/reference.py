@@ -142,8 +142,9 @@ class ReferenceOSC:
             p_grav = Lambda @ (Minv_JT.T @ g)
             a = u - Minv_JT.T @ sum(forces) if forces else u
             force = Lambda @ a
-            tau += N @ (J.T @ (force + mu + p_grav))
-            forces.append(N @ (J.T @ force))
+            pushed = N @ (J.T @ (force + mu + p_grav))
+            tau += pushed
+            forces.append(pushed)  # the whole u_j coupled (Basso eq. 22 corrected, controllers/osc.py)
             N = N - N @ J.T @ Jbar.T  # Basso eq. (19)
         tau += N @ (g + tau_null)
         return {"tau": tau, "status": np.zeros(1)}
