@@ -22,21 +22,20 @@ from symosc.benchmarking.pinocchio_cpp_wu import (
 from symosc.benchmarking.states import relative_error
 from symosc.codegen.render import render, write_folder
 from symosc.controllers import build_controller
-from symosc.robot import load_robot, robots_dir
+from symosc.robot import load_robot
 
-from wu_oracle import numpy_law
+from wu_oracle import g1_hierarchy, numpy_law
 
-CONFIG = robots_dir() / "g1_upper" / "hierarchy.toml"
 
 
 @pytest.fixture(scope="module")
 def robot():
-    return load_robot("g1_upper", config=CONFIG)
+    return g1_hierarchy()
 
 
 def tau_entry(law: str) -> dict:
     """A meta.json-like entry of ``law``'s tau inputs (names, shapes, defaults)."""
-    spec = build_controller(load_robot("g1_upper", config=CONFIG), law)
+    spec = build_controller(g1_hierarchy(), law)
     function = next(f for f in spec.functions if f.role == "tau")
     return {"inputs": [{"name": p.name, "shape": list(p.shape), **({"default": list(np.ravel(p.default, order="F"))}
                                                                    if p.default is not None else {})}

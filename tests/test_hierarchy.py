@@ -16,14 +16,13 @@ from symosc.controllers.spec import ControllerSpec, make_functions
 from symosc.errors import InputError
 from symosc.hierarchy import hierarchy, hierarchy_draft
 from symosc.opspace import opspace, task_scales
-from symosc.robot import load_robot, robots_dir
+from symosc.robot import load_robot
 from symosc.symbolic import symbolic_model
-from wu_oracle import MAX_CONDITION, SPREAD, oracle, rate, relative, states, wu_oracle
+from wu_oracle import MAX_CONDITION, SPREAD, g1_hierarchy, oracle, rate, relative, states, wu_oracle
 
-CONFIG = robots_dir() / "g1_upper" / "hierarchy.toml"
 @pytest.fixture(scope="module")
 def robot():
-    return load_robot("g1_upper", config=CONFIG)
+    return g1_hierarchy()
 
 
 @pytest.fixture(scope="module")

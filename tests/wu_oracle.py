@@ -12,6 +12,10 @@ import scipy.linalg
 
 from conftest import frame_tasks, pinocchio_quantities, task_matrices, textbook_opspace
 from controllers.test_osc import random_inputs
+from symosc.robot import load_robot, robots_dir
+
+#: g1_upper's four-level hierarchy (Wu Fig. 1 analogue).
+CONFIG = robots_dir() / "g1_upper" / "hierarchy.toml"
 
 #: States near the rest posture: q_rest + U(−SPREAD, SPREAD) rad, velocities N(0, 1) rad/s.
 SPREAD = 0.3
@@ -20,6 +24,11 @@ MAX_CONDITION = 1e3
 #: Step of the central differences along q̇ (s): their error is truncation-dominated down to
 #: ~1e-4 on these states (measured: 1e-3 gave 1e-7 relative on Ḃ, 1e-4 gives ~1e-11).
 STEP = 1e-4
+
+
+def g1_hierarchy():
+    """g1_upper with :data:`CONFIG`'s hierarchy."""
+    return load_robot("g1_upper", config=CONFIG)
 
 
 def relative(a, b) -> float:

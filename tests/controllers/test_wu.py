@@ -16,15 +16,13 @@ import symosc
 from symosc.codegen.render import render, write_folder
 from symosc.controllers import build_controller
 from symosc.controllers.wu import EXTERNAL_FORCE_LAWS, LAWS
-from symosc.robot import load_robot, robots_dir
-from wu_oracle import law_inputs, levels, numpy_law, relative, states, torque_error, wu_oracle
+from wu_oracle import g1_hierarchy, law_inputs, levels, numpy_law, relative, states, torque_error, wu_oracle
 
-CONFIG = robots_dir() / "g1_upper" / "hierarchy.toml"
 
 
 @pytest.fixture(scope="module")
 def robot():
-    return load_robot("g1_upper", config=CONFIG)
+    return g1_hierarchy()
 
 
 @pytest.fixture(scope="module")
