@@ -36,6 +36,32 @@ class PivotedQR:
     kept: ca.SX
 
 
+def householder(x: ca.SX, norm: ca.SX):
+    """The reflection H = I − β v vᵀ with H x = α e₁ (Golub & Van Loan, Matrix
+    Computations, 4th ed., Sec. 5.1.2).
+
+    v = x − α e₁ with α = −sign(x₀)‖x‖ (no cancellation in v₀); β = 2 / vᵀv, and 0 for a
+    zero x (H = I, nothing to eliminate). Branch-free (``if_else``).
+
+    Args:
+        x: SX column (k×1).
+        norm: ‖x‖ (SX scalar), computed by the caller.
+
+    Returns:
+        ``(alpha, v, beta)``.
+    """
+    alpha = ca.if_else(x[0] >= 0, -norm, norm)
+    v = ca.vertcat(x[0] - alpha, x[1:])
+    vv = ca.sumsqr(v)
+    beta = ca.if_else(vv > 0, 2 / vv, 0)
+    return alpha, v, beta
+
+
+def reflect(v: ca.SX, beta: ca.SX, y: ca.SX) -> ca.SX:
+    """H y = y − β (vᵀy) v for the reflection (v, β) of :func:`householder` (y is k×1)."""
+    return y - beta * ca.dot(v, y) * v
+
+
 def pivoted_qr(P: ca.SX, threshold) -> PivotedQR:
     """Householder QR with column pivoting of the n×m matrix ``P`` (n ≥ m).
 
@@ -66,19 +92,11 @@ def pivoted_qr(P: ca.SX, threshold) -> PivotedQR:
             columns[j] = ca.if_else(here, columns[k], columns[j])
             pivots[j] = ca.if_else(here, pivots[k], pivots[j])
         columns[k], pivots[k] = chosen, chosen_pivot
-        x = chosen[k:n]
         norm = ca.sqrt(best)
         R_abs.append(norm)
-        # Reflection H = I − β v vᵀ with v = x − α e₁, α = −sign(x₀)‖x‖ (no cancellation);
-        # β = 2 / vᵀv, and 0 for a zero column (H = I, nothing to eliminate).
-        alpha = ca.if_else(x[0] >= 0, -norm, norm)
-        v = ca.vertcat(x[0] - alpha, x[1:])
-        vv = ca.sumsqr(v)
-        beta = ca.if_else(vv > 0, 2 / vv, 0)
+        _, v, beta = householder(chosen[k:n], norm)
         for j in range(k + 1, m):
-            y = columns[j][k:n]
-            y = y - beta * ca.dot(v, y) * v
-            columns[j] = ca.vertcat(columns[j][:k], y)
+            columns[j] = ca.vertcat(columns[j][:k], reflect(v, beta, columns[j][k:n]))
     R_abs = ca.vertcat(*R_abs)
     kept = [ca.SX(0)] * m
     for k in range(m):

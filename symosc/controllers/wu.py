@@ -10,9 +10,12 @@ task coordinates x with ẋ = J q̇, errors x̃ = x − x_des, ẋ̃ = ẋ − �
     τ = g + C q̇ − τ_ext + M J⁻¹ (ẍ_ref − J̇ q̇)                             (Wu eq. 8)
     ẍ_ref = ẍ_des + Λ_des⁻¹ (F_ext − D ẋ̃ − K x̃)                            (Wu eq. 9)
 
-with M J⁻¹ = M J̄⁻¹ B = J̄ᵀ Λ B (from Λ = J̄⁻ᵀ M J̄⁻¹ and B = J̄ J⁻¹), so neither M⁻¹ nor
-J⁻¹ is formed. On the plant M q̈ + C q̇ + g = τ + τ_ext (Wu eq. 1) the closed loop is
-ẍ = ẍ_ref: Λ_des ẍ̃ + D ẋ̃ + K x̃ = F_ext per level.
+computed as the C++ baseline does, without Λ_i, J̄ or B: M J⁻¹ (ẍ_ref − J̇ q̇) = M y with
+J y = ẍ_ref − J̇ q̇ and F_ext = J⁻ᵀ τ_ext (Wu eq. 4), both solves with one factorisation of
+the square J (3) in the generated code (:mod:`symosc.square_solve`: static block-triangular
+permutation, Householder QR per diagonal block, no branch). On the plant M q̈ + C q̇ + g =
+τ + τ_ext (Wu eq. 1) the closed loop is ẍ = ẍ_ref: Λ_des ẍ̃ + D ẋ̃ + K x̃ = F_ext per level.
+Near a singular J, ``status`` bit 1 is set and J⁻¹ is bounded (:data:`OSF_STATUS_DOC`).
 
 ``hpdplus`` (HPD+ w/o eff) and ``hpdplus_eff`` (HPD+ w/ eff), the hierarchical PD+ tracking
 controller (Wu eqs. 10a-e):
@@ -54,7 +57,7 @@ and the natural Λ_i(q) for ``hpdplus``, ``hpdplus_eff`` and ``pdmt``. Table I (
 
 **External forces.** ``tau_ext`` is the external joint torque: the ``observer`` function's
 ``tau_ext`` (De Luca's momentum observer, :mod:`symosc.observer`) or ground truth. F_ext =
-J⁻ᵀ τ_ext (Wu eq. 4) is formed inside. Near a singular level (``status`` bit 1, damped Λ_i)
+J⁻ᵀ τ_ext (Wu eq. 4) is formed inside. In the J̄-based laws, near a singular level (bit 1, damped Λ_i)
 the identities J⁻¹ = J̄⁻¹ B and J̄ J̄⁻¹ = I used above are approximate.
 """
 
@@ -73,7 +76,9 @@ from symosc.hierarchy import Hierarchy, hierarchy, hierarchy_draft
 from symosc.observer import observer_draft
 from symosc.opspace import OpspaceModel, damping_config, opspace, task_scales
 from symosc.robot import RobotModel, Task
+from symosc.square_solve import SINGULAR_TOLERANCE, SquareFactor, square_factor
 from symosc.symbolic import SymbolicModel
+from symosc.symbolic.euler import EULER_SINGULAR_BIT
 
 #: Wu Table I, Experiments #1 (free-motion tracking), stiffness per Cartesian level: (position
 #: rows N/m, angle rows N·m/rad). L1, L2: diag((900, 900, 900) N/m, (150, 150, 150) N·m/rad);
@@ -90,6 +95,10 @@ TABLE_I_JOINT = (150.0, 20.0)
 LAWS = ("osf", "hpdplus", "hpdplus_eff", "pdmt")
 #: The laws that feed back the external force F_ext = J⁻ᵀ τ_ext (input ``tau_ext``).
 EXTERNAL_FORCE_LAWS = ("osf", "hpdplus_eff", "pdmt")
+#: What bit 1 of ``osf``'s status means (it forms no Λ_i: :func:`osf_status`).
+OSF_STATUS_DOC = (f"; osf: bit 1 is the stacked J (Wu eq. 3) near-singular (a |R_kk| of its QR below "
+                  f"{SINGULAR_TOLERANCE:g} max |R_jj|, so cond(J) > {1 / SINGULAR_TOLERANCE:g}; "
+                  "raised: J⁻¹ bounded)")
 #: Equations of each law, for docs and output descriptions.
 EQUATIONS = {"osf": "Wu eqs. 8-9", "hpdplus": "Wu eqs. 10a-d", "hpdplus_eff": "Wu eqs. 10a-e",
              "pdmt": "Wu eqs. 12-14"}
@@ -178,10 +187,25 @@ def gain_inputs(ops: OpspaceModel, inertias, desired: bool):
     return inputs, ca.vertcat(*K), ca.diagcat(*D), (ca.vertcat(*Lambda_des) if desired else None)
 
 
-def osf_torque(sym: SymbolicModel, h: Hierarchy, ddx_ref: ca.SX) -> ca.SX:
-    """Wu eq. (8) with M J⁻¹ = J̄ᵀ Λ B: τ = h − τ_ext + J̄ᵀ Λ B (ẍ_ref − J̇ q̇)."""
+def osf_torque(sym: SymbolicModel, h: Hierarchy, factor: SquareFactor, ddx_ref: ca.SX) -> ca.SX:
+    """Wu eq. (8) by a solve with the square J (3): τ = h − τ_ext + M y, J y = ẍ_ref − J̇ q̇.
+
+    ``factor`` is :func:`symosc.square_solve.square_factor` of ``h.J`` (block-triangular
+    form, Householder QR per diagonal block): no Λ_i, J̄ or B is formed.
+    """
     dJdq = ca.vertcat(*h.ops.dJdq)
-    return sym.h - h.tau_ext + ca.mtimes(h.Jbar.T, ca.mtimes(h.Lambda, ca.mtimes(h.B, ddx_ref - dJdq)))
+    return sym.h - h.tau_ext + ca.mtimes(sym.M, factor.solve(ddx_ref - dJdq))
+
+
+def osf_status(ops: OpspaceModel, factor: SquareFactor) -> ca.SX:
+    """Status bits 1 and 16 of ``osf``: J (3) near-singular (``factor.singular``, J⁻¹ bounded)
+    in place of the damped-Λ_i bit of :attr:`OpspaceModel.status` (``osf`` forms no Λ_i),
+    and the Euler-angle representation bit of its tasks."""
+    euler = ca.SX(0)
+    for rows in ops.euler:
+        if rows is not None:
+            euler = ca.fmax(euler, rows.singular)
+    return factor.singular + EULER_SINGULAR_BIT * euler
 
 
 def pdmt_torque(sym: SymbolicModel, h: Hierarchy, w: ca.SX, x_tilde_terms: ca.SX, dx_des, ddx_des) -> ca.SX:
@@ -244,9 +268,13 @@ def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -
     gains, K, D, Lambda_des = gain_inputs(ops, natural, desired=law == "osf")
     dx_tilde = ca.mtimes(h.J, sym.dq) - dx_des
     pd = -ca.mtimes(D, dx_tilde) - K * x_tilde
+    status = ops.status
     if law == "osf":
-        ddx_ref = ddx_des + (h.F_ext + pd) / Lambda_des  # Wu eq. 9, diagonal Λ_des
-        tau = osf_torque(sym, h, ddx_ref)
+        factor = square_factor(h.J)  # Wu eq. 3
+        F_ext = factor.solve_transpose(h.tau_ext)  # J⁻ᵀ τ_ext, Wu eq. 4
+        ddx_ref = ddx_des + (F_ext + pd) / Lambda_des  # Wu eq. 9, diagonal Λ_des
+        tau = osf_torque(sym, h, factor, ddx_ref)
+        status = osf_status(ops, factor)
     elif law == "pdmt":
         w = h.F_ext - ca.mtimes(h.mu_bar, dx_tilde) + pd
         tau = pdmt_torque(sym, h, w, pd, dx_des, ddx_des)
@@ -263,7 +291,7 @@ def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -
     if law == "osf":
         defaults.update(natural_inertia_diagonal(sym, ops, robot.q_rest))
     outputs = [("tau", tau, f"joint torque command (N·m), {equations}"),
-               ("status", ops.status + rotation_status, STATUS_DOC)]
+               ("status", status + rotation_status, STATUS_DOC + (OSF_STATUS_DOC if law == "osf" else ""))]
     return Draft(f"{prefix}_tau", "tau", inputs, outputs, defaults)
 
 
