@@ -21,9 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
+from symosc.campaign import wu_sample
 from symosc.campaign.results import read_results
 from symosc.campaign.sample import Settings, gains_of, nominal_robot, scenario_of
-from symosc.campaign.spec import CampaignSpec
+from symosc.campaign.spec import EXPERIMENTS, CampaignSpec
 from symosc.gains.discrete import w_max_closed_form
 from symosc.plotting import pyplot
 from symosc.sim.scenario import SENSOR_AXES, Scenario
@@ -148,6 +149,8 @@ def _toml(value) -> str:
 def replay_command(spec: CampaignSpec, row: dict, out: Path) -> str:
     """The ``symosc simulate`` command that reruns the sample of ``row`` (writes its scenario)."""
     sample = next(s for s in spec.samples if s.key == row["key"])
+    if sample.get("scenario") in EXPERIMENTS or sample.get("config") is not None or sample.get("mass_links") != "all":
+        return wu_sample.replay_command(spec, sample, out)  # no `symosc simulate` form
     settings = Settings.of(spec)
     scenario = scenario_of(settings, sample)
     path = out / "replay" / f"sample-{sample.index:05d}.toml"
@@ -195,7 +198,8 @@ def write_report(spec: CampaignSpec, results_path: str | Path) -> Path:
     body = [f"<h1>Campaign {html.escape(spec.name)}</h1>",
             f"<p>{len(rows)} samples, seed {spec.seed}, spec {html.escape(spec.source)} "
             f"(sha256 {spec.sha256[:12]}), symosc {html.escape(str(rows[0]['symosc_version']) if rows else '')}.</p>",
-            "<h2>Outcomes</h2>", _table(["robot / controller", "samples", *VERDICTS], counts)]
+            "<h2>Outcomes</h2>", _table(["robot / controller", "samples", *VERDICTS], counts),
+            *wu_sample.tables_html(rows)]
     if judged:
         body += [f"<h2>Prediction (Vuong eq. 24) vs MuJoCo: {sum(a for _, a in judged)}/{len(judged)} agree</h2>",
                  "<p>Stable: the error over the last quarter is below 1 % of the initial one; diverged: it "

@@ -17,7 +17,8 @@ import pyarrow.parquet as pq
 from symosc.campaign.spec import AXES, CampaignSpec
 
 FORMATS = ("parquet", "csv")
-_TYPES = {"robot": pa.string(), "controller": pa.string(), "scenario": pa.string(),
+_TYPES = {"robot": pa.string(), "controller": pa.string(), "scenario": pa.string(), "config": pa.string(),
+          "mass_links": pa.string(),
           "mass_seed": pa.int64(), "delay_steps": pa.int64()}
 
 

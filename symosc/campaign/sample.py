@@ -18,9 +18,12 @@ from pathlib import Path
 import numpy as np
 
 import symosc
-from symosc.campaign.spec import CampaignSpec, Sample
+from symosc.campaign import wu_sample
+from symosc.campaign.spec import EXPERIMENTS, CampaignSpec, Sample, config_file
+from symosc.errors import InputError
 from symosc.gains.discrete import w_max_closed_form
 from symosc.reproduce.vuong import is_diverging, is_stable, late_error
+from symosc.reproduce.wu import arm_factors, arm_joints
 from symosc.robot import RobotModel, load_robot
 from symosc.sim.perturb import MassPerturbation, link_factors
 from symosc.sim.run import controller_folder, controller_robot, simulate
@@ -49,33 +52,45 @@ def without_effort_limits(robot: RobotModel) -> RobotModel:
 
 
 @functools.lru_cache(maxsize=16)
-def nominal_robot(name: str, effort_limits: bool = True) -> RobotModel:
-    """The plant's robot, loaded once per process; without effort limits if asked."""
-    robot = load_robot(name)
+def nominal_robot(name: str, effort_limits: bool = True, config: str | None = None) -> RobotModel:
+    """The plant's robot with its ``config`` axis (:func:`~symosc.campaign.spec.config_file`),
+    loaded once per process; without effort limits if asked."""
+    robot = load_robot(name, config=config_file(name, config))
     return robot if effort_limits else without_effort_limits(robot)
 
 
 def model_error(robot: RobotModel, mass_scale: float = 1.0, mass_error: float = 0.0,
-                mass_seed: int = 0) -> MassPerturbation | None:
-    """The controller's model error: link factors U[1 − e, 1 + e] (seeded) times λ.
+                mass_seed: int = 0, mass_links: str = "all") -> MassPerturbation | None:
+    """The controller's model error: link factors U[1 − e, 1 + e] (seeded) times λ, on every
+    link, or on the arm links only (``mass_links = "arms"``: :func:`symosc.reproduce.wu.arm_factors`).
 
     Returns None for the exact model (λ = 1, e = 0).
+
+    Raises:
+        InputError: ``mass_links = "arms"`` on a robot without left_*/right_* joints.
     """
     if mass_scale == 1.0 and mass_error == 0.0:
         return None
-    base = link_factors(robot, scale=mass_error if mass_error > 0 else None, seed=mass_seed)
+    if mass_links == "arms" and mass_error > 0:
+        if not arm_joints(robot):
+            raise InputError(f"mass_links: robot '{robot.name}' has no arm joints (left_*, right_*)")
+        base = arm_factors(robot, mass_error, mass_seed)
+    else:
+        base = link_factors(robot, scale=mass_error if mass_error > 0 else None, seed=mass_seed)
     return MassPerturbation(tuple((name, f * mass_scale) for name, f in base.factors),
                             base.scale, base.seed)
 
 
-def build(robot: str, controller: str, mass_scale: float, mass_error: float, mass_seed: int) -> tuple[str, str]:
-    """Generate (or reuse from the cache) the controller of one build key.
+def build(robot: str, controller: str, mass_scale: float, mass_error: float, mass_seed: int,
+          config: str | None = None, mass_links: str = "all") -> tuple[str, str]:
+    """Generate (or reuse from the cache) the controller of one build key
+    (:meth:`~symosc.campaign.spec.Sample.build_key`).
 
     Returns:
         (generated folder, its spec_sha256).
     """
-    nominal = nominal_robot(robot)
-    _, ctrl_robot = controller_robot(nominal, model_error(nominal, mass_scale, mass_error, mass_seed))
+    nominal = nominal_robot(robot, config=config)
+    _, ctrl_robot = controller_robot(nominal, model_error(nominal, mass_scale, mass_error, mass_seed, mass_links))
     folder = controller_folder(ctrl_robot, controller)
     return str(folder), json.loads((folder / "meta.json").read_text())["spec_sha256"]
 
@@ -129,7 +144,7 @@ def gains_of(settings: Settings, sample: Sample, robot: RobotModel, control_dt: 
 def _metrics(result, names: tuple[str, ...]) -> dict:
     task = result.metrics["tasks"][0] if result.metrics.get("tasks") else {}
     initial, late = late_error(result)
-    extra = {"initial_error": initial, "late_error": late}
+    extra = {"initial_error": initial, "late_error": late, "diverged": float(result.diverged)}
     out = {}
     for name in names:
         value = extra.get(name, task.get(name, result.metrics.get(name)))
@@ -163,15 +178,20 @@ def run_sample(settings: Settings, sample: Sample, folder: str | None, spec_sha2
     if build_error is not None:
         return row
     try:
-        robot = nominal_robot(p["robot"], settings.effort_limits)
         generated = _folder(sample, folder, spec_sha256)
         meta = json.loads((generated / "meta.json").read_text())
         row["library_sha256"] = hashlib.sha256((generated / meta["library"]).read_bytes()).hexdigest()
+        if p["scenario"] in EXPERIMENTS:
+            robot = nominal_robot(p["robot"], config=p["config"])
+            verdict_, metrics = wu_sample.run(robot, generated, settings.duration, settings.metrics)
+            row.update(status="ok", verdict=verdict_, control_dt=robot.control_dt, **metrics)
+            return row
+        robot = nominal_robot(p["robot"], settings.effort_limits, p["config"])
         scenario = scenario_of(settings, sample)
         control_dt = settings.control_dt or robot.control_dt
         gains, limits = gains_of(settings, sample, robot, control_dt, scenario.delay_steps)
         result = simulate(robot, p["controller"], scenario, model_error=model_error(
-            robot, p["mass_scale"], p["mass_error"], p["mass_seed"]), folder=generated, gains=gains,
+            robot, p["mass_scale"], p["mass_error"], p["mass_seed"], p["mass_links"]), folder=generated, gains=gains,
             control_dt=control_dt)
         row["verdict"] = verdict(result)
         row.update(status="ok", w_used=limits["w"], w_max_exact=limits["w_max_exact"],

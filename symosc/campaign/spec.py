@@ -24,6 +24,15 @@ Schema (documented with examples in ``docs/campaigns.md``)::
     robot = ["arm1"]
     w_ratio = { uniform = [0.5, 1.5] }
 
+    [[grid]]                      # Wu Experiment #1 (Tables II/III) on g1_upper's hierarchy
+    robot = ["g1_upper"]
+    config = ["hierarchy"]        # robots/g1_upper/hierarchy.toml (or any TOML path)
+    controller = ["osf", "pdmt"]
+    scenario = ["wu_experiment1"] # an EXPERIMENTS name: no gains, delay, noise or friction axes
+    mass_links = ["arms"]         # the 14 arm links' factors U[1 - e, 1 + e], waist exact
+    mass_error = [0.2]
+    mass_seed = [0, 1, 2]
+
 A sample's key names its robot, controller and every axis that differs from its default;
 its seed hashes the campaign seed with that key, so neither depends on execution order.
 """
@@ -33,35 +42,50 @@ from __future__ import annotations
 import hashlib
 import itertools
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from symosc._paths import robots_dir
 from symosc.errors import InputError
 
 #: Sample axes and their defaults. w/w_ratio None: the robot's default gains.
 AXES = {
     "robot": "arm1", "controller": "osc", "scenario": "line",
+    "config": None,       # robot config: a name (robots/<robot>/<name>.toml) or a TOML path
     "w": None,            # rad/s: PD bandwidth, k_p = w², k_v = 2w (Vuong eq. 24)
     "w_ratio": None,      # w / w_max (see gain_reference)
     "mass_scale": 1.0,    # λ: every link's mass and inertia × λ in the controller (Ω = λ I)
     "mass_error": 0.0,    # e: link factors uniform in [1 - e, 1 + e] (times λ)
     "mass_seed": 0,       # seed of those factors
+    "mass_links": "all",  # links those factors apply to: "all", or "arms" (the left_*/right_* joints)
     "delay_steps": None,  # 0 or 1 (None: the scenario's)
     "q_std": 0.0,         # rad, sensor noise on q (seeded by the sample seed)
     "dq_std": 0.0,        # rad/s, sensor noise on dq
     "joint_damping": 0.0,       # N·m·s/rad, plant only
     "joint_frictionloss": 0.0,  # N·m, plant only
 }
-_TEXT = {"robot", "controller", "scenario"}
+_TEXT = {"robot", "controller", "scenario", "config", "mass_links"}
+MASS_LINKS = ("all", "arms")
+#: Closed loops that are not scenario files: Wu, Ott, Dietrich's Experiment #1 (free-motion
+#: tracking, :mod:`symosc.campaign.wu_sample`) on a robot with its hierarchy config.
+EXPERIMENTS = ("wu_experiment1",)
+#: Axes an experiment does not take (its gains are the laws' defaults, Wu Table I; its plant
+#: has no delay, noise or friction).
+_NOT_IN_EXPERIMENTS = ("w", "w_ratio", "mass_scale", "delay_steps", "q_std", "dq_std",
+                       "joint_damping", "joint_frictionloss")
 _INTEGER = {"mass_seed", "delay_steps"}
 #: Metrics a spec may keep: top-level fields of the simulate JSON (DESIGN contract 4)
 #: and task 1's error fields, plus the Fig. 2 errors (initial and late, m or rad).
 METRICS = ("max_abs_tau", "saturation_count", "status_max", "chattering_index_Nm", "simulated_time",
            "rms_pos_m", "max_pos_m", "final_pos_m", "rms_ang_rad", "max_ang_rad", "final_ang_rad",
-           "initial_error", "late_error")
+           "initial_error", "late_error", "diverged", "sigma_min_J")
+#: Per-level RMS metrics of an experiment (Wu Sec. IV): ``L<i>_pos_m``, ``L<i>_ang_rad``
+#: (pose levels), ``L<i>_rad`` (joint levels).
+LEVEL_METRIC = re.compile(r"L[1-9][0-9]*_(pos_m|ang_rad|rad)")
 GAIN_REFERENCES = ("predicted", "exact")
 
 
@@ -85,9 +109,10 @@ class Sample:
         return dict(self.params)[name]
 
     def build_key(self) -> tuple:
-        """(robot, controller, model error): samples sharing it share a generated controller."""
+        """(robot, controller, model error, config, mass links): samples sharing it share a
+        generated controller (the arguments of :func:`symosc.campaign.sample.build`)."""
         p = dict(self.params)
-        return p["robot"], p["controller"], p["mass_scale"], p["mass_error"], p["mass_seed"]
+        return p["robot"], p["controller"], p["mass_scale"], p["mass_error"], p["mass_seed"], p["config"], p["mass_links"]
 
 
 @dataclass(frozen=True)
@@ -120,11 +145,24 @@ def sample_seed(campaign_seed: int, key: str) -> int:
     return int.from_bytes(digest[:8], "big") >> 1
 
 
+def config_file(robot: str, config: str | None) -> Path | None:
+    """The TOML file of a ``config`` axis value: a path ending in ``.toml``, else the file
+    ``<config>.toml`` of the robot's folder (``robots/<robot>/`` or the robot path itself)."""
+    if config is None:
+        return None
+    if config.endswith(".toml"):
+        return Path(config)
+    folder = Path(robot) if Path(robot).is_dir() else robots_dir() / robot
+    return folder / f"{config}.toml"
+
+
 def _value(name: str, value, where: str):
     """Check one axis value."""
     if name in _TEXT:
         if not isinstance(value, str) or not value:
             raise InputError(f"{where}: expected a name, got {value!r}")
+        if name == "mass_links" and value not in MASS_LINKS:
+            raise InputError(f"{where}: expected one of {', '.join(MASS_LINKS)}, got {value!r}")
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise InputError(f"{where}: expected a finite number, got {value!r}")
@@ -183,6 +221,26 @@ def _random(table: dict, where: str, rng: np.random.Generator) -> list[dict]:
     return out
 
 
+def _check_sample(p: dict, where: str, settings: dict) -> None:
+    """Cross-axis checks of one sample: its config file exists; an experiment has its own
+    gains, plant and period (see :data:`EXPERIMENTS`) and needs the hierarchy config."""
+    config = config_file(p["robot"], p["config"])
+    if config is not None and not config.is_file():
+        raise InputError(f"{where}.config: no file {config} (config '{p['config']}' of robot '{p['robot']}')")
+    if p["scenario"] not in EXPERIMENTS:
+        return
+    for name in _NOT_IN_EXPERIMENTS:
+        if p[name] != AXES[name]:
+            raise InputError(f"{where}.{name}: scenario {p['scenario']} does not take it "
+                             "(its gains are the laws' defaults, Wu Table I; no delay, noise or friction)")
+    if "control_dt" in settings:
+        raise InputError(f"{where}.scenario: {p['scenario']} runs at the robot's control period; "
+                         "remove campaign.control_dt")
+    if p["config"] is None:
+        raise InputError(f"{where}.config: scenario {p['scenario']} needs the robot's hierarchy config "
+                         "(e.g. config = \"hierarchy\")")
+
+
 def parse_spec(path: str | Path) -> CampaignSpec:
     """Read and expand a campaign TOML file.
 
@@ -210,8 +268,10 @@ def parse_spec(path: str | Path) -> CampaignSpec:
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise InputError(f"{where}: field campaign.seed: expected an integer, got {seed!r}")
     metrics = settings.get("metrics", ["rms_pos_m", "max_pos_m", "max_abs_tau"])
-    if not isinstance(metrics, list) or any(m not in METRICS for m in metrics):
-        raise InputError(f"{where}: field campaign.metrics: expected a list of {', '.join(METRICS)}")
+    if not isinstance(metrics, list) or any(not isinstance(m, str) or (
+            m not in METRICS and not LEVEL_METRIC.fullmatch(m)) for m in metrics):
+        raise InputError(f"{where}: field campaign.metrics: expected a list of {', '.join(METRICS)}, "
+                         "L<i>_pos_m, L<i>_ang_rad, L<i>_rad")
     optional = {}
     for name in ("control_dt", "duration"):
         if name in settings:
@@ -230,12 +290,14 @@ def parse_spec(path: str | Path) -> CampaignSpec:
     grids, draws = data.get("grid", []), data.get("random", [])
     if not isinstance(grids, list) or not isinstance(draws, list) or not (grids or draws):
         raise InputError(f"{where}: needs at least one [[grid]] or [[random]] table")
-    params = [p for i, g in enumerate(grids) for p in _grid(g, f"{where}: field grid[{i}]")]
+    params = [(f"{where}: field grid[{i}]", p) for i, g in enumerate(grids)
+              for p in _grid(g, f"{where}: field grid[{i}]")]
     for i, table in enumerate(draws):
         rng = np.random.default_rng(sample_seed(seed, f"random[{i}]") % 2**32)
-        params += _random(table, f"{where}: field random[{i}]", rng)
+        params += [(f"{where}: field random[{i}]", p) for p in _random(table, f"{where}: field random[{i}]", rng)]
     samples, seen = [], set()
-    for p in params:
+    for at, p in params:
+        _check_sample(p, at, optional)
         if p["w"] is not None and p["w_ratio"] is not None:
             raise InputError(f"{where}: a sample sets both w and w_ratio ({sample_key(p)})")
         key = sample_key(p)

@@ -46,7 +46,7 @@ from symosc.robot import RobotModel, load_robot
 from symosc.sim.hierarchy_policy import HierarchyPolicy
 from symosc.sim.loop import LoopOptions, SimRecord, StateMap, run_loop
 from symosc.sim.metrics import position_angle_norms
-from symosc.sim.perturb import apply_perturbation, link_factors
+from symosc.sim.perturb import MassPerturbation, apply_perturbation, link_factors
 from symosc.sim.plant import PlantOptions, build_plant
 from symosc.sim.run import controller_folder, sim_cache_dir
 
@@ -85,15 +85,18 @@ def arm_joints(robot: RobotModel) -> list[str]:
     return [name for name in list(robot.model.names)[1:] if name.startswith(("left_", "right_"))]
 
 
-def arm_perturbation(robot: RobotModel, scale: float | None, seed: int) -> RobotModel:
-    """The controller's model: every arm link's mass and inertia × U[1 − scale, 1 + scale]
-    (numpy ``default_rng(seed)``, one draw per arm joint in model order), the waist links
-    exact (Wu Sec. IV-A: "all fourteen arm links"); ``robot`` itself for None."""
-    if scale is None:
-        return robot
+def arm_factors(robot: RobotModel, scale: float, seed: int) -> MassPerturbation:
+    """Every arm link's factor U[1 − scale, 1 + scale] (numpy ``default_rng(seed)``, one draw
+    per arm joint in model order), the waist links' 1 (Wu Sec. IV-A: "all fourteen arm links")."""
     names = arm_joints(robot)
     factors = np.random.default_rng(seed).uniform(1.0 - scale, 1.0 + scale, len(names))
-    return apply_perturbation(robot, link_factors(robot, factors=dict(zip(names, factors.tolist()))))
+    return link_factors(robot, factors=dict(zip(names, factors.tolist())))
+
+
+def arm_perturbation(robot: RobotModel, scale: float | None, seed: int) -> RobotModel:
+    """The controller's model: the arm links' masses and inertias × :func:`arm_factors`;
+    ``robot`` itself for None."""
+    return robot if scale is None else apply_perturbation(robot, arm_factors(robot, scale, seed))
 
 
 def generator_fingerprint() -> str:
