@@ -1,26 +1,23 @@
-"""Where the generated ``pdmt`` torque spends, and what directional derivatives would save.
+"""Where the generated Wu ``tau`` spends: each law's torque before and after the product form.
 
 Run:  python benchmarks/wu_structure.py [--config robots/g1_upper/hierarchy.toml]
 
-Builds the ``pdmt`` torque of :mod:`symosc.controllers.wu` (Wu eqs. 12-14) on g1_upper's
-four-level hierarchy twice and prints CasADi instruction counts (the ``instructions`` of
-meta.json) of the SX functions (q, dq, references, τ_ext, gains → τ):
+Builds the ``tau`` of ``hpdplus``, ``hpdplus_eff`` and ``pdmt`` (Wu eqs. 10a-e, 12-14) on
+g1_upper's four-level hierarchy in two forms and prints CasADi instruction counts (the
+``instructions`` of meta.json; SX functions with ``cse`` as :mod:`symosc.controllers.spec`
+builds them):
 
-- ``current``: as generated, with the full n×n μ = (J̄⁻ᵀ C − Λ J̄̇) J̄⁻¹ (Wu eq. 7c,
-  J̄̇ by ``jtimes`` of all n² entries) and the full n×n Ḃ (Wu eq. 10d) of
-  :func:`symosc.hierarchy.hierarchy`, multiplied by v = J̄ q̇ and ẋ;
-- ``directional``: the same law with the products the law uses formed directly:
-  μ v = J̄⁻ᵀ C q̇ − Λ J̄̇ q̇ (J̄⁻¹ v = q̇, C q̇ = h − g, J̄̇ q̇ = ``jtimes``(J̄ q̇)),
-  μ̄'s diagonal blocks only (J̄_iᵀ C J̄_i − Λ_i J̄̇_i J̄_i), and Ḃ ẋ = ``jtimes``(B y)
-  at y = ẋ (y held constant while differentiating);
-- ``algebraic``: no derivative of the Sentis–Khatib recursion at all, only J̇ of the
-  stacked task Jacobian and Ṁ = C + Cᵀ (:func:`algebraic_torque`, the C++ baseline's
-  route).
-
-A cumulative breakdown of the current form's instructions by stage is printed too.
+- ``full``: the form generated before, from the n×n matrices of
+  :func:`symosc.hierarchy.hierarchy`: μ = (J̄⁻ᵀ C − Λ J̄̇) J̄⁻¹ (Wu eq. 7c, J̄̇ by ``jtimes``
+  of all n² entries of the projected J̄), μ̄, Ḃ (10d, n² entries), Λ_i and J̄ from the
+  projectors N_i, each multiplied by its vector (:func:`full_torque`);
+- ``products``: the production form of :mod:`symosc.controllers.wu` on
+  :class:`symosc.hierarchy.StackedLaw` (block LDLᵀ of J M⁻¹ Jᵀ, μ̄ y and Ḃ y as
+  matrix-vector products, pdmt as Wu eq. 8 with eq. 13's ẍ_ref).
 
 Both are evaluated on seeded states (cond(J) < 1e3) and compared (relative torque
-difference), so the proposal is checked to be the same law.
+difference), so the product form is checked to be the same law; a cumulative breakdown of
+the product form's instructions by stage follows.
 """
 
 from __future__ import annotations
@@ -33,83 +30,78 @@ import numpy as np
 
 from symosc.benchmarking.pinocchio_cpp_wu import wu_states
 from symosc.controllers.spec import state_inputs
-from symosc.controllers.wu import gain_inputs, pdmt_torque, references
-from symosc.hierarchy import Hierarchy, hierarchy, time_derivative
+from symosc.controllers.wu import gain_inputs, references, wu_tau_draft
+from symosc.damping import double_diagonalization_damping
+from symosc.hierarchy import Hierarchy, hierarchy, stacked_law
 from symosc.opspace import opspace, task_scales
 from symosc.robot import load_robot, robots_dir
 from symosc.symbolic import symbolic_model
 
+LAWS = ("hpdplus", "hpdplus_eff", "pdmt")
 
-def directional_torque(sym, h: Hierarchy, pd, dx_des, ddx_des) -> ca.SX:
-    """pdmt (Wu eqs. 12-14) with μ v, μ̄ blocks and Ḃ ẋ as directional derivatives."""
+
+def full_torque(sym, h: Hierarchy, law: str, pd, dx_tilde, dx_des, ddx_des) -> ca.SX:
+    """The law from the full matrices μ, μ̄, Ḃ, J̄, J̄⁻¹ (Wu eqs. 10a-e for ``hpdplus``/``hpdplus_eff``,
+    12-14 for ``pdmt``), as generated before the product form."""
     ops, n, o = h.ops, sym.robot.nv, h.offsets
-    C = sym.coriolis_matrix()
-    dx = ca.mtimes(h.J, sym.dq)
     v = ca.mtimes(h.Jbar, sym.dq)
-    mu_v = ca.mtimes(h.Jbar_inv.T, sym.h - sym.g) - ca.mtimes(h.Lambda, ca.jtimes(v, sym.q, sym.dq))  # (7c) v
-    blocks = ca.SX.zeros(n, n)
-    for i in range(len(ops.J)):
-        rows = slice(o[i], o[i + 1])
-        Jbar_i = h.Jbar_inv[:, rows]
-        dJbar_i = time_derivative(h.Jbar[rows, :], sym)
-        blocks[rows, rows] = (ca.mtimes(Jbar_i.T, ca.mtimes(C, Jbar_i))
-                              - ca.mtimes(h.Lambda[rows, rows], ca.mtimes(dJbar_i, Jbar_i)))
-    y = ca.SX.sym("y", n)
-    dB_dx = ca.substitute(ca.jtimes(ca.mtimes(h.B, y), sym.q, sym.dq), y, dx)  # Ḃ ẋ (10d)
-    return pdmt_from_products(sym, h, mu_v, blocks, dB_dx, pd, dx_des, ddx_des)
-
-
-def pdmt_from_products(sym, h: Hierarchy, mu_v, blocks, dB_dx, pd, dx_des, ddx_des) -> ca.SX:
-    """Wu eqs. (12)-(14) from μ v, μ̄ (``blocks``, n×n block-diagonal) and Ḃ ẋ."""
-    ops, n, o = h.ops, sym.robot.nv, h.offsets
     dx = ca.mtimes(h.J, sym.dq)
-    v = ca.mtimes(h.Jbar, sym.dq)
-    w = h.F_ext - ca.mtimes(blocks, dx - dx_des) + pd
-    Lambda_inv_w = ca.vertcat(*[ops.J_Minv(i, ops.apply_N(i, ca.mtimes(ops.J[i - 1].T, w[o[i - 1]:o[i]])))
-                                for i in range(1, len(ops.J) + 1)])
-    ddx_ref = ddx_des + Lambda_inv_w  # (13)
-    coupling = h.B - ca.SX.eye(n)
-    force = (mu_v - ca.mtimes(blocks, v) + pd
-             + ca.mtimes(h.Lambda, ddx_des + ca.mtimes(coupling, ddx_ref) + dB_dx)
-             + ca.mtimes(blocks, dx_des + ca.mtimes(coupling, dx))
-             + h.F_ext - ca.mtimes(h.Jbar_inv.T, h.tau_ext))
+    compensation = h.F_ext - ca.mtimes(h.Jbar_inv.T, h.tau_ext)  # (I − B⁻ᵀ) F_ext, (10e)
+    force = ca.mtimes(h.mu - h.mu_bar, v) + pd  # (10b-c)
+    if law == "pdmt":
+        w = h.F_ext - ca.mtimes(h.mu_bar, dx_tilde) + pd
+        Lambda_inv_w = ca.vertcat(*[ops.J_Minv(i, ops.apply_N(i, ca.mtimes(ops.J[i - 1].T, w[o[i - 1]:o[i]])))
+                                    for i in range(1, len(ops.J) + 1)])
+        ddx_ref = ddx_des + Lambda_inv_w  # (13)
+        coupling = h.B - ca.SX.eye(n)
+        force += (ca.mtimes(h.Lambda, ddx_des + ca.mtimes(coupling, ddx_ref) + ca.mtimes(h.dB, dx))
+                  + ca.mtimes(h.mu_bar, dx_des + ca.mtimes(coupling, dx)) + compensation)  # (12), (10e)
+    else:
+        force += (ca.mtimes(h.Lambda, ca.mtimes(h.B, ddx_des) + ca.mtimes(h.dB, dx_des))
+                  + ca.mtimes(h.mu_bar, ca.mtimes(h.B, dx_des)))  # (10d)
+        if law == "hpdplus_eff":
+            force += compensation
     return sym.g + ca.mtimes(h.Jbar.T, force)
 
 
-def algebraic_torque(sym, h: Hierarchy, pd, dx_des, ddx_des) -> ca.SX:
-    """pdmt (Wu eqs. 12-14) with no derivative of the recursion: only J̇ = ∂J/∂q q̇ of the
-    stacked task Jacobian and Ṁ = C + Cᵀ (Christoffel C), from J M⁻¹ Jᵀ = B⁻¹ Λ⁻¹ B⁻ᵀ:
+def full_function(sym, ops, law: str, parameters) -> ca.Function:
+    """``full_torque`` as a Function with the inputs of the ``tau`` role, by name."""
+    h = hierarchy(ops)
+    refs, x_tilde, dx_des, ddx_des, _ = references(sym, ops)
+    gains, K, D, _ = gain_inputs(ops, list(ops.Lambda), desired=False)
+    dx_tilde = ca.mtimes(h.J, sym.dq) - dx_des
+    pd = -ca.mtimes(D, dx_tilde) - K * x_tilde
+    ports = state_inputs(sym) + refs + [("tau_ext", h.tau_ext, "")] + gains + [("parameters", parameters, "")]
+    tau = full_torque(sym, h, law, pd, dx_tilde, dx_des, ddx_des)
+    return ca.Function(f"full_{law}", [x for _, x, _ in ports], [tau], [p for p, _, _ in ports], ["tau"],
+                       {"cse": True, "allow_free": law == "hpdplus"})
 
-    Ȧ = J̇ G + Gᵀ J̇ᵀ − Gᵀ Ṁ G (G = M⁻¹ Jᵀ), Ḃ y = −lower(B Ȧ Bᵀ) Λ B y,
-    μ v = Λ (B (Gᵀ C q̇ − J̇ q̇) − Ḃ ẋ), μ_ii = J̄_iᵀ C J̄_i − Λ_i B_i· J̇ J̄_i
-    (the route of templates/pinocchio_wu.cpp.j2)."""
-    ops, n, o = h.ops, sym.robot.nv, h.offsets
-    r = len(ops.J)
-    C = sym.coriolis_matrix()
-    dJ = time_derivative(h.J, sym)
-    G = ca.horzcat(*ops.Minv_JT)
-    Mdot = C + C.T
-    dx = ca.mtimes(h.J, sym.dq)
 
-    def Bdot(x):
-        u = ca.mtimes(h.Lambda, ca.mtimes(h.B, x))
-        out, z = [ca.SX.zeros(o[1], 1)], ca.SX.zeros(n, 1)
-        for i in range(1, r):
-            z = z + ca.mtimes(h.B[o[i - 1]:o[i], :].T, u[o[i - 1]:o[i]])
-            s = ca.mtimes(G, z)
-            Az = ca.mtimes(dJ, s) + ca.mtimes(G.T, ca.mtimes(dJ.T, z) - ca.mtimes(Mdot, s))
-            out.append(-ca.mtimes(h.B[o[i]:o[i + 1], :], Az))
-        return ca.vertcat(*out)
+def product_function(sym, ops, law: str, parameters) -> ca.Function:
+    """The production ``tau`` of ``law`` (:func:`symosc.controllers.wu.wu_tau_draft`) as a Function."""
+    draft = wu_tau_draft("bench", law, sym, ops)
+    ports = list(draft.inputs) + [("parameters", parameters, "")]
+    return ca.Function(f"products_{law}", [x for _, x, _ in ports], [draft.outputs[0][1]],
+                       [p for p, _, _ in ports], ["tau"], {"cse": True})
 
-    dB_dx = Bdot(dx)
-    mu_v = ca.mtimes(h.Lambda, ca.mtimes(h.B, ca.mtimes(G.T, sym.h - sym.g) - ca.mtimes(dJ, sym.dq)) - dB_dx)
-    blocks = ca.SX.zeros(n, n)
-    for i in range(r):
-        rows = slice(o[i], o[i + 1])
-        Jbar_i = h.Jbar_inv[:, rows]
-        blocks[rows, rows] = (ca.mtimes(Jbar_i.T, ca.mtimes(C, Jbar_i))
-                              - ca.mtimes(h.Lambda[rows, rows], ca.mtimes(h.B[rows, :], ca.mtimes(dJ, Jbar_i))))
-    return pdmt_from_products(sym, h, mu_v, blocks, dB_dx, pd, dx_des, ddx_des)
+
+def breakdown(sym, ops, parameters) -> list[tuple[str, int]]:
+    """Cumulative instructions (cse) of the product form's stages (q, dq → ...)."""
+    s = stacked_law(ops)
+    zeta, K = ca.SX.sym("zeta"), [ca.SX.sym(f"K{i}", t.dim) for i, t in enumerate(ops.tasks)]
+    damping = [double_diagonalization_damping(L, k, zeta) for L, k in zip(s.Lambda, K)]
+    parts = [("M, h, frame kinematics (q, dq)", [sym.M, sym.h]),
+             ("+ J, J̇ q̇, Y = L⁻ᵀ Jᵀ", [s.J, *ops.dJdq, *ops.Y]),
+             ("+ Δ_i, Λ_i, B (block LDLᵀ of J M⁻¹ Jᵀ)", [*s.Lambda, *s.Delta, s.B]),
+             ("+ damping D_i (double diagonalisation)", damping),
+             ("+ J̇, Ṁ", [s.dJ, s.Mdot]),
+             ("+ C (Christoffel)", [s.C])]
+    outputs, rows = [], []
+    for label, exprs in parts:
+        outputs += exprs
+        rows.append((label, ca.Function("part", [sym.q, sym.dq, zeta, *K, parameters], outputs,
+                                        {"cse": True, "allow_free": True}).n_instructions()))
+    return rows
 
 
 def main() -> None:
@@ -121,58 +113,37 @@ def main() -> None:
     start = time.perf_counter()
     sym = symbolic_model(robot)
     ops = opspace(sym, scales=task_scales(robot))
-    h = hierarchy(ops)
-    refs, x_tilde, dx_des, ddx_des, _ = references(sym, ops)
-    gains, K, D, _ = gain_inputs(ops, list(ops.Lambda), desired=False)
-    dx_tilde = ca.mtimes(h.J, sym.dq) - dx_des
-    pd = -ca.mtimes(D, dx_tilde) - K * x_tilde
-    w = h.F_ext - ca.mtimes(h.mu_bar, dx_tilde) + pd
-    inputs = [x for _, x, _ in state_inputs(sym) + refs] + [h.tau_ext] + [x for _, x, _ in gains]
-    names = [name for name, _, _ in state_inputs(sym) + refs] + ["tau_ext"] + [name for name, _, _ in gains]
-    variants = {"current": pdmt_torque(sym, h, w, pd, dx_des, ddx_des),
-                "directional": directional_torque(sym, h, pd, dx_des, ddx_des),
-                "algebraic": algebraic_torque(sym, h, pd, dx_des, ddx_des)}
+    parameters = ca.vertcat(ca.SX(0, 1), *[s for s, _ in sym.lanes.parameters] if sym.lanes is not None else [])
+    values = np.asarray([v for _, v in sym.lanes.parameters] if sym.lanes is not None else [], dtype=float)
+    functions = {law: (full_function(sym, ops, law, parameters), product_function(sym, ops, law, parameters))
+                 for law in LAWS}
     print(f"SX built in {time.perf_counter() - start:.1f} s")
-    parameters = [s for s, _ in sym.lanes.parameters] if sym.lanes is not None else []
-    values = [v for _, v in sym.lanes.parameters] if sym.lanes is not None else []
-    functions = {}
-    for label, tau in variants.items():
-        functions[label] = ca.Function(label, [*inputs, ca.vertcat(ca.SX(0, 1), *parameters)], [tau],
-                                       {"cse": True})  # as symosc.controllers.spec builds them
-        print(f"{label:<12} {functions[label].n_instructions():>8} instructions")
-    parts = [("M, h, frame kinematics (q, dq)", [sym.M, sym.h]),
-             ("+ J, J̄ (5), J̄⁻¹ (6), Λ (7b)", [h.J, h.Jbar, h.Jbar_inv, h.Lambda]),
-             ("+ B (10)", [h.B]),
-             ("+ damping D_i (double diagonalisation)", [D]),
-             ("+ μ (7c)", [h.mu]),
-             ("+ Ḃ (10d)", [h.dB]),
-             ("+ the rest of τ (12-14)", [variants["current"]])]
-    outputs, previous = [], 0
-    print("cumulative instructions (cse) of the current form:")
-    for label, exprs in parts:
-        outputs += exprs
-        count = ca.Function("part", [*inputs, ca.vertcat(ca.SX(0, 1), *parameters)], outputs,
-                            {"cse": True, "allow_free": True}).n_instructions()
-        print(f"  {label:<42} {count:>8} (+{count - previous})")
+    print(f"{'law':<12} {'full':>8} {'products':>9}  change   torque difference (relative, {args.states} states)")
+    for law, (full, products) in functions.items():
+        names = products.name_in()
+        entry = {"inputs": [{"name": name, "shape": list(products.size_in(k))} for k, name in enumerate(names)
+                            if name != "parameters"]}
+        for port in entry["inputs"]:
+            if port["name"].startswith("K"):
+                port["default"] = [900.0] * port["shape"][0]
+            elif port["name"].startswith("zeta"):
+                port["default"] = [0.7]
+            elif port["name"].startswith("D") and port["name"][1:].isdigit():
+                port["default"] = [5.0] * port["shape"][0]
+        states = wu_states(robot, entry, args.states)
+        worst = 0.0
+        for k in range(args.states):
+            given = {name: states[name][k] for name in names if name != "parameters"} | {"parameters": values}
+            a = np.asarray(full(**{n: x for n, x in given.items() if n in full.name_in()})["tau"]).ravel()
+            b = np.asarray(products(**given)["tau"]).ravel()
+            worst = max(worst, float(np.linalg.norm(a - b) / max(np.linalg.norm(a), 1.0)))
+        n_full, n_products = full.n_instructions(), products.n_instructions()
+        print(f"{law:<12} {n_full:>8} {n_products:>9}  {100 * (n_products / n_full - 1):+.1f} %  {worst:.1e}")
+    print("cumulative instructions (cse) of the product form's stages:")
+    previous = 0
+    for label, count in breakdown(sym, ops, parameters):
+        print(f"  {label:<44} {count:>8} (+{count - previous})")
         previous = count
-    entry = {"inputs": [{"name": n, "shape": list(x.shape)} for n, x in zip(names, inputs)]}
-    for port in entry["inputs"]:
-        if port["name"].startswith("K"):
-            port["default"] = [900.0] * port["shape"][0]
-        elif port["name"].startswith("zeta"):
-            port["default"] = [0.7]
-        elif port["name"].startswith("D") and port["name"][1:].isdigit():
-            port["default"] = [5.0] * port["shape"][0]
-    states = wu_states(robot, entry, args.states)
-    worst = {}
-    for k in range(args.states):
-        given = [states[n][k] for n in names] + [np.asarray(values, dtype=float)]
-        a = np.asarray(functions["current"](*given)).ravel()
-        for label in ("directional", "algebraic"):
-            b = np.asarray(functions[label](*given)).ravel()
-            worst[label] = max(worst.get(label, 0.0), float(np.linalg.norm(a - b) / max(np.linalg.norm(a), 1.0)))
-    for label, error in worst.items():
-        print(f"torque difference {label} vs current (relative, {args.states} states): {error:.1e}")
 
 
 if __name__ == "__main__":

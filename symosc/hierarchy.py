@@ -41,8 +41,10 @@ import pinocchio as pin
 
 from symosc.controllers.spec import STATUS_DOC, Draft, state_inputs
 from symosc.errors import InputError
-from symosc.opspace import OpspaceModel
+from symosc.linalg import spd_ldl
+from symosc.opspace import OpspaceModel, damping_thresholds
 from symosc.robot import RobotModel
+from symosc.symbolic.euler import EULER_SINGULAR_BIT
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,9 +104,16 @@ def coupling_inverse(ops: OpspaceModel, offsets: tuple[int, ...]) -> ca.SX:
 
     B = J̄ J⁻¹ of Wu eq. 10, from J = (I + L) J̄ (the transposed recursion of Wu eq. 5c).
     """
-    r, n = len(ops.J), offsets[-1]
+    r = len(ops.J)
+    return unit_lower_inverse({(i, j): ca.mtimes(ops.J[i], ops.Jbar[j]) for i in range(r) for j in range(i)},
+                              offsets)
+
+
+def unit_lower_inverse(L: dict, offsets: tuple[int, ...]) -> ca.SX:
+    """(I + L)⁻¹ of a strictly lower block-triangular L ({(i, j): L_ij}, i > j, levels from 0)
+    by block forward substitution: B_ii = I, B_ij = −Σ_{k=j}^{i−1} L_ik B_kj."""
+    r, n = len(offsets) - 1, offsets[-1]
     B = ca.SX.eye(n)
-    L = {(i, j): ca.mtimes(ops.J[i], ops.Jbar[j]) for i in range(r) for j in range(i)}
     for j in range(r):
         cols = slice(offsets[j], offsets[j + 1])
         for i in range(j + 1, r):
@@ -113,6 +122,19 @@ def coupling_inverse(ops: OpspaceModel, offsets: tuple[int, ...]) -> ca.SX:
                 block = block - ca.mtimes(L[i, k], B[offsets[k]:offsets[k + 1], cols])
             B[offsets[i]:offsets[i + 1], cols] = block
     return B
+
+
+def _check_square(ops: OpspaceModel) -> None:
+    """InputError unless the task dimensions sum to nv and nq = nv (:func:`hierarchy`)."""
+    robot = ops.sym.robot
+    dims = [task.dim for task in ops.tasks]
+    names = ", ".join(f"{task.name} ({task.dim})" for task in ops.tasks)
+    if sum(dims) != robot.nv:
+        raise InputError(f"robot '{robot.name}': field tasks: a hierarchy needs task dimensions summing to "
+                         f"nv = {robot.nv} (square J, Wu eq. 3), got {sum(dims)}: {names}")
+    if robot.nq != robot.nv:
+        raise InputError(f"robot '{robot.name}': a hierarchy needs nq = nv (no free-flyer, ball or continuous "
+                         f"joints), got nq = {robot.nq}, nv = {robot.nv}")
 
 
 def hierarchy(ops: OpspaceModel) -> Hierarchy:
@@ -130,14 +152,8 @@ def hierarchy(ops: OpspaceModel) -> Hierarchy:
     """
     sym = ops.sym
     robot = sym.robot
+    _check_square(ops)
     dims = [task.dim for task in ops.tasks]
-    names = ", ".join(f"{task.name} ({task.dim})" for task in ops.tasks)
-    if sum(dims) != robot.nv:
-        raise InputError(f"robot '{robot.name}': field tasks: a hierarchy needs task dimensions summing to "
-                         f"nv = {robot.nv} (square J, Wu eq. 3), got {sum(dims)}: {names}")
-    if robot.nq != robot.nv:
-        raise InputError(f"robot '{robot.name}': a hierarchy needs nq = nv (no free-flyer, ball or continuous "
-                         f"joints), got nq = {robot.nq}, nv = {robot.nv}")
     offsets = tuple(sum(dims[:i]) for i in range(len(dims) + 1))
     J = ca.vertcat(*ops.J)  # Wu eq. 3
     Jbar, Jbar_inv = ops.stacked_jacobian()  # Wu eqs. 5-6
@@ -149,6 +165,142 @@ def hierarchy(ops: OpspaceModel) -> Hierarchy:
     F_ext = ca.mtimes(B.T, ca.mtimes(Jbar_inv.T, tau_ext))  # J⁻ᵀ τ_ext = Bᵀ J̄⁻ᵀ τ_ext, Wu eq. 4
     return Hierarchy(ops, offsets, J, Jbar, Jbar_inv, Lambda, mu, block_diagonal(mu, offsets), B,
                      time_derivative(B, sym), tau_ext, F_ext)
+
+
+@dataclass(frozen=True, eq=False)
+class StackedLaw:
+    """Wu's stacked quantities as matrix-vector products, for the ``tau`` role (all SX).
+
+    From the block LDLᵀ of A = J M⁻¹ Jᵀ instead of the projectors N_i (the route of
+    ``templates/pinocchio_wu.cpp.j2``): A = P Δ Pᵀ with P = I + L unit lower
+    block-triangular and Δ_i = Λ_i⁻¹, the Sentis–Khatib projected inertias (Λ_i⁻¹ =
+    J_i M⁻¹ N_i J_iᵀ is the Schur complement of the levels above i), so B = P⁻¹ (Wu eq. 10,
+    the L of :func:`coupling_inverse`), J̄ = B J (5), J̄⁻¹ = M⁻¹ Jᵀ Bᵀ Λ (6: M⁻¹ J̄ᵀ Λ =
+    M⁻¹ J̄ᵀ J̄⁻ᵀ M J̄⁻¹ by 7b). No n×n product but A is formed: the law's products with
+    μ (7c), μ̄ (10b), Ḃ (10d) and J̄, J̄⁻¹ are applied to vectors (methods below).
+
+    Attributes:
+        ops: the operational-space model (its J_i, J̇_i q̇, the Lᵀ D L factor of M and
+            Y_i = L⁻ᵀ J_iᵀ are used; not its projectors or Λ_i).
+        offsets: first row of each level (r + 1 entries, last n).
+        J: stacked Jacobian (n×n), Wu eq. 3.
+        dJ: J̇ = ∂J/∂q q̇ (n×n).
+        Mdot: Ṁ = ∂M/∂q q̇ (n×n), = C + Cᵀ.
+        C: Christoffel C(q, q̇) (n×n), Ṁ − 2C skew-symmetric.
+        Delta: Δ_i = Λ_i⁻¹ (m_i×m_i), undamped.
+        Lambda: Λ_i (m_i×m_i), the inverse of Δ_i with the damping of
+            :func:`symosc.linalg.spd_ldl` near a singular level (as in :func:`symosc.opspace.opspace`).
+        B: J̄ J⁻¹ = P⁻¹ (n×n), Wu eq. 10.
+        status: bit 1 if a Λ_i was damped, plus the Euler-angle bit 16 of the tasks.
+    """
+
+    ops: OpspaceModel
+    offsets: tuple[int, ...]
+    J: ca.SX
+    dJ: ca.SX
+    Mdot: ca.SX
+    C: ca.SX
+    Delta: tuple
+    Lambda: tuple
+    B: ca.SX
+    status: ca.SX
+
+    def rows(self, i: int) -> slice:
+        """Rows of level i = 0..r−1 in the stacked vectors."""
+        return slice(self.offsets[i], self.offsets[i + 1])
+
+    def apply_blocks(self, X: tuple, y: ca.SX) -> ca.SX:
+        """diag{X_i} y (X = ``Lambda`` or ``Delta``)."""
+        return ca.vertcat(*[ca.mtimes(X_i, y[self.rows(i)]) for i, X_i in enumerate(X)])
+
+    def J_Minv(self, x: ca.SX) -> ca.SX:
+        """J M⁻¹ x = Σ-stacked Y_iᵀ D⁻¹ L⁻ᵀ x (x is n×1)."""
+        factor = self.ops.factor
+        return ca.mtimes(ca.horzcat(*self.ops.Y).T, factor.scale(factor.solve_lt(x)))
+
+    def Minv_JT(self, z: ca.SX) -> ca.SX:
+        """M⁻¹ Jᵀ z (z is n×1)."""
+        return self.ops.factor.solve(ca.mtimes(self.J.T, z))
+
+    def Jbar_T(self, f: ca.SX) -> ca.SX:
+        """J̄ᵀ f = Jᵀ (Bᵀ f) (J̄ = B J, Wu eq. 5)."""
+        return ca.mtimes(self.J.T, ca.mtimes(self.B.T, f))
+
+    def Jbar_inv_T(self, x: ca.SX) -> ca.SX:
+        """J̄⁻ᵀ x = Λ B J M⁻¹ x (Wu eq. 6: J̄⁻¹ = M⁻¹ Jᵀ Bᵀ Λ)."""
+        return self.apply_blocks(self.Lambda, ca.mtimes(self.B, self.J_Minv(x)))
+
+    def F_ext(self, tau_ext: ca.SX) -> ca.SX:
+        """F_ext = J⁻ᵀ τ_ext = Bᵀ J̄⁻ᵀ τ_ext (Wu eq. 4, J⁻¹ = J̄⁻¹ B)."""
+        return ca.mtimes(self.B.T, self.Jbar_inv_T(tau_ext))
+
+    def dB(self, y: ca.SX) -> ca.SX:
+        """Ḃ y (Wu eq. 10d) = −lower(B Ȧ Bᵀ) Λ B y, matrix-vector products only.
+
+        A = P Δ Pᵀ gives B Ȧ Bᵀ = B Ṗ Δ + Δ̇ + Δ Ṗᵀ Bᵀ, and B Ṗ = −Ḃ P is strictly lower
+        block-triangular (Ḃ is: B's diagonal blocks are I), so its strictly lower part is
+        −Ḃ P Δ, i.e. Ḃ = −lower(B Ȧ Bᵀ) Λ B. With Ȧ = J̇ G + Gᵀ J̇ᵀ − Gᵀ Ṁ G (G = M⁻¹ Jᵀ) and
+        u = Λ B y, row block i is −B_i· Ȧ z_i with z_i = Σ_{j<i} B_j·ᵀ u_j.
+        """
+        u = self.apply_blocks(self.Lambda, ca.mtimes(self.B, y))
+        out, z = [ca.SX.zeros(self.offsets[1], 1)], ca.SX.zeros(self.offsets[-1], 1)
+        for i in range(1, len(self.Lambda)):
+            z = z + ca.mtimes(self.B[self.rows(i - 1), :].T, u[self.rows(i - 1)])
+            s = self.Minv_JT(z)
+            Adot_z = ca.mtimes(self.dJ, s) + self.J_Minv(ca.mtimes(self.dJ.T, z) - ca.mtimes(self.Mdot, s))
+            out.append(-ca.mtimes(self.B[self.rows(i), :], Adot_z))
+        return ca.vertcat(*out)
+
+    def mu_bar(self, y: ca.SX) -> ca.SX:
+        """μ̄ y (Wu eq. 10b), level by level: μ_ii y_i = Λ_i B_i· (J M⁻¹ C − J̇) u_i with
+        u_i = J̄_i^{M+} y_i = M⁻¹ Jᵀ B_i·ᵀ Λ_i y_i.
+
+        μ = J̄⁻ᵀ C J̄⁻¹ − Λ J̄̇ J̄⁻¹ (7c) with J̄⁻ᵀ = Λ B J M⁻¹ and J̄̇ = Ḃ J + B J̇; the Ḃ J J̄⁻¹ =
+        Ḃ B⁻¹ part is strictly lower block-triangular, so no diagonal block holds Ḃ.
+        """
+        out = []
+        for i, Lambda_i in enumerate(self.Lambda):
+            B_i = self.B[self.rows(i), :]
+            u = self.Minv_JT(ca.mtimes(B_i.T, ca.mtimes(Lambda_i, y[self.rows(i)])))
+            out.append(ca.mtimes(Lambda_i, ca.mtimes(B_i, self.J_Minv(ca.mtimes(self.C, u)) - ca.mtimes(self.dJ, u))))
+        return ca.vertcat(*out)
+
+
+def stacked_law(ops: OpspaceModel) -> StackedLaw:
+    """The :class:`StackedLaw` of the square hierarchy of ``ops`` (checked as in :func:`hierarchy`).
+
+    Block LDLᵀ of A = J M⁻¹ Jᵀ (A_ij = Y_iᵀ D⁻¹ Y_j), levels j = 1..r in order:
+    E_ij = A_ij − Σ_{k<j} E_ik P_jkᵀ, Δ_j = A_jj − Σ_{k<j} E_jk P_jkᵀ, P_ij = E_ij Λ_j (i > j),
+    Λ_j = Δ_j⁻¹ by the damped :func:`symosc.linalg.spd_ldl` with the thresholds of
+    :func:`symosc.opspace.opspace`.
+    """
+    sym = ops.sym
+    _check_square(ops)
+    dims = [task.dim for task in ops.tasks]
+    offsets = tuple(sum(dims[:i]) for i in range(len(dims) + 1))
+    r, factor = len(dims), ops.factor
+    thresholds = damping_thresholds(ops.scales)
+    scaled = [factor.scale(Y) for Y in ops.Y]
+    E, P, Delta, Lambda, damped = {}, {}, [], [], ca.SX(0)
+    for j in range(r):
+        D_j = ca.mtimes(ops.Y[j].T, scaled[j]) - sum((ca.mtimes(E[j, k], P[j, k].T) for k in range(j)), ca.SX(0))
+        D_j = 0.5 * (D_j + D_j.T)
+        Lambda_factor = spd_ldl(D_j, thresholds[j])
+        damped = ca.fmax(damped, Lambda_factor.damped)
+        Delta.append(D_j)
+        Lambda.append(Lambda_factor.inverse())
+        for i in range(j + 1, r):
+            E[i, j] = ca.mtimes(ops.Y[i].T, scaled[j]) - sum((ca.mtimes(E[i, k], P[j, k].T) for k in range(j)),
+                                                              ca.SX(0))
+            P[i, j] = ca.mtimes(E[i, j], Lambda[j])
+    euler = ca.SX(0)
+    for rows in ops.euler:
+        if rows is not None:
+            euler = ca.fmax(euler, rows.singular)
+    J = ca.vertcat(*ops.J)
+    return StackedLaw(ops, offsets, J, time_derivative(J, sym), time_derivative(sym.M, sym), sym.coriolis_matrix(),
+                      tuple(Delta), tuple(Lambda), unit_lower_inverse(P, offsets),
+                      damped + EULER_SINGULAR_BIT * euler)
 
 
 def hierarchy_draft(prefix: str, ops: OpspaceModel) -> Draft:

@@ -14,7 +14,7 @@ from conftest import DATA, random_state
 from symosc.codegen.render import render, write_folder
 from symosc.controllers.spec import ControllerSpec, make_functions
 from symosc.errors import InputError
-from symosc.hierarchy import hierarchy, hierarchy_draft
+from symosc.hierarchy import hierarchy, hierarchy_draft, stacked_law
 from symosc.opspace import opspace, task_scales
 from symosc.robot import load_robot
 from symosc.symbolic import symbolic_model
@@ -163,6 +163,37 @@ def test_compiled_matches_symbolic_and_numpy(robot, symbolic, compiled):
     print(worst_symbolic, worst_numpy)
     assert worst_symbolic < 1e-12
     assert max(worst_numpy.values()) < 1e-9, worst_numpy
+
+
+def test_stacked_law_products_equal_numpy(robot):
+    """StackedLaw (block LDLᵀ of J M⁻¹ Jᵀ, products only) = numpy's matrices times vectors:
+    Λ_i (7b) and Δ_i = Λ_i⁻¹, B (10), Ḃ y (10d, central differences), μ̄ y (10b, Pinocchio's C
+    and J̄̇ by central differences), F_ext (4), J̄ᵀ f and J̄⁻ᵀ x (5-6), status 0; to 1e-9."""
+    sym = symbolic_model(robot)
+    s = stacked_law(opspace(sym))
+    n = robot.nv
+    y, f, tau_ext = ca.SX.sym("y", n), ca.SX.sym("f", n), ca.SX.sym("tau_ext", n)
+    outputs = {"Lambda": ca.diagcat(*s.Lambda), "Delta": ca.diagcat(*s.Delta), "B": s.B, "dB y": s.dB(y),
+               "mu_bar y": s.mu_bar(y), "F_ext": s.F_ext(tau_ext), "Jbar^T f": s.Jbar_T(f),
+               "Jbar^-T f": s.Jbar_inv_T(f), "status": s.status}
+    function = ca.Function("stacked", [sym.q, sym.dq, y, f, tau_ext], list(outputs.values()))
+    rng = np.random.default_rng(8)
+    worst = {}
+    for q, v, torque in states(robot, 8, seed=9):
+        ref = wu_oracle(robot, q, v, torque)
+        mu_bar = np.zeros((n, n))
+        for i in range(len(s.Lambda)):
+            mu_bar[s.rows(i), s.rows(i)] = ref["mu"][s.rows(i), s.rows(i)]  # (10b)
+        yv, fv = rng.standard_normal(n), rng.standard_normal(n)
+        out = dict(zip(outputs, (np.array(x) for x in function(q, v, yv, fv, torque))))
+        expected = {"Lambda": ref["Lambda"], "Delta": np.linalg.inv(ref["Lambda"]), "B": ref["B"],
+                    "dB y": ref["dB"] @ yv, "mu_bar y": mu_bar @ yv, "F_ext": ref["F_ext"],
+                    "Jbar^T f": ref["Jbar"].T @ fv, "Jbar^-T f": ref["Jbar_inv"].T @ fv}
+        for key, value in expected.items():
+            worst[key] = max(worst.get(key, 0.0), relative(out[key].reshape(value.shape), value))
+        assert out["status"].item() == 0
+    print(worst)
+    assert max(worst.values()) < 1e-9, worst
 
 
 def test_not_square_is_one_line_input_error():

@@ -72,7 +72,7 @@ from symosc.controllers.spec import (
 )
 from symosc.damping import double_diagonalization_damping
 from symosc.errors import InputError
-from symosc.hierarchy import Hierarchy, hierarchy, hierarchy_draft
+from symosc.hierarchy import Hierarchy, StackedLaw, hierarchy, hierarchy_draft, stacked_law
 from symosc.observer import observer_draft
 from symosc.opspace import OpspaceModel, damping_config, opspace, task_scales
 from symosc.robot import RobotModel, Task
@@ -208,43 +208,37 @@ def osf_status(ops: OpspaceModel, factor: SquareFactor) -> ca.SX:
     return factor.singular + EULER_SINGULAR_BIT * euler
 
 
-def pdmt_torque(sym: SymbolicModel, h: Hierarchy, w: ca.SX, x_tilde_terms: ca.SX, dx_des, ddx_des) -> ca.SX:
-    """Wu eq. (14); ``w`` = F_ext − (μ̄ + D) ẋ̃ − K x̃ (so ẍ_ref = ẍ_des + Λ⁻¹ w, eq. 13) and
-    ``x_tilde_terms`` = −D ẋ̃ − K x̃ (eq. 10c)."""
-    ops, n = h.ops, sym.robot.nv
-    o = h.offsets
-    Lambda_inv_w = ca.vertcat(*[ops.J_Minv(i, ops.apply_N(i, ca.mtimes(ops.J[i - 1].T, w[o[i - 1]:o[i]])))
-                                for i in range(1, len(ops.J) + 1)])  # Λ_i⁻¹ w_i = J_i M⁻¹ N_i J_iᵀ w_i
-    ddx_ref = ddx_des + Lambda_inv_w  # Wu eq. 13
-    dx = ca.mtimes(h.J, sym.dq)
-    v = ca.mtimes(h.Jbar, sym.dq)
-    coupling = h.B - ca.SX.eye(n)
-    force = (ca.mtimes(h.mu - h.mu_bar, v)  # τ_μ (10b)
-             + x_tilde_terms  # τ_pd (10c)
-             + ca.mtimes(h.Lambda, ddx_des + ca.mtimes(coupling, ddx_ref) + ca.mtimes(h.dB, dx))  # (12)
-             + ca.mtimes(h.mu_bar, dx_des + ca.mtimes(coupling, dx))
-             + external_force_compensation(h))  # τ_comp^ext (10e)
-    return sym.g + ca.mtimes(h.Jbar.T, force)
+def pdmt_torque(sym: SymbolicModel, s: StackedLaw, tau_ext: ca.SX, pd: ca.SX, dx_tilde, ddx_des) -> ca.SX:
+    """Wu eq. (14) as τ = h − τ_ext + J̄ᵀ Λ B (ẍ_ref − J̇ q̇), ẍ_ref of eq. (13).
+
+    ``pd`` = −D ẋ̃ − K x̃ (10c). In (14)'s J̄ᵀ-space force f, v = J̄ q̇ = B ẋ turns the μ̄ terms
+    (10b, 12) into −μ̄ ẋ̃; μ v = Λ B (J M⁻¹ C q̇ − J̇ q̇) − Λ Ḃ ẋ (7c with J̄⁻¹ v = q̇, J̄̇ =
+    Ḃ J + B J̇, J̄⁻ᵀ = Λ B J M⁻¹) cancels (12)'s Λ Ḃ ẋ; Λ (ẍ_des − ẍ_ref) = −w by (13), which
+    cancels F_ext − μ̄ ẋ̃ + τ_pd; so f = Λ B (J M⁻¹ (C q̇ − τ_ext) − J̇ q̇ + ẍ_ref), and
+    J̄ᵀ Λ B J M⁻¹ = J̄ᵀ Λ J̄ M⁻¹ = I (7b). This is Wu eq. (8) with (13)'s ẍ_ref (M J⁻¹ =
+    J̄ᵀ Λ B), hence the closed loop ẍ = ẍ_ref, Wu eq. (15). Λ_i⁻¹ w_i in (13) is Δ_i w_i.
+    """
+    w = s.F_ext(tau_ext) - s.mu_bar(dx_tilde) + pd  # F_ext − (μ̄ + D) ẋ̃ − K x̃
+    ddx_ref = ddx_des + s.apply_blocks(s.Delta, w)  # Wu eq. 13
+    dJdq = ca.vertcat(*s.ops.dJdq)
+    return sym.h - tau_ext + s.Jbar_T(s.apply_blocks(s.Lambda, ca.mtimes(s.B, ddx_ref - dJdq)))
 
 
-def external_force_compensation(h: Hierarchy) -> ca.SX:
-    """J̄⁻ᵀ-space part of τ_comp^ext (Wu eq. 10e): (I − B⁻ᵀ) F_ext = F_ext − J̄⁻ᵀ τ_ext."""
-    return h.F_ext - ca.mtimes(h.Jbar_inv.T, h.tau_ext)
+def hpdplus_torque(sym: SymbolicModel, s: StackedLaw, tau_ext: ca.SX | None, pd: ca.SX, dx_tilde, ddx_des) -> ca.SX:
+    """Wu eq. (10a) as τ = h + J̄ᵀ (Λ (B (ẍ_des − J̇ q̇) − Ḃ ẋ̃) − μ̄ B ẋ̃ + τ_pd) [+ J̄ᵀ F_ext − τ_ext].
 
-
-def hpdplus_torque(sym: SymbolicModel, h: Hierarchy, x_tilde_terms: ca.SX, dx_des, ddx_des,
-                   external_force: bool) -> ca.SX:
-    """Wu eq. (10a): τ = g + J̄ᵀ ((μ − μ̄) v − D ẋ̃ − K x̃ + Λ (B ẍ_des + Ḃ ẋ_des) + μ̄ B ẋ_des)
-    [+ J̄ᵀ (I − B⁻ᵀ) F_ext when ``external_force``]; ``x_tilde_terms`` = −D ẋ̃ − K x̃ (10c)."""
-    v = ca.mtimes(h.Jbar, sym.dq)
-    B_dx_des = ca.mtimes(h.B, dx_des)
-    force = (ca.mtimes(h.mu - h.mu_bar, v)  # τ_μ (10b)
-             + x_tilde_terms  # τ_pd (10c)
-             + ca.mtimes(h.Lambda, ca.mtimes(h.B, ddx_des) + ca.mtimes(h.dB, dx_des))  # τ_ff (10d)
-             + ca.mtimes(h.mu_bar, B_dx_des))
-    if external_force:
-        force = force + external_force_compensation(h)  # τ_comp^ext (10e)
-    return sym.g + ca.mtimes(h.Jbar.T, force)
+    ``pd`` = −D ẋ̃ − K x̃ (10c); the bracket is (10e), with ``tau_ext`` (None: ``hpdplus``).
+    With v = B ẋ, (μ − μ̄) v + μ̄ B ẋ_des = μ v − μ̄ B ẋ̃; μ v = Λ B (J M⁻¹ C q̇ − J̇ q̇) − Λ Ḃ ẋ
+    (7c, as in :func:`pdmt_torque`) and (10d)'s Λ Ḃ ẋ_des leave −Λ Ḃ ẋ̃; J̄ᵀ Λ B J M⁻¹ C q̇ =
+    C q̇ (7b) and J̄ᵀ (I − B⁻ᵀ) F_ext = J̄ᵀ F_ext − J̄ᵀ J̄⁻ᵀ τ_ext = J̄ᵀ F_ext − τ_ext (10e).
+    """
+    dJdq = ca.vertcat(*s.ops.dJdq)
+    B_dx_tilde = ca.mtimes(s.B, dx_tilde)
+    force = (s.apply_blocks(s.Lambda, ca.mtimes(s.B, ddx_des - dJdq) - s.dB(dx_tilde))  # (7c) v, (10d)
+             - s.mu_bar(B_dx_tilde) + pd)  # (10b-d)
+    if tau_ext is None:
+        return sym.h + s.Jbar_T(force)
+    return sym.h - tau_ext + s.Jbar_T(force + s.F_ext(tau_ext))  # τ_comp^ext (10e)
 
 
 def natural_inertia_diagonal(sym: SymbolicModel, ops: OpspaceModel, q) -> dict:
@@ -264,7 +258,8 @@ def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -
     robot = sym.robot
     h = hierarchy(ops)
     refs, x_tilde, dx_des, ddx_des, rotation_status = references(sym, ops)
-    natural = None if law == "osf" else list(ops.Lambda)
+    stacked = None if law == "osf" else stacked_law(ops)  # Wu eqs. 3-7, 10 as products, no projector
+    natural = None if law == "osf" else list(stacked.Lambda)
     gains, K, D, Lambda_des = gain_inputs(ops, natural, desired=law == "osf")
     dx_tilde = ca.mtimes(h.J, sym.dq) - dx_des
     pd = -ca.mtimes(D, dx_tilde) - K * x_tilde
@@ -276,10 +271,10 @@ def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -
         tau = osf_torque(sym, h, factor, ddx_ref)
         status = osf_status(ops, factor)
     elif law == "pdmt":
-        w = h.F_ext - ca.mtimes(h.mu_bar, dx_tilde) + pd
-        tau = pdmt_torque(sym, h, w, pd, dx_des, ddx_des)
+        tau, status = pdmt_torque(sym, stacked, h.tau_ext, pd, dx_tilde, ddx_des), stacked.status
     else:
-        tau = hpdplus_torque(sym, h, pd, dx_des, ddx_des, external_force=law == "hpdplus_eff")
+        tau_ext = h.tau_ext if law == "hpdplus_eff" else None
+        tau, status = hpdplus_torque(sym, stacked, tau_ext, pd, dx_tilde, ddx_des), stacked.status
     equations = EQUATIONS[law]
     external = law in EXTERNAL_FORCE_LAWS
     inputs = (state_inputs(sym) + refs
