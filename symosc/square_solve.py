@@ -61,6 +61,25 @@ class BlockQR:
     reflections: tuple
     R: tuple
 
+    @property
+    def diagonal(self) -> list:
+        """R_kk, k = 0..k−1 (SX scalars)."""
+        return [self.R[i][i] for i in range(len(self.R))]
+
+    def solve(self, b: list, R_inv: tuple) -> list:
+        """X⁻¹ b = R⁻¹ Qᵀ b (back substitution), with 1/R_kk taken from ``R_inv``."""
+        z = self.apply_qt(b)
+        for i in range(len(z) - 1, -1, -1):
+            z[i] = (z[i] - _dot(self.R[i][i + 1:], z[i + 1:])) * R_inv[i]
+        return z
+
+    def solve_transpose(self, c: list, R_inv: tuple) -> list:
+        """X⁻ᵀ c = Q R⁻ᵀ c (forward substitution with Rᵀ), with 1/R_kk from ``R_inv``."""
+        z = [None] * len(c)
+        for i in range(len(c)):
+            z[i] = (c[i] - _dot([self.R[k][i] for k in range(i)], z[:i])) * R_inv[i]
+        return self.apply_q(z)
+
     def apply_qt(self, b: list) -> list:
         """Qᵀ b for b a list of k SX scalars."""
         b = list(b)
@@ -111,7 +130,8 @@ class SquareFactor:
         cols: column l of Ã is column ``cols[l]`` of A.
         blocks: [start, stop) of each diagonal block of Ã, in order (Ã block lower triangular).
         A: Ã = A[rows, cols] (n×n SX).
-        factors: the :class:`BlockQR` of each diagonal block.
+        factors: the factor of each diagonal block (:class:`BlockQR` by default; any object
+            with ``diagonal``, ``solve(b, R_inv)`` and ``solve_transpose(c, R_inv)``).
         R_inv: per block, the reciprocals of its (raised) diagonal R_kk', one division each.
         singular: 1 if some |R_kk| was raised (cond₂(A) > 1/t), else 0 (SX).
     """
@@ -130,10 +150,7 @@ class SquareFactor:
         x_t = [None] * len(b_t)
         for (s, e), qr, R_inv in zip(self.blocks, self.factors, self.R_inv):
             rhs = [b_t[i] - _dot([self.A[i, j] for j in range(s)], x_t[:s]) for i in range(s, e)]
-            z = qr.apply_qt(rhs)
-            for i in range(e - s - 1, -1, -1):  # back substitution with R
-                z[i] = (z[i] - _dot(qr.R[i][i + 1:], z[i + 1:])) * R_inv[i]
-            x_t[s:e] = z
+            x_t[s:e] = qr.solve(rhs, R_inv)
         x = [None] * len(x_t)
         for l, c in enumerate(self.cols):
             x[c] = x_t[l]
@@ -146,10 +163,7 @@ class SquareFactor:
         y_t = [None] * n
         for (s, e), qr, R_inv in reversed(list(zip(self.blocks, self.factors, self.R_inv))):
             rhs = [c_t[j] - _dot([self.A[i, j] for i in range(e, n)], y_t[e:]) for j in range(s, e)]
-            z = [None] * (e - s)
-            for i in range(e - s):  # forward substitution with Rᵀ
-                z[i] = (rhs[i] - _dot([qr.R[k][i] for k in range(i)], z[:i])) * R_inv[i]
-            y_t[s:e] = qr.apply_q(z)
+            y_t[s:e] = qr.solve_transpose(rhs, R_inv)
         y = [None] * n
         for k, r in enumerate(self.rows):
             y[r] = y_t[k]
@@ -201,12 +215,39 @@ def block_triangular(A: ca.SX) -> tuple[list[int], list[int], list[tuple[int, in
     return list(rows), list(cols), blocks
 
 
-def square_factor(A: ca.SX, tolerance: float = SINGULAR_TOLERANCE) -> SquareFactor:
+def raised_reciprocals(diagonals: list, tolerance: float) -> tuple[tuple, ca.SX]:
+    """1/R_kk' of every block's diagonal, |R_kk| raised below s = t · max_j |R_jj| (module
+    docstring), and the flag (1 if some |R_kk| < s).
+
+    Args:
+        diagonals: per block the list of its diagonal entries R_kk (SX scalars).
+        tolerance: t.
+    """
+    r_max = ca.SX(0)
+    for R_kk in (R_kk for block in diagonals for R_kk in block):
+        r_max = ca.fmax(r_max, ca.fabs(R_kk))
+    s = ca.fmax(tolerance * r_max, SMALLEST_FLOOR)
+    s_inv = reciprocal(s)
+    singular, R_inv = ca.SX(0), []
+    for block in diagonals:
+        inverses = []
+        for R_kk in block:
+            r = ca.fabs(R_kk)
+            singular = ca.fmax(singular, r < s)
+            raised = r + ca.fmax(s * s - r * r, 0) * s_inv
+            inverses.append(reciprocal(ca.if_else(R_kk >= 0, raised, -raised)))
+        R_inv.append(tuple(inverses))
+    return tuple(R_inv), singular
+
+
+def square_factor(A: ca.SX, tolerance: float = SINGULAR_TOLERANCE, block_factor=None) -> SquareFactor:
     """Factor the square SX matrix ``A`` for :meth:`SquareFactor.solve` and ``solve_transpose``.
 
     Args:
         A: n×n SX matrix, structurally nonsingular.
         tolerance: t of the module docstring (relative to max_j |R_jj|).
+        block_factor: the factorisation of a dense diagonal block, SX → factor
+            (:attr:`SquareFactor.factors`); default :func:`block_qr`.
 
     Returns:
         The :class:`SquareFactor`; its ``singular`` is the near-singularity flag.
@@ -216,22 +257,7 @@ def square_factor(A: ca.SX, tolerance: float = SINGULAR_TOLERANCE) -> SquareFact
     """
     rows, cols, blocks = block_triangular(A)
     A_t = A[rows, cols]
-    factors = tuple(block_qr(A_t[s:e, s:e]) for s, e in blocks)
-    diagonal = [ca.fabs(qr.R[i][i]) for qr in factors for i in range(len(qr.R))]
-    r_max = diagonal[0]
-    for r in diagonal[1:]:
-        r_max = ca.fmax(r_max, r)
-    s = ca.fmax(tolerance * r_max, SMALLEST_FLOOR)
-    s_inv = reciprocal(s)
-    singular, R_inv = ca.SX(0), []
-    for qr in factors:
-        inverses = []
-        for i in range(len(qr.R)):
-            R_ii = qr.R[i][i]
-            r = ca.fabs(R_ii)
-            singular = ca.fmax(singular, r < s)
-            raised = r + ca.fmax(s * s - r * r, 0) * s_inv
-            inverses.append(reciprocal(ca.if_else(R_ii >= 0, raised, -raised)))
-        R_inv.append(tuple(inverses))
+    factors = tuple((block_factor or block_qr)(A_t[s:e, s:e]) for s, e in blocks)
+    R_inv, singular = raised_reciprocals([factor.diagonal for factor in factors], tolerance)
     return SquareFactor(rows=tuple(rows), cols=tuple(cols), blocks=tuple(blocks), A=A_t,
-                        factors=factors, R_inv=tuple(R_inv), singular=singular)
+                        factors=factors, R_inv=R_inv, singular=singular)

@@ -178,3 +178,49 @@ def test_structurally_singular_matrix_is_refused():
     A[:, 1] = 0
     with pytest.raises(ValueError, match="structural rank 2"):
         square_factor(A)
+
+
+@pytest.fixture(scope="module")
+def osf_tau():
+    """g1_upper's ``osf`` tau (Wu eqs. 8-9) as a CasADi function (not compiled) and its robot."""
+    from symosc.controllers.spec import make_function
+    from symosc.controllers.wu import wu_tau_draft
+    from symosc.opspace import opspace, task_scales
+    from symosc.symbolic import symbolic_model
+    from wu_oracle import g1_hierarchy
+
+    robot = g1_hierarchy()
+    sym = symbolic_model(robot)
+    draft = wu_tau_draft("g1_upper_osf", "osf", sym, opspace(sym, scales=task_scales(robot)))
+    return make_function(draft.name, draft.role, draft.inputs, draft.outputs, draft.defaults), robot
+
+
+def test_osf_flags_the_singular_stacked_jacobian(osf_tau):
+    """At the waist-roll singularity (roll = π/2: the torso rows of J lose rank, σ_min(J) ~ 1e-17)
+    osf's status is bit 1 and τ is finite; approaching it (roll π/2 − 0.1 … 0.005 rad: cond(J)
+    2.5e3-9.6e6) status is 0 and τ is the numpy law (explicit solves, tests/wu_oracle.py) to
+    1e-15 · cond(J) relative (measured 3.5e-15 … 3.2e-10, numpy's own cond · ε error)."""
+    from symosc.hierarchy import numeric_stacked_jacobian
+    from wu_oracle import law_inputs, numpy_law, relative
+
+    function, robot = osf_tau
+    rng = np.random.default_rng(17)
+    for distance in [0.0, 0.1, 0.05, 0.02, 0.01, 0.005]:
+        q = np.asarray(robot.q_rest) + rng.uniform(-0.1, 0.1, robot.nv)
+        q[1] = np.pi / 2 - distance
+        v, tau_ext = rng.standard_normal(robot.nv), 10 * rng.standard_normal(robot.nv)
+        inputs = law_inputs(robot, "osf", q, rng) | {"tau_ext": tau_ext}
+        defaults = {p.name: np.reshape(p.default, p.shape, order="F") for p in function.inputs if p.default}
+        out = function.function.call(defaults | {k: x for k, x in inputs.items() if k in function.function.name_in()}
+                                     | {"q": q, "dq": v})
+        tau, status = np.array(out["tau"]).ravel(), float(out["status"])
+        condition = np.linalg.cond(numeric_stacked_jacobian(robot, q))
+        print(distance, f"cond {condition:.3g}", "status", status)
+        assert np.all(np.isfinite(tau))
+        if distance == 0.0:
+            assert condition > 1e15 and status == 1
+            continue
+        assert 1e3 < condition < 1e7 and status == 0
+        error = relative(tau, numpy_law(robot, "osf", q, v, inputs)[0])
+        print(f"  relative error {error:.2e}")
+        assert error < 1e-15 * condition
