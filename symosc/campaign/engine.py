@@ -1,10 +1,18 @@
 """Running a campaign: serially, on a Dask ``LocalCluster`` or on an existing scheduler.
 
 Generated controllers are built once per distinct (robot, controller, model error) key
-(one Dask task each, cached on disk by spec hash); each sample task receives the folder
-and spec hash and loads the library in its own process. A sample that raises is a row
-with its error; a sample whose worker dies is retried elsewhere by Dask up to
-``max_failures`` times, then recorded failed. Rows are written as they arrive, and
+(one Dask task each, cached on disk by spec hash); their results (folder, spec hash) come
+back to this process and each sample task receives them by value and loads the library in
+its own process. A sample that raises is a row with its error; a sample whose worker dies
+is retried elsewhere by Dask up to ``max_failures`` times.
+
+Dask counts a worker's death against every task assigned to it
+(``Scheduler.remove_worker`` increments ``suspicious`` for each task in
+``WorkerState.processing``, including one that finished but whose report was still in the
+worker's batched stream), so a sample beside a crashing one could be failed with it. Hence
+at most as many tasks are in flight as the running workers have threads, and a task whose
+workers died ``max_failures`` times runs once more alone, after the others: only if it
+kills its workers then too is it recorded failed. Rows are written as they arrive, and
 ``resume`` skips the samples already written.
 """
 
@@ -13,6 +21,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -36,21 +45,37 @@ class CampaignRun:
 
 
 class Progress:
-    """The ``done / failed / ETA`` line, rewritten in place on a terminal."""
+    """``done / failed / ETA``: a bar rewritten in place on a terminal, else a line every 10 %.
 
-    def __init__(self, total: int, stream=sys.stderr):
-        self.total, self.done, self.failed, self.start, self.stream = total, 0, 0, time.monotonic(), stream
+    On a terminal: ``symosc: [#####...............] 120/200 done, 3 failed, ETA 41 s``, ending
+    with a newline once every sample is done.
+    """
+
+    WIDTH = 30  # characters of the bar
+
+    def __init__(self, total: int, stream=None):
+        self.total, self.done, self.failed, self.start = total, 0, 0, time.monotonic()
+        self.stream = sys.stderr if stream is None else stream
+
+    def text(self) -> str:
+        """The counts and the ETA (s, from the mean time per finished sample so far)."""
+        elapsed = time.monotonic() - self.start
+        eta = elapsed / max(1, self.done) * (self.total - self.done)
+        return f"{self.done}/{self.total} done, {self.failed} failed, ETA {eta:.0f} s"
+
+    def bar(self) -> str:
+        filled = self.WIDTH * self.done // max(1, self.total)
+        return "[" + "#" * filled + "." * (self.WIDTH - filled) + "]"
 
     def update(self, row: dict) -> None:
         self.done += 1
         self.failed += row["status"] != "ok"
-        elapsed = time.monotonic() - self.start
-        eta = elapsed / self.done * (self.total - self.done)
-        line = f"symosc: campaign {self.done}/{self.total} done, {self.failed} failed, ETA {eta:.0f} s"
+        last = self.done == self.total
         if self.stream.isatty():
-            print("\r" + line, end="\n" if self.done == self.total else "", file=self.stream, flush=True)
-        elif self.done == self.total or self.done % max(1, self.total // 10) == 0:
-            print(line, file=self.stream, flush=True)
+            print(f"\rsymosc: {self.bar()} {self.text()}\033[K", end="\n" if last else "", file=self.stream,
+                  flush=True)
+        elif last or self.done % max(1, self.total // 10) == 0:
+            print(f"symosc: campaign {self.text()}", file=self.stream, flush=True)
 
 
 def _builds(pending) -> dict:
@@ -87,23 +112,59 @@ def _client(scheduler: str | None, workers: int | None, max_failures: int):
     return Client(cluster), cluster
 
 
-def _run_dask(spec, settings, pending, runner, emit, scheduler, workers, say) -> str | None:
-    from distributed import as_completed
+def _slots(client) -> int:
+    """Threads of the workers running now (at least 1: a task can wait for a worker)."""
+    return max(1, sum(client.nthreads().values()))
 
+
+def _drain(client, queue: deque, limit: Callable[[], int], done: Callable) -> None:
+    """Submit ``queue``'s (item, function, args) with at most ``limit()`` in flight; call
+    ``done(item, value, error, queue)`` as each finishes (``error``: why its workers died;
+    ``done`` may append to ``queue``)."""
+    from distributed import wait
+
+    flight: dict = {}  # future -> item
+    while queue or flight:
+        slots = limit()
+        while queue and len(flight) < slots:
+            item, function, args = queue.popleft()
+            flight[client.submit(function, *args, pure=False)] = item
+        try:
+            finished = wait(list(flight), timeout=1.0, return_when="FIRST_COMPLETED").done
+        except TimeoutError:  # none finished: count the workers again (a restarted one may be back)
+            continue
+        for future in finished:
+            try:
+                value, error = future.result(), None
+            except Exception as died:  # noqa: BLE001 - its workers died max_failures times
+                value, error = None, f"{type(died).__name__}: {died}"
+            future.release()
+            done(flight.pop(future), value, error, queue)
+
+
+def _run_dask(spec, settings, pending, runner, emit, scheduler, workers, say) -> str | None:
     client, cluster = _client(scheduler, workers, spec.max_failures)
     try:
         say(f"dashboard {client.dashboard_link}")
-        builds = {key: client.submit(_safe_build, key, pure=False) for key in _builds(pending)}
-        futures = {client.submit(_unpack_run, runner, settings, s, builds[s.build_key()], pure=False): s
-                   for s in pending}
-        for future in as_completed(futures):
-            sample = futures[future]
-            try:
-                row = future.result()
-            except Exception as error:  # noqa: BLE001 - a worker died max_failures times
-                row = run_failed(settings, sample, f"{type(error).__name__}: {error}")
-            emit(row)
-            future.release()
+        samples_of: dict[tuple, list] = {}
+        for sample in pending:
+            samples_of.setdefault(sample.build_key(), []).append(sample)
+        tasks = {key: (key, _safe_build, (key,)) for key in samples_of}  # item -> (item, function, args)
+        suspects = deque()
+
+        def done(item, value, error, queue, alone=False):
+            if error is not None and not alone:  # maybe only queued beside the crash: again, alone
+                suspects.append(tasks[item])
+            elif isinstance(item, tuple):  # a build: its samples can go
+                built = value or (None, None, error)
+                for s in samples_of[item]:
+                    tasks[s] = (s, _unpack_run, (runner, settings, s, built))
+                    queue.append(tasks[s])
+            else:
+                emit(value if error is None else run_failed(settings, item, error))
+
+        _drain(client, deque(tasks.values()), lambda: _slots(client), done)
+        _drain(client, suspects, lambda: 1, lambda *args: done(*args, alone=True))
         return client.dashboard_link
     finally:
         client.close()

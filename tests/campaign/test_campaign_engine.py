@@ -1,9 +1,12 @@
 """The same campaign serially, on a 2-worker LocalCluster and on a scheduler plus two
 workers started with ``dask scheduler`` / ``dask worker``: identical result tables; the
 verdicts agree with the discrete-time prediction (Vuong eq. 24); a raising sample and a
-worker killed mid-run are recorded while the rest finish."""
+worker killed mid-run are recorded while the rest finish, and a crashing sample fails no
+other sample; the progress bar on a terminal."""
 
 from __future__ import annotations
+
+import io
 
 import cloudpickle
 import pytest
@@ -11,6 +14,7 @@ import pytest
 import campaign_helpers
 from campaign_helpers import DOOMED, SMOKE, DaskProcesses, killing_runner, write_spec
 from symosc.campaign import parse_spec, run_campaign
+from symosc.campaign.engine import Progress
 from symosc.campaign.report import agrees
 from symosc.campaign.results import read_results
 
@@ -71,3 +75,50 @@ scenario = ["step"]
     assert raising["status"] == "error" and "[admittance]" in raising["error"]
     others = [r for k, r in rows.items() if k not in (DOOMED, raising["key"])]
     assert len(others) == 7 and all(r["status"] == "ok" and agrees(r) for r in others)
+
+
+def test_a_crashing_sample_fails_no_other(tmp_path):
+    """DOOMED is the second of 41 samples (5 builds: Dask assigns every sample to a worker at
+    once without the in-flight limit, and each of DOOMED's worker deaths counted against all
+    the samples queued on that worker: several were recorded KilledWorker). Only DOOMED fails
+    now, and every other row is bit for bit the serial one."""
+    spec = parse_spec(write_spec(tmp_path / "spec.toml", [1.1, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.05],
+                                 controllers=("ct_task", "ct_joint"), extra_grid="""
+[[grid]]
+robot = ["arm1"]
+controller = ["adm_pd"]
+scenario = ["step"]
+"""))
+    assert [s.key for s in spec.samples].index(DOOMED) == 1 and len(spec.samples) == 41
+    run = run_campaign(spec, tmp_path / "dask", workers=2, runner=killing_runner)
+    rows = {r["key"]: r for r in read_results(run.path, spec).to_pylist()}
+    serial = {r["key"]: r for r in read_results(run_campaign(spec, tmp_path / "serial", workers=0).path,
+                                                 spec).to_pylist()}
+    failed = sorted(k for k, r in rows.items() if r["status"] != "ok")
+    assert failed == sorted([DOOMED, "robot=arm1 controller=adm_pd scenario=step"]) and run.failed == 2
+    assert "KilledWorker" in rows[DOOMED]["error"] and serial[DOOMED]["status"] == "ok"
+    assert all(rows[k] == serial[k] for k in rows if k != DOOMED)
+
+
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bar_on_a_terminal_and_lines_elsewhere():
+    """On a terminal: one bar rewritten in place (\\r), done / failed / ETA, a newline at the
+    end; elsewhere a plain line every 10 % of the samples."""
+    tty, log = Terminal(), io.StringIO()
+    bar, lines = Progress(4, stream=tty), Progress(20, stream=log)
+    for status in ["ok", "error", "ok", "ok"]:
+        bar.update({"status": status})
+    frames = tty.getvalue().split("\r")[1:]
+    assert len(frames) == 4 and tty.getvalue().endswith("\n") and tty.getvalue().count("\n") == 1
+    assert frames[1].startswith("symosc: [" + "#" * 15 + "." * 15 + "] 2/4 done, 1 failed, ETA ")
+    assert frames[3].startswith("symosc: [" + "#" * 30 + "] 4/4 done, 1 failed, ETA 0 s")
+    for i in range(20):
+        lines.update({"status": "error" if i == 3 else "ok"})
+    printed = log.getvalue().splitlines()
+    assert len(printed) == 10 and "\r" not in log.getvalue() and "[" not in log.getvalue()
+    assert printed[0].startswith("symosc: campaign 2/20 done, 0 failed, ETA ")
+    assert printed[-1] == "symosc: campaign 20/20 done, 1 failed, ETA 0 s"
