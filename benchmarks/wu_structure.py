@@ -95,7 +95,7 @@ def breakdown(sym, ops, parameters) -> list[tuple[str, int]]:
              ("+ Δ_i, Λ_i, B (block LDLᵀ of J M⁻¹ Jᵀ)", [*s.Lambda, *s.Delta, s.B]),
              ("+ damping D_i (double diagonalisation)", damping),
              ("+ J̇, Ṁ", [s.dJ, s.Mdot]),
-             ("+ C (Christoffel)", [s.C])]
+             ("+ μ̄ y (C u_i = ½ ∂c/∂q̇ u_i)", [s.mu_bar(ca.SX.sym("y", sym.robot.nv))])]
     outputs, rows = [], []
     for label, exprs in parts:
         outputs += exprs

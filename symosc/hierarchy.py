@@ -185,8 +185,7 @@ class StackedLaw:
         offsets: first row of each level (r + 1 entries, last n).
         J: stacked Jacobian (n×n), Wu eq. 3.
         dJ: J̇ = ∂J/∂q q̇ (n×n).
-        Mdot: Ṁ = ∂M/∂q q̇ (n×n), = C + Cᵀ.
-        C: Christoffel C(q, q̇) (n×n), Ṁ − 2C skew-symmetric.
+        Mdot: Ṁ = ∂M/∂q q̇ (n×n), = C + Cᵀ (C Christoffel).
         Delta: Δ_i = Λ_i⁻¹ (m_i×m_i), undamped.
         Lambda: Λ_i (m_i×m_i), the inverse of Δ_i with the damping of
             :func:`symosc.linalg.spd_ldl` near a singular level (as in :func:`symosc.opspace.opspace`).
@@ -199,7 +198,6 @@ class StackedLaw:
     J: ca.SX
     dJ: ca.SX
     Mdot: ca.SX
-    C: ca.SX
     Delta: tuple
     Lambda: tuple
     B: ca.SX
@@ -256,14 +254,18 @@ class StackedLaw:
         u_i = J̄_i^{M+} y_i = M⁻¹ Jᵀ B_i·ᵀ Λ_i y_i.
 
         μ = J̄⁻ᵀ C J̄⁻¹ − Λ J̄̇ J̄⁻¹ (7c) with J̄⁻ᵀ = Λ B J M⁻¹ and J̄̇ = Ḃ J + B J̇; the Ḃ J J̄⁻¹ =
-        Ḃ B⁻¹ part is strictly lower block-triangular, so no diagonal block holds Ḃ.
+        Ḃ B⁻¹ part is strictly lower block-triangular, so no diagonal block holds Ḃ. C u_i is
+        ½ ∂c/∂q̇ u_i, c = C q̇ = h − g (the RNEA's velocity terms): c = Γ(q̇, q̇) with Γ the
+        symmetric bilinear Christoffel form (C(q̇) u = Γ(q̇, u)), so ∂c/∂q̇ = 2 C. One forward
+        directional derivative of c per level; C itself is not formed.
         """
-        out = []
-        for i, Lambda_i in enumerate(self.Lambda):
-            B_i = self.B[self.rows(i), :]
-            u = self.Minv_JT(ca.mtimes(B_i.T, ca.mtimes(Lambda_i, y[self.rows(i)])))
-            out.append(ca.mtimes(Lambda_i, ca.mtimes(B_i, self.J_Minv(ca.mtimes(self.C, u)) - ca.mtimes(self.dJ, u))))
-        return ca.vertcat(*out)
+        sym = self.ops.sym
+        B_rows = [self.B[self.rows(i), :] for i in range(len(self.Lambda))]
+        u = [self.Minv_JT(ca.mtimes(B_i.T, ca.mtimes(Lambda_i, y[self.rows(i)])))
+             for i, (B_i, Lambda_i) in enumerate(zip(B_rows, self.Lambda))]
+        Cu = 0.5 * ca.jtimes(sym.h - sym.g, sym.dq, ca.horzcat(*u))  # C u_i, N·m
+        return ca.vertcat(*[ca.mtimes(Lambda_i, ca.mtimes(B_i, self.J_Minv(Cu[:, i]) - ca.mtimes(self.dJ, u[i])))
+                            for i, (B_i, Lambda_i) in enumerate(zip(B_rows, self.Lambda))])
 
 
 def stacked_law(ops: OpspaceModel) -> StackedLaw:
@@ -298,7 +300,7 @@ def stacked_law(ops: OpspaceModel) -> StackedLaw:
         if rows is not None:
             euler = ca.fmax(euler, rows.singular)
     J = ca.vertcat(*ops.J)
-    return StackedLaw(ops, offsets, J, time_derivative(J, sym), time_derivative(sym.M, sym), sym.coriolis_matrix(),
+    return StackedLaw(ops, offsets, J, time_derivative(J, sym), time_derivative(sym.M, sym),
                       tuple(Delta), tuple(Lambda), unit_lower_inverse(P, offsets),
                       damped + EULER_SINGULAR_BIT * euler)
 
