@@ -10,10 +10,10 @@ task coordinates x with ẋ = J q̇, errors x̃ = x − x_des, ẋ̃ = ẋ − �
     τ = g + C q̇ − τ_ext + M J⁻¹ (ẍ_ref − J̇ q̇)                             (Wu eq. 8)
     ẍ_ref = ẍ_des + Λ_des⁻¹ (F_ext − D ẋ̃ − K x̃)                            (Wu eq. 9)
 
-computed as the C++ baseline does, without Λ_i, J̄ or B: M J⁻¹ (ẍ_ref − J̇ q̇) = M y with
-J y = ẍ_ref − J̇ q̇ and F_ext = J⁻ᵀ τ_ext (Wu eq. 4), both solves with one factorisation of
-the square J (3) in the generated code (:mod:`symosc.square_solve`: static block-triangular
-permutation, Householder QR per diagonal block, no branch). On the plant M q̈ + C q̇ + g =
+computed without Λ_i, J̄ or B: τ = RNEA(q, q̇, y) − τ_ext = M y + h − τ_ext (one Newton–Euler
+pass, M not formed) with J y = ẍ_ref − J̇ q̇ and F_ext = J⁻ᵀ τ_ext (Wu eq. 4), both solves
+with one factorisation of the square J (3) in the generated code (:mod:`symosc.square_solve`:
+static block-triangular permutation, Householder QR per diagonal block, no branch). On the plant M q̈ + C q̇ + g =
 τ + τ_ext (Wu eq. 1) the closed loop is ẍ = ẍ_ref: Λ_des ẍ̃ + D ẋ̃ + K x̃ = F_ext per level.
 Near a singular J, ``status`` bit 1 is set and J⁻¹ is bounded (:data:`OSF_STATUS_DOC`).
 
@@ -188,13 +188,18 @@ def gain_inputs(ops: OpspaceModel, inertias, desired: bool):
 
 
 def osf_torque(sym: SymbolicModel, h: Hierarchy, factor: SquareFactor, ddx_ref: ca.SX) -> ca.SX:
-    """Wu eq. (8) by a solve with the square J (3): τ = h − τ_ext + M y, J y = ẍ_ref − J̇ q̇.
+    """Wu eq. (8) by a solve with the square J (3): τ = M y + h − τ_ext, J y = ẍ_ref − J̇ q̇.
 
     ``factor`` is :func:`symosc.square_solve.square_factor` of ``h.J`` (block-triangular
-    form, Householder QR per diagonal block): no Λ_i, J̄ or B is formed.
+    form, Householder QR per diagonal block): no Λ_i, J̄ or B is formed. M y + h is one
+    recursive Newton–Euler pass at q̈ = y (``sym.inverse_dynamics``), without forming M
+    (M and h themselves on a model with hydrodynamic terms).
     """
     dJdq = ca.vertcat(*h.ops.dJdq)
-    return sym.h - h.tau_ext + ca.mtimes(sym.M, factor.solve(ddx_ref - dJdq))
+    y = factor.solve(ddx_ref - dJdq)
+    if sym.hydro is not None:
+        return sym.h - h.tau_ext + ca.mtimes(sym.M, y)
+    return ca.substitute(sym.inverse_dynamics, sym.ddq, y) - h.tau_ext
 
 
 def osf_status(ops: OpspaceModel, factor: SquareFactor) -> ca.SX:

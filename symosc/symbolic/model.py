@@ -11,7 +11,8 @@ v_i and velocity-product accelerations a_i (q̈ = 0, no gravity) in body axes. T
 - M by the composite-rigid-body algorithm (RBDA Table 6.2), composites in body frames,
   plus the joint armature (rotor inertia, ``model.armature``) on its diagonal;
 - h = C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm (RBDA Table 5.1) with
-  gravity as a base acceleration; g by the same pass at q̇ = 0 (composite form);
+  gravity as a base acceleration; g by the same pass at q̇ = 0 (composite form); the same
+  pass with a symbolic q̈ gives the inverse dynamics M q̈ + h without forming M;
 - C with Ṁ − 2C skew-symmetric from the Christoffel symbols of M.
 """
 
@@ -46,6 +47,9 @@ class SymbolicModel:
             joint axes (m/s, rad/s).
         accelerations: per joint the body acceleration at q̈ = 0 without gravity, same
             point and axes (m/s², rad/s²).
+        ddq: acceleration symbols q̈ (nv) of ``inverse_dynamics``, rad/s² or m/s².
+        inverse_dynamics: RNEA(q, q̇, q̈) = M q̈ + h (nv), N·m, of the rigid bodies and
+            armature (no hydrodynamic terms: use M and h where ``hydro`` is set).
         lanes: for a model built with ``lanes=True`` and mirrored subtrees, their
             :class:`~symosc.symbolic.lanes.Lanes` (per-body constants that differ are
             symbols); else None.
@@ -64,6 +68,8 @@ class SymbolicModel:
     subspaces: tuple
     velocities: tuple
     accelerations: tuple
+    ddq: ca.SX = None
+    inverse_dynamics: ca.SX = None
     lanes: Lanes | None = None
     hydro: object = None
 
@@ -185,6 +191,7 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
     constants = LaneConstants(lane_pairs(model) if lanes else ())
     q = ca.SX.sym("q", model.nq)
     dq = ca.SX.sym("dq", model.nv)
+    ddq = ca.SX.sym("ddq", model.nv)
     zero = ca.SX.zeros(3, 1)
     gravity = constant(model.gravity.linear)  # m/s², world axes
     world = [(ca.SX.eye(3), zero)]  # (oR_i, op_i)
@@ -192,6 +199,7 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
     subspaces = [None]
     velocities = [(zero, zero)]
     accelerations = [(zero, zero)]
+    with_ddq = [(zero, zero)]  # body accelerations with S q̈ (RBDA Table 5.1), no gravity
     gravities = [-gravity]  # base acceleration -g in each body's axes (RBDA §5.3)
     for j in range(1, model.njoints):
         parent = model.parents[j]
@@ -216,11 +224,16 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
         c_lin, c_ang = cross_motion(v_lin, v_ang, joint_lin, joint_ang)  # v × S q̇
         accelerations.append((ca.mtimes(R.T, a_lin_p + ca.cross(a_ang_p, p)) + c_lin,
                               ca.mtimes(R.T, a_ang_p) + c_ang))
+        a_lin_p, a_ang_p = with_ddq[parent]
+        joint_ddq = ddq[iv:iv + nv_j]
+        with_ddq.append((ca.mtimes(R.T, a_lin_p + ca.cross(a_ang_p, p)) + c_lin + ca.mtimes(S_lin, joint_ddq),
+                         ca.mtimes(R.T, a_ang_p) + c_ang + ca.mtimes(S_ang, joint_ddq)))
         gravities.append(ca.mtimes(R.T, gravities[parent]))
 
     # Body inertias in body frames: (m, h = m c, I about the joint origin), constants.
     composite = [None]
     forces = [None]
+    forces_ddq = [None]
     for j in range(1, model.njoints):
         mass = constants(j, "mass", lambda k: model.inertias[k].mass)  # kg
         c = constants(j, "lever", lambda k: model.inertias[k].lever)  # centre of mass (m)
@@ -229,10 +242,12 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
         v_lin, v_ang = velocities[j]
         a_lin, a_ang = accelerations[j]
         forces.append(_newton_euler(mass, c, I_c, v_lin, v_ang, a_lin + gravities[j], a_ang))
+        forces_ddq.append(_newton_euler(mass, c, I_c, v_lin, v_ang, with_ddq[j][0] + gravities[j], with_ddq[j][1]))
 
     M = ca.SX.zeros(model.nv, model.nv)
     h = ca.SX.zeros(model.nv, 1)
     g = ca.SX.zeros(model.nv, 1)
+    tau = ca.SX.zeros(model.nv, 1)  # M q̈ + h
     for j in range(model.njoints - 1, 0, -1):
         parent = model.parents[j]
         iv, nv_j = model.idx_vs[j], model.nvs[j]
@@ -240,6 +255,7 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
         mass, first, rotational = composite[j]
         f_lin, f_ang = forces[j]
         h[iv:iv + nv_j] = ca.mtimes(S_lin.T, f_lin) + ca.mtimes(S_ang.T, f_ang)
+        tau[iv:iv + nv_j] = ca.mtimes(S_lin.T, forces_ddq[j][0]) + ca.mtimes(S_ang.T, forces_ddq[j][1])
         g_lin, g_ang = inertia_times(mass, first, rotational, gravities[j], zero)
         g[iv:iv + nv_j] = ca.mtimes(S_lin.T, g_lin) + ca.mtimes(S_ang.T, g_ang)
         # CRBA: F = I^c_j S_j, carried up the support with force transforms (RBDA 6.2).
@@ -262,6 +278,9 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
             rf = ca.mtimes(R, f_lin)
             f_parent = forces[parent]
             forces[parent] = (f_parent[0] + rf, f_parent[1] + ca.mtimes(R, f_ang) + ca.cross(p, rf))
+            rf_ddq, f_parent = ca.mtimes(R, forces_ddq[j][0]), forces_ddq[parent]
+            forces_ddq[parent] = (f_parent[0] + rf_ddq,
+                                  f_parent[1] + ca.mtimes(R, forces_ddq[j][1]) + ca.cross(p, rf_ddq))
             # Composite inertia in the parent frame: h' = R h + m p,
             # I' = R I Rᵀ − [R h]×[p]× − [p]×[R h]× − m [p]×².
             Rh = ca.mtimes(R, first)
@@ -271,12 +290,13 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
     for i, rotor in enumerate(model.armature):  # armature: rotor inertia on diag(M) (kg·m² or kg)
         if rotor != 0.0:  # zero terms are not added, so models without armature keep their SX graph
             M[i, i] = M[i, i] + float(rotor)
+            tau[i] = tau[i] + float(rotor) * ddq[i]
     from symosc.hydro_symbolic import with_hydro  # it builds on this module's SymbolicModel
 
     return with_hydro(SymbolicModel(  # hydrodynamic terms, for a robot with a hydro.toml
         robot=robot, q=q, dq=dq, M=M, h=h, g=g,
         placements=tuple(world), subspaces=tuple(subspaces),
-        velocities=tuple(velocities), accelerations=tuple(accelerations),
+        velocities=tuple(velocities), accelerations=tuple(accelerations), ddq=ddq, inverse_dynamics=tau,
         lanes=constants.lanes(model, q, dq),
     ))
 

@@ -99,3 +99,24 @@ def test_coriolis_matrix_refuses_non_euclidean_configurations():
     robot = load_robot(DATA / "branchy.urdf")  # continuous joint: q holds (cos, sin)
     with pytest.raises(ValueError, match="nq == nv"):
         symbolic_model(robot).coriolis_matrix()
+
+
+SOME_ROBOTS = ROBOTS[:3] + ROBOTS[-3:]  # arm1, exo4 (armature), g1_upper, the MJCF arm, a floating base, G1
+
+
+@pytest.mark.parametrize("name,options", SOME_ROBOTS,
+                         ids=[n.split("/")[-1] + ("-ff" if o.get("floating_base") else "") for n, o in SOME_ROBOTS])
+def test_inverse_dynamics_is_M_ddq_plus_h(name, options):
+    """RNEA(q, q̇, q̈) (``inverse_dynamics``) = M q̈ + h of Pinocchio (crba, rnea; armature on
+    diag M) to 1e-10 relative on 50 seeded states with random q̈."""
+    robot = load(name, options)
+    sym = symbolic_model(robot)
+    function = ca.Function("rnea", [sym.q, sym.dq, sym.ddq], [sym.inverse_dynamics], {"cse": True})
+    rng = np.random.default_rng(9)
+    worst = 0.0
+    for _ in range(50):
+        q, v = random_state(robot.model, rng)
+        a = rng.standard_normal(robot.nv)
+        ref = pinocchio_quantities(robot.model, q, v, frame_tasks(robot))
+        worst = max(worst, relative(np.array(function(q, v, a)).ravel(), ref["M"] @ a + ref["h"]))
+    assert worst < 1e-10
