@@ -20,9 +20,11 @@ of ``square_factor``. Accuracy: the relative error of y = J⁻¹ r and F = J⁻�
 50-digit mpmath solve, on seeded states of the joint-limit box and on states approaching
 the waist-roll singularity (roll → π/2, cond(J) up to ~1e6), next to numpy's
 ``np.linalg.solve`` (LAPACK getrf/getrs) on the same J; and the states each flags (status
-bit 1), with their cond(J), on states closer to the singularity (cond up to ~1e14).
+bit 1), with their cond(J), on states closer to the singularity (cond up to ~1e14); and the
+worst error / cond(J) of y over 3000 states uniform in the joint-limit box (against numpy,
+cond(J) < 1e6), where a static pivot order meets its small pivots.
 
-Not a test: prints a table. Run: ``python benchmarks/square_solve_candidates.py`` (~1 min).
+Not a test: prints tables. Run: ``python benchmarks/square_solve_candidates.py`` (~2 min).
 """
 
 from __future__ import annotations
@@ -212,6 +214,31 @@ def table(robot, sym, J, counts, closest: float, seed: int):
               f"{(min(flagged) if flagged else float('nan')):16.3g}")
 
 
+def box_sweep(robot, sym, J, count: int = 3000, seed: int = 1):
+    """Print the worst relative error of y = J⁻¹ r over cond(J) on ``count`` box states."""
+    model = robot.model
+    low, high = model.lowerPositionLimit, model.upperPositionLimit
+    b = ca.SX.sym("b", robot.nv)
+    functions = {name: ca.Function("f", [sym.q, b], [candidate(J).solve(b)]) for name, candidate in CANDIDATES.items()}
+    rng = np.random.default_rng(seed)
+    worst = {name: (0.0, 0.0) for name in functions}
+    for _ in range(count):
+        q = low + (high - low) * rng.uniform(0, 1, model.nq)
+        Jn = numeric_stacked_jacobian(robot, q)
+        condition = np.linalg.cond(Jn)
+        if condition > 1e6:
+            continue
+        r = rng.standard_normal(robot.nv)
+        x = np.linalg.solve(Jn, r)
+        for name, f in functions.items():
+            error = np.linalg.norm(np.array(f(q, r)).ravel() - x) / np.linalg.norm(x) / condition
+            worst[name] = max(worst[name], (error, condition))
+    print(f"\n{count} joint-limit-box states (cond(J) < 1e6), against numpy solve")
+    print(f"{'candidate':24s} {'max err/cond':>12s} {'at cond':>10s}")
+    for name, (error, condition) in worst.items():
+        print(f"{name:24s} {error:12.2e} {condition:10.3g}")
+
+
 def main():
     robot = load_robot("g1_upper", config=robots_dir() / "g1_upper" / "hierarchy.toml")
     sym = symbolic_model(robot)
@@ -221,6 +248,7 @@ def main():
     print("g1_upper osf tau; errors: relative 2-norm against a 50-digit mpmath solve")
     table(robot, sym, J, counts, closest=3.0, seed=3)
     table(robot, sym, J, counts, closest=7.0, seed=4)
+    box_sweep(robot, sym, J)
 
 
 if __name__ == "__main__":
