@@ -27,6 +27,11 @@ identity of the recursion, so B is exact even where a Λ_i is damped; J⁻¹ = J
 F_ext = Bᵀ J̄⁻ᵀ τ_ext hold where J̄ J̄⁻¹ = I, i.e. where no Λ_i is damped (``status`` bit 1
 clear). No matrix larger than the Λ_i is inverted.
 
+:class:`Hierarchy` forms these n×n matrices (the ``hierarchy`` role, a diagnostic).
+:class:`StackedLaw` is the route of the controllers' ``tau``: Λ_i and B from the block LDLᵀ of
+A = J M⁻¹ Jᵀ (no projector N_i), and μ v, μ̄ y, Ḃ y, J̄ᵀ f, J̄⁻ᵀ x as matrix-vector products
+(no n×n μ, Ḃ or J̄̇), with the identities derived in its methods' docstrings.
+
 Units: rows of J, J̄ in m/s or rad/s per joint rate; Λ blocks kg or kg·m² (mixed for a
 pose task); F_ext N or N·m per row (N·m for joint-task rows).
 """

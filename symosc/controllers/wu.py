@@ -39,8 +39,12 @@ With (7a) the closed loop is Wu eq. (11): Λ ẍ̃ + (μ̄ + D) ẋ̃ + K x̃ = 
 
 (B⁻ᵀ F_ext = B⁻ᵀ Bᵀ J̄⁻ᵀ τ_ext = J̄⁻ᵀ τ_ext, :func:`symosc.hierarchy.hierarchy`). With
 (7a) the closed loop is Λ B (ẍ − ẍ_ref) = 0, i.e. Wu eq. (15):
-Λ ẍ̃ + (μ̄ + D) ẋ̃ + K x̃ = F_ext, exactly decoupled. Λ_i⁻¹ w_i in (13) is
-J_i M⁻¹ N_i J_iᵀ w_i (the undamped Λ_i⁻¹; no matrix is inverted).
+Λ ẍ̃ + (μ̄ + D) ẋ̃ + K x̃ = F_ext, exactly decoupled. Λ_i⁻¹ w_i in (13) is Δ_i w_i,
+Δ_i = J_i M⁻¹ N_i J_iᵀ (the undamped Λ_i⁻¹; no matrix is inverted).
+
+``hpdplus``, ``hpdplus_eff`` and ``pdmt`` are generated from matrix-vector products
+(:class:`symosc.hierarchy.StackedLaw`: no n×n μ, Ḃ or projector), ``pdmt`` in the form of
+eq. (8) with (13)'s ẍ_ref (:func:`pdmt_torque`).
 
 **Coordinates.** x̃ is the negative of the tracking error of ``osc`` (its x_d ⊖ x,
 :func:`symosc.controllers.osc.task_inputs`): position p − x_d (m, world), orientation
@@ -58,7 +62,7 @@ and the natural Λ_i(q) for ``hpdplus``, ``hpdplus_eff`` and ``pdmt``. Table I (
 **External forces.** ``tau_ext`` is the external joint torque: the ``observer`` function's
 ``tau_ext`` (De Luca's momentum observer, :mod:`symosc.observer`) or ground truth. F_ext =
 J⁻ᵀ τ_ext (Wu eq. 4) is formed inside. In the J̄-based laws, near a singular level (bit 1, damped Λ_i)
-the identities J⁻¹ = J̄⁻¹ B and J̄ J̄⁻¹ = I used above are approximate.
+the identities J⁻¹ = J̄⁻¹ B, J̄ J̄⁻¹ = I and J̄ᵀ Λ J̄ = M used above are approximate.
 """
 
 from __future__ import annotations
