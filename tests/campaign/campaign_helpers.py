@@ -17,6 +17,14 @@ ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "campaigns" / "smoke.toml"
 #: The sample whose worker dies every time it runs it (killing_runner).
 DOOMED = "robot=arm1 controller=ct_task scenario=step w_ratio=1.1 mass_scale=1.2"
+#: A grid of one sample that raises: adm_pd on arm1, which has no [admittance] table.
+RAISING_GRID = """
+[[grid]]
+robot = ["arm1"]
+controller = ["adm_pd"]
+scenario = ["step"]
+"""
+RAISING = "robot=arm1 controller=adm_pd scenario=step"
 
 
 def killing_runner(settings, sample, folder, sha, error):

@@ -12,7 +12,7 @@ import cloudpickle
 import pytest
 
 import campaign_helpers
-from campaign_helpers import DOOMED, SMOKE, DaskProcesses, killing_runner, write_spec
+from campaign_helpers import DOOMED, RAISING, RAISING_GRID, SMOKE, DaskProcesses, killing_runner, write_spec
 from symosc.campaign import parse_spec, run_campaign
 from symosc.campaign.engine import Progress
 from symosc.campaign.report import agrees
@@ -61,41 +61,31 @@ def test_raising_sample_and_killed_worker_are_recorded(tmp_path):
     """adm_pd on arm1 raises (arm1 has no [admittance] table); the worker running DOOMED
     dies each time (SIGKILL): Dask retries it on another worker, max_failures times, then
     it is recorded failed; every other sample finishes with its normal result."""
-    spec = parse_spec(write_spec(tmp_path / "spec.toml", [0.5, 1.1], extra_grid="""
-[[grid]]
-robot = ["arm1"]
-controller = ["adm_pd"]
-scenario = ["step"]
-"""))
+    spec = parse_spec(write_spec(tmp_path / "spec.toml", [0.5, 1.1], extra_grid=RAISING_GRID))
     run = run_campaign(spec, tmp_path / "out", workers=2, runner=killing_runner)
     rows = {r["key"]: r for r in read_results(run.path, spec).to_pylist()}
     assert len(rows) == len(spec.samples) == 9 and run.failed == 2
     assert rows[DOOMED]["status"] == "error" and "KilledWorker" in rows[DOOMED]["error"]
-    raising = rows["robot=arm1 controller=adm_pd scenario=step"]
+    raising = rows[RAISING]
     assert raising["status"] == "error" and "[admittance]" in raising["error"]
     others = [r for k, r in rows.items() if k not in (DOOMED, raising["key"])]
     assert len(others) == 7 and all(r["status"] == "ok" and agrees(r) for r in others)
 
 
 def test_a_crashing_sample_fails_no_other(tmp_path):
-    """DOOMED is the second of 41 samples (5 builds: Dask assigns every sample to a worker at
-    once without the in-flight limit, and each of DOOMED's worker deaths counted against all
-    the samples queued on that worker: several were recorded KilledWorker). Only DOOMED fails
-    now, and every other row is bit for bit the serial one."""
-    spec = parse_spec(write_spec(tmp_path / "spec.toml", [1.1, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.05],
-                                 controllers=("ct_task", "ct_joint"), extra_grid="""
-[[grid]]
-robot = ["arm1"]
-controller = ["adm_pd"]
-scenario = ["step"]
-"""))
+    """DOOMED, the second of 41 samples over 5 builds, kills its worker every time. Dask
+    counts each death against every task assigned to that worker, so with all samples
+    submitted at once the samples queued behind DOOMED were failed with it. Only DOOMED and
+    the raising sample fail, and every other row is bit for bit the serial one."""
+    w_ratios = [1.1, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.05]
+    spec = parse_spec(write_spec(tmp_path / "spec.toml", w_ratios, ("ct_task", "ct_joint"), RAISING_GRID))
     assert [s.key for s in spec.samples].index(DOOMED) == 1 and len(spec.samples) == 41
     run = run_campaign(spec, tmp_path / "dask", workers=2, runner=killing_runner)
     rows = {r["key"]: r for r in read_results(run.path, spec).to_pylist()}
     serial = {r["key"]: r for r in read_results(run_campaign(spec, tmp_path / "serial", workers=0).path,
                                                  spec).to_pylist()}
     failed = sorted(k for k, r in rows.items() if r["status"] != "ok")
-    assert failed == sorted([DOOMED, "robot=arm1 controller=adm_pd scenario=step"]) and run.failed == 2
+    assert failed == sorted([DOOMED, RAISING]) and run.failed == 2
     assert "KilledWorker" in rows[DOOMED]["error"] and serial[DOOMED]["status"] == "ok"
     assert all(rows[k] == serial[k] for k in rows if k != DOOMED)
 
