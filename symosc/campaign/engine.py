@@ -64,6 +64,7 @@ class Progress:
         return f"{self.done}/{self.total} done, {self.failed} failed, ETA {eta:.0f} s"
 
     def bar(self) -> str:
+        """``[###...]``: one ``#`` per 1/WIDTH of the samples done."""
         filled = self.WIDTH * self.done // max(1, self.total)
         return "[" + "#" * filled + "." * (self.WIDTH - filled) + "]"
 
