@@ -199,7 +199,10 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
     subspaces = [None]
     velocities = [(zero, zero)]
     accelerations = [(zero, zero)]
-    with_ddq = [(zero, zero)]  # body accelerations with S q̈ (RBDA Table 5.1), no gravity
+    # The forward pass is linear in q̈: a_i(q̈) = a_i(0) + b_i, where b_i propagates only S q̈ and
+    # the base acceleration −g (RBDA §5.3). a_i(0) = ``accelerations`` is the same pass that
+    # gives J̇q̇ (frame_dJdq), so a function with both (osf) does the velocity-product part once.
+    driven = [(-gravity, zero)]  # b_i: S q̈ and −g carried down the tree, body axes
     gravities = [-gravity]  # base acceleration -g in each body's axes (RBDA §5.3)
     for j in range(1, model.njoints):
         parent = model.parents[j]
@@ -224,10 +227,10 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
         c_lin, c_ang = cross_motion(v_lin, v_ang, joint_lin, joint_ang)  # v × S q̇
         accelerations.append((ca.mtimes(R.T, a_lin_p + ca.cross(a_ang_p, p)) + c_lin,
                               ca.mtimes(R.T, a_ang_p) + c_ang))
-        a_lin_p, a_ang_p = with_ddq[parent]
+        b_lin_p, b_ang_p = driven[parent]
         joint_ddq = ddq[iv:iv + nv_j]
-        with_ddq.append((ca.mtimes(R.T, a_lin_p + ca.cross(a_ang_p, p)) + c_lin + ca.mtimes(S_lin, joint_ddq),
-                         ca.mtimes(R.T, a_ang_p) + c_ang + ca.mtimes(S_ang, joint_ddq)))
+        driven.append((ca.mtimes(R.T, b_lin_p + ca.cross(b_ang_p, p)) + ca.mtimes(S_lin, joint_ddq),
+                       ca.mtimes(R.T, b_ang_p) + ca.mtimes(S_ang, joint_ddq)))
         gravities.append(ca.mtimes(R.T, gravities[parent]))
 
     # Body inertias in body frames: (m, h = m c, I about the joint origin), constants.
@@ -242,7 +245,8 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
         v_lin, v_ang = velocities[j]
         a_lin, a_ang = accelerations[j]
         forces.append(_newton_euler(mass, c, I_c, v_lin, v_ang, a_lin + gravities[j], a_ang))
-        forces_ddq.append(_newton_euler(mass, c, I_c, v_lin, v_ang, with_ddq[j][0] + gravities[j], with_ddq[j][1]))
+        b_lin, b_ang = driven[j]
+        forces_ddq.append(_newton_euler(mass, c, I_c, v_lin, v_ang, a_lin + b_lin, a_ang + b_ang))
 
     M = ca.SX.zeros(model.nv, model.nv)
     h = ca.SX.zeros(model.nv, 1)
