@@ -176,9 +176,6 @@ def gain_inputs(ops: OpspaceModel, inertias, desired: bool):
                            "(kg, kg·m², task units), Wu eq. 9; default the diagonal of the natural Λ_"
                            f"{i} at q_rest (Wu Sec. IV)"))
             Lambda_des.append(L_i)
-            inertia = ca.diag(L_i)
-        else:
-            inertia = inertias[i - 1]
         inputs += [
             (f"K{i}", K_i, f"level {i}: diagonal stiffness K_{i} (N/m, N·m/rad), Wu eqs. 9-10, Table I"),
             (f"zeta{i}", zeta_i, f"level {i}: damping ratio ζ of the double-diagonalisation damping "
@@ -187,7 +184,10 @@ def gain_inputs(ops: OpspaceModel, inertias, desired: bool):
                            "Wu Table I: D_4 = diag(20, 20))"),
         ]
         K.append(K_i)
-        D.append(double_diagonalization_damping(inertia, K_i, zeta_i) + ca.diag(D_i))
+        if desired:  # diagonal Λ_i,des and K_i: the double diagonalisation is D_ζ = diag(2 ζ √(λ_j k_j))
+            D.append(ca.diag(2 * zeta_i * ca.sqrt(ca.fmax(L_i * K_i, 0)) + D_i))
+        else:
+            D.append(double_diagonalization_damping(inertias[i - 1], K_i, zeta_i) + ca.diag(D_i))
     return inputs, ca.vertcat(*K), ca.diagcat(*D), (ca.vertcat(*Lambda_des) if desired else None)
 
 
