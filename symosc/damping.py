@@ -17,9 +17,14 @@ Computation (fixed size, no numeric library call per tick):
 
 1. Cholesky Λ = L Lᵀ (one square root and one reciprocal per pivot).
 2. A = L⁻¹ K L⁻ᵀ by forward substitution (symmetric positive definite).
-3. A = V diag(ω²) Vᵀ by a fixed number of cyclic Jacobi sweeps (:func:`jacobi_eigen`);
-   then Φ = L⁻ᵀ V and Φ⁻¹ = Vᵀ Lᵀ.
-4. D = W diag(2 ζ ω) Wᵀ with W = L V.
+3. Vᵀ A V = diag(w) + E by a fixed number of cyclic Jacobi sweeps (:func:`jacobi_eigen`),
+   E the small off-diagonal residual; then Φ = L⁻ᵀ V and Φ⁻¹ = Vᵀ Lᵀ.
+4. D = 2 ζ W (Ω + X) Wᵀ with W = L V, Ω = diag(ω_i), ω_i = √w_i, and X the first-order
+   (Fréchet) correction of the square root for E: (diag(w) + E)^{½} = Ω + X + O(‖E‖²) with
+   Ω X + X Ω = E, i.e. X_ij = E_ij / (ω_i + ω_j) (a Sylvester equation that is diagonal in
+   this basis; its denominators are sums, never small differences, so clustered
+   eigenvalues do not matter). The correction makes the error second order in E, which
+   saves one sweep (:data:`DAMPING_SWEEPS`).
 
 Equivalently D = 2 ζ L A^{½} Lᵀ: D is the symmetric positive definite solution of
 D Λ⁻¹ D = 4 ζ² K.
@@ -49,6 +54,21 @@ from symosc.linalg import reciprocal
 #: m = 2: 95, m = 3: 692, m = 6: 9355.
 SWEEPS = {1: 0, 2: 1, 3: 4, 4: 6, 5: 6, 6: 7}
 
+#: Jacobi sweeps of :func:`double_diagonalization_damping` (with the first-order correction
+#: of step 4) by m, from the damping's own error: the worst ‖D − D_scipy‖_F / ‖D_scipy‖_F
+#: (D_scipy from scipy.linalg.eigh(K, Λ)) over 1000 seeded inputs per m of
+#: :data:`SWEEPS`' kind (Λ condition 1 to 1e4, K random SPD or diagonal) after k sweeps,
+#: uncorrected / corrected:
+#: m = 3, k = 2, 3: 1.7e-2 / 4.5e-4, 3.6e-7 / 6.4e-13;
+#: m = 4, k = 3, 4, 5: 1.2e-2 / 4.3e-4, 3.9e-6 / 4.6e-11, 1.9e-13 / 1.9e-13;
+#: m = 5, k = 4, 5, 6: 2.1e-3 / 3.6e-6, 1.0e-8 / 6.8e-13, 6.8e-13 / 6.8e-13;
+#: m = 6, k = 5, 6, 7: 4.1e-4 / 1.3e-7, 1.6e-10 / 1.0e-12, 1.0e-12 / 1.0e-12
+#: (the floor is scipy's). Each count is the first with a worst error below 1e-11 (m = 4
+#: gets 5: its 4-sweep 4.6e-11 is close). Cost of the whole damping with K a vector
+#: (CasADi instructions, cse): m = 2: 85, m = 3: 556 (uncorrected 4 sweeps: 645),
+#: m = 6: 8345 (uncorrected 7 sweeps: 8971).
+DAMPING_SWEEPS = {1: 0, 2: 1, 3: 3, 4: 5, 5: 5, 6: 6}
+
 
 @dataclass(frozen=True, eq=False)
 class Eigen:
@@ -58,12 +78,15 @@ class Eigen:
         w: m×1 SX eigenvalues (diagonal of the rotated matrix), unsorted.
         V: m×m SX orthogonal matrix, eigenvectors as columns.
         off: SX scalar, the Frobenius norm of the rotated matrix's off-diagonal part
-            (the residual of the fixed sweep count; not used by the damping).
+            (the residual of the fixed sweep count).
+        E: m×m SX, that off-diagonal part of Vᵀ A V itself (zero diagonal), so that
+            Vᵀ A V = diag(w) + E.
     """
 
     w: ca.SX
     V: ca.SX
     off: ca.SX
+    E: ca.SX
 
 
 def jacobi_eigen(A: ca.SX, sweeps: int | None = None) -> Eigen:
@@ -128,7 +151,8 @@ def jacobi_eigen(A: ca.SX, sweeps: int | None = None) -> Eigen:
                     V[r][p] = c * vrp - s * vrq
                     V[r][q] = s * vrp + c * vrq
     off = ca.sqrt(2 * sum((a[i, j] ** 2 for i in range(m) for j in range(i)), ca.SX(0)))
-    return Eigen(w=ca.vertcat(*[a[i, i] for i in range(m)]), V=ca.SX(ca.blockcat(V)), off=off)
+    E = ca.SX(ca.blockcat([[ca.SX(0) if i == j else entry(i, j) for j in range(m)] for i in range(m)]))
+    return Eigen(w=ca.vertcat(*[a[i, i] for i in range(m)]), V=ca.SX(ca.blockcat(V)), off=off, E=E)
 
 
 def cholesky(Lambda: ca.SX) -> tuple[list, list]:
@@ -178,9 +202,12 @@ def whitened_stiffness(L: list, inv: list, K: ca.SX) -> ca.SX:
 def double_diagonalization_damping(Lambda: ca.SX, K: ca.SX, zeta, sweeps: int | None = None) -> ca.SX:
     """Damping matrix D with modal damping ratio ζ for Λ ẍ + D ẋ + K x = 0.
 
-    D = L V diag(2 ζ ω_i) Vᵀ Lᵀ with Λ = L Lᵀ and L⁻¹ K L⁻ᵀ = V diag(ω_i²) Vᵀ (module
-    docstring; Wu Table I, footnote *). The square roots ω_i = √max(w_i, 0) are
-    bounded below by 0, so a rounding-negative eigenvalue of a singular K gives ω_i = 0.
+    D = 2 ζ L V (Ω + X) Vᵀ Lᵀ with Λ = L Lᵀ, Vᵀ L⁻¹ K L⁻ᵀ V = diag(ω_i²) + E and
+    X_ij = E_ij / (ω_i + ω_j) (module docstring; Wu Table I, footnote *). The square
+    roots ω_i = √max(w_i, 0) are bounded below by 0, so a rounding-negative eigenvalue of a
+    singular K gives ω_i = 0; the correction's denominator is at least √|E_ij| (the size of
+    the square root of an entry E_ij where ω_i = ω_j = 0, i.e. two zero stiffness
+    directions) and the smallest normal double, so it never divides by 0.
 
     Args:
         Lambda: symmetric positive definite m×m SX task inertia (kg, kg m² in the task's
@@ -188,7 +215,7 @@ def double_diagonalization_damping(Lambda: ca.SX, K: ca.SX, zeta, sweeps: int | 
         K: symmetric positive semidefinite m×m SX stiffness, or an m×1 vector of its
             diagonal (N/m, N m/rad).
         zeta: damping ratio (float or SX scalar), e.g. 0.7 (Wu Table I).
-        sweeps: Jacobi sweeps (default :data:`SWEEPS` of m).
+        sweeps: Jacobi sweeps (default :data:`DAMPING_SWEEPS` of m).
 
     Returns:
         Symmetric m×m SX damping matrix D (N s/m, N m s/rad).
@@ -197,12 +224,22 @@ def double_diagonalization_damping(Lambda: ca.SX, K: ca.SX, zeta, sweeps: int | 
     K = ca.SX(K)
     if K.shape == (m, 1):
         K = ca.diag(K)
+    if sweeps is None and m in DAMPING_SWEEPS:
+        sweeps = DAMPING_SWEEPS[m]
     L, inv = cholesky(Lambda)
     eigen = jacobi_eigen(whitened_stiffness(L, inv, K), sweeps)
-    gain = [2 * zeta * ca.sqrt(ca.fmax(eigen.w[i], 0)) for i in range(m)]  # 2 ζ ω_i, 1/s
+    omega = [ca.sqrt(ca.fmax(eigen.w[i], 0)) for i in range(m)]  # ω_i, 1/s
+    S = [[None] * m for _ in range(m)]  # 2 ζ (Ω + X), 1/s
+    for i in range(m):
+        S[i][i] = 2 * zeta * omega[i]
+        for j in range(i):
+            e = eigen.E[i, j]
+            floor = ca.fmax(ca.fmax(omega[i] + omega[j], ca.sqrt(ca.fabs(e))), 2.2250738585072014e-308)
+            S[i][j] = S[j][i] = 2 * zeta * e * reciprocal(floor)
     W = [[sum((L[i][k] * eigen.V[k, j] for k in range(i + 1)), ca.SX(0)) for j in range(m)] for i in range(m)]
+    WS = [[sum((W[i][k] * S[k][j] for k in range(m)), ca.SX(0)) for j in range(m)] for i in range(m)]
     D = [[None] * m for _ in range(m)]
     for i in range(m):
         for j in range(i + 1):
-            D[i][j] = D[j][i] = sum((W[i][k] * gain[k] * W[j][k] for k in range(m)), ca.SX(0))
+            D[i][j] = D[j][i] = sum((WS[i][k] * W[j][k] for k in range(m)), ca.SX(0))
     return ca.SX(ca.blockcat(D))

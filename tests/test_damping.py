@@ -13,14 +13,15 @@ import pytest
 import scipy.linalg
 
 from symosc.codegen.build import compile_library, library_name
-from symosc.damping import SWEEPS, cholesky, double_diagonalization_damping, jacobi_eigen, whitened_stiffness
+from symosc.damping import (DAMPING_SWEEPS, SWEEPS, cholesky, double_diagonalization_damping, jacobi_eigen,
+                            whitened_stiffness)
 
 
 @functools.lru_cache(maxsize=None)
-def damping_function(m: int) -> ca.Function:
-    """(Lambda m×m, K m×m, zeta) → D as an SX function."""
+def damping_function(m: int, sweeps: int | None = None) -> ca.Function:
+    """(Lambda m×m, K m×m, zeta) → D as an SX function (default sweeps: DAMPING_SWEEPS)."""
     Lambda, K, zeta = ca.SX.sym("Lambda", m, m), ca.SX.sym("K", m, m), ca.SX.sym("zeta")
-    return ca.Function("damping", [Lambda, K, zeta], [double_diagonalization_damping(Lambda, K, zeta)],
+    return ca.Function("damping", [Lambda, K, zeta], [double_diagonalization_damping(Lambda, K, zeta, sweeps)],
                        ["Lambda", "K", "zeta"], ["D"])
 
 
@@ -82,6 +83,78 @@ def test_damping_matches_scipy_generalised_eigenvectors(m):
         reference = scipy_damping(Lambda, K, 0.7)
         error = np.linalg.norm(np.array(f(Lambda, K, 0.7)) - reference) / np.linalg.norm(reference)
         assert error < 1e-10, (name, error)
+
+
+def clustered_cases(m: int, draws: int = 6):
+    """Λ of condition 1e4 exactly with K whose generalised eigenvalues ω² form a cluster
+    (all within 1e-9 relative of one value, or two pairs 1e-12 apart) besides spread ones."""
+    rng = np.random.default_rng(4400 + m)
+    for n in range(draws):
+        Q, _ = np.linalg.qr(rng.standard_normal((m, m)))
+        Lambda = Q @ np.diag(np.geomspace(1.0, 1e4, m)) @ Q.T * 1e-2
+        L = np.linalg.cholesky(Lambda)
+        omega2 = rng.uniform(50.0, 2000.0, m)
+        if n % 2:
+            omega2[:] = omega2[0] * (1 + 1e-9 * rng.standard_normal(m))
+        else:
+            omega2[1], omega2[m - 1] = omega2[0] * (1 + 1e-12), omega2[2 % m] * (1 - 1e-12)
+        Q, _ = np.linalg.qr(rng.standard_normal((m, m)))
+        K = L @ Q @ np.diag(omega2) @ Q.T @ L.T
+        yield Lambda, 0.5 * (K + K.T)
+
+
+def worst_damping_error(f: ca.Function, m: int, count: int = 1000) -> float:
+    """Worst ‖D − D_scipy‖_F / ‖D_scipy‖_F of ``f`` over the seeded :func:`convergence_inputs`."""
+    Lambdas, Ks = convergence_inputs(m, count)
+    D = np.array(f.map(count)(Lambdas, Ks, 0.7))
+    worst = 0.0
+    for n in range(count):
+        cols = slice(n * m, (n + 1) * m)
+        reference = scipy_damping(Lambdas[:, cols], 0.5 * (Ks[:, cols] + Ks[:, cols].T), 0.7)
+        worst = max(worst, np.linalg.norm(D[:, cols] - reference) / np.linalg.norm(reference))
+    return worst
+
+
+@pytest.mark.parametrize("m", [2, 3, 4, 5, 6])
+def test_corrected_damping_within_its_sweeps(m):
+    """With DAMPING_SWEEPS[m] sweeps and the first-order correction, D equals scipy's to
+    1e-10 relative over 1000 seeded inputs (Λ condition to 1e4) and on clustered
+    generalised eigenvalues at condition 1e4; the correction is what makes the count
+    enough (the same sweeps without E, and one sweep fewer with it, miss 1e-10 where the
+    table says so)."""
+    f = damping_function(m)
+    assert worst_damping_error(f, m) < 1e-10
+    for Lambda, K in clustered_cases(m):
+        reference = scipy_damping(Lambda, K, 0.7)
+        assert np.linalg.norm(np.array(f(Lambda, K, 0.7)) - reference) < 1e-10 * np.linalg.norm(reference)
+    if m in (3, 5, 6):
+        assert worst_damping_error(damping_function(m, DAMPING_SWEEPS[m] - 1), m) > 1e-10
+        Lambda_s, K_s = ca.SX.sym("Lambda", m, m), ca.SX.sym("K", m, m)
+        L, inv = cholesky(Lambda_s)
+        eigen = jacobi_eigen(whitened_stiffness(L, inv, K_s), DAMPING_SWEEPS[m])
+        W = ca.mtimes(ca.tril(ca.SX(ca.blockcat([[L[i][j] if j <= i else 0 for j in range(m)] for i in range(m)]))),
+                      eigen.V)
+        plain = ca.mtimes(ca.mtimes(W, ca.diag(1.4 * ca.sqrt(ca.fmax(eigen.w, 0)))), W.T)
+        uncorrected = ca.Function("plain", [Lambda_s, K_s, ca.SX.sym("zeta")], [plain])
+        assert worst_damping_error(uncorrected, m) > 1e-10
+
+
+def test_two_zero_stiffness_directions():
+    """Two zero entries of K: ω_i = ω_j = 0 in the correction's denominator; D stays finite,
+    D e_i = 0 there up to the square root of the eigen-solve's rounding (~√(ε cond Λ), measured
+    1.8e-7 relative at cond 1e4, as before the correction) and D Λ⁻¹ D = 4 ζ² K."""
+    m = 6
+    rng = np.random.default_rng(11)
+    Lambda_s, k_s = ca.SX.sym("Lambda", m, m), ca.SX.sym("k", m)
+    f = ca.Function("d", [Lambda_s, k_s], [double_diagonalization_damping(Lambda_s, k_s, 0.7)])
+    for _ in range(20):
+        Lambda = random_spd(rng, m, 1e4)
+        k = rng.uniform(100.0, 1200.0, m)
+        k[[1, 4]] = 0.0
+        D = np.array(f(Lambda, k))
+        assert np.all(np.isfinite(D))
+        assert np.linalg.norm(D[:, [1, 4]]) < 1e-6 * np.linalg.norm(D)
+        assert np.linalg.norm(D @ np.linalg.solve(Lambda, D) - 4 * 0.49 * np.diag(k)) < 1e-9 * 1200
 
 
 @pytest.mark.parametrize("m", [2, 3, 6])
