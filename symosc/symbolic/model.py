@@ -159,7 +159,8 @@ def _moved_inertia(R: ca.SX, rotational: ca.SX, Rh: ca.SX, p: ca.SX, mass: ca.SX
     return moved
 
 
-def _newton_euler(mass: ca.SX, c: ca.SX, I_c: ca.SX, v: ca.SX, omega: ca.SX, a: ca.SX, alpha: ca.SX):
+def _newton_euler(mass: ca.SX, c: ca.SX, I_c: ca.SX, v: ca.SX, omega: ca.SX, a: ca.SX, alpha: ca.SX,
+                  fused: bool = False):
     """Body force at the joint origin, I a + v ×* I v (RBDA eq. 5.9), in centre-of-mass form.
 
     With v, ω the spatial velocity and a, α the spatial acceleration (gravity included)
@@ -167,9 +168,16 @@ def _newton_euler(mass: ca.SX, c: ca.SX, I_c: ca.SX, v: ca.SX, omega: ca.SX, a: 
     a_c = a + ω × v + α × c + ω × (ω × c); then F = m a_c and
     n = I_c α + ω × (I_c ω) + c × F (Newton–Euler about the centre of mass, moved to
     the origin). Same force as the spatial form, about 15 % fewer operations.
+
+    ``fused``: a_c = a + α × c + ω × (v + ω × c), the velocity of the centre of mass first
+    (one cross product fewer; used by ``inverse_dynamics``). h and g keep the unfused
+    order, so their SX graphs, and the committed generated code, stay the same.
     """
     omega_c = ca.cross(omega, c)
-    a_c = a + ca.cross(omega, v) + ca.cross(alpha, c) + ca.cross(omega, omega_c)
+    if fused:
+        a_c = a + ca.cross(alpha, c) + ca.cross(omega, v + omega_c)
+    else:
+        a_c = a + ca.cross(omega, v) + ca.cross(alpha, c) + ca.cross(omega, omega_c)
     F = mass * a_c
     n = ca.mtimes(I_c, alpha) + ca.cross(omega, ca.mtimes(I_c, omega)) + ca.cross(c, F)
     return F, n
@@ -246,7 +254,7 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
         a_lin, a_ang = accelerations[j]
         forces.append(_newton_euler(mass, c, I_c, v_lin, v_ang, a_lin + gravities[j], a_ang))
         b_lin, b_ang = driven[j]
-        forces_ddq.append(_newton_euler(mass, c, I_c, v_lin, v_ang, a_lin + b_lin, a_ang + b_ang))
+        forces_ddq.append(_newton_euler(mass, c, I_c, v_lin, v_ang, a_lin + b_lin, a_ang + b_ang, fused=True))
 
     M = ca.SX.zeros(model.nv, model.nv)
     h = ca.SX.zeros(model.nv, 1)
