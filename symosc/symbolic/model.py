@@ -100,6 +100,17 @@ class SymbolicModel:
             J[3:6, model.idx_vs[k]:model.idx_vs[k] + model.nvs[k]] = axes
         return J
 
+    def frame_velocity(self, name: str) -> ca.SX:
+        """J q̇ of frame ``name`` from the body velocity of its joint: origin velocity (m/s) and
+        ω (rad/s), world axes; the same vector as ``frame_jacobian(name) @ dq`` without forming
+        the product."""
+        model = self.robot.model
+        frame = model.frames[model.getFrameId(name)]
+        t = constant(frame.placement.translation)  # frame origin in the joint frame (m)
+        v_lin, omega = self.velocities[frame.parentJoint]
+        oR = self.placements[frame.parentJoint][0]
+        return ca.vertcat(ca.mtimes(oR, v_lin + ca.cross(omega, t)), ca.mtimes(oR, omega))
+
     def frame_dJdq(self, name: str) -> ca.SX:
         """J̇q̇ of frame ``name``: classical acceleration of its origin at q̈ = 0, world axes
         (m/s², rad/s²)."""

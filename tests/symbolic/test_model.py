@@ -120,3 +120,24 @@ def test_inverse_dynamics_is_M_ddq_plus_h(name, options):
         ref = pinocchio_quantities(robot.model, q, v, frame_tasks(robot))
         worst = max(worst, relative(np.array(function(q, v, a)).ravel(), ref["M"] @ a + ref["h"]))
     assert worst < 1e-10
+
+
+@pytest.mark.parametrize("name,options", SOME_ROBOTS,
+                         ids=[n.split("/")[-1] + ("-ff" if o.get("floating_base") else "") for n, o in SOME_ROBOTS])
+def test_frame_velocity_is_J_dq(name, options):
+    """``frame_velocity`` (from the body velocities) = J q̇ of Pinocchio's LOCAL_WORLD_ALIGNED frame
+    Jacobian to 1e-12 relative on 50 seeded states, for every task frame."""
+    robot = load(name, options)
+    sym = symbolic_model(robot)
+    frames = frame_tasks(robot)
+    function = ca.Function("velocity", [sym.q, sym.dq], [sym.frame_velocity(frame) for frame in frames])
+    rng = np.random.default_rng(11)
+    worst = 0.0
+    for _ in range(50):
+        q, v = random_state(robot.model, rng)
+        ref = pinocchio_quantities(robot.model, q, v, frames)
+        out = function(q, v)
+        out = out if isinstance(out, (list, tuple)) else [out]
+        for k, _ in enumerate(frames):
+            worst = max(worst, relative(np.array(out[k]).ravel(), ref["J"][k] @ v))
+    assert worst < 1e-12
