@@ -7,12 +7,14 @@ placements (parent → child ``(R_i, p_i)`` and world ``(oR_i, op_i)``), body ve
 v_i and velocity-product accelerations a_i (q̈ = 0, no gravity) in body axes. Then:
 
 - frame placement, frame Jacobian J (LOCAL_WORLD_ALIGNED: frame origin, world axes,
-  linear rows first) and J̇q̇ (classical acceleration of the frame origin at q̈ = 0);
+  linear rows first), J q̇ (from the body velocity, without J) and J̇q̇ (classical
+  acceleration of the frame origin at q̈ = 0);
 - M by the composite-rigid-body algorithm (RBDA Table 6.2), composites in body frames,
   plus the joint armature (rotor inertia, ``model.armature``) on its diagonal;
 - h = C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm (RBDA Table 5.1) with
   gravity as a base acceleration; g by the same pass at q̇ = 0 (composite form); the same
-  pass with a symbolic q̈ gives the inverse dynamics M q̈ + h without forming M;
+  pass with a symbolic q̈ gives the inverse dynamics M q̈ + h without forming M (its body
+  accelerations split as a_i(0) + b_i, the a_i(0) of J̇q̇ plus the part driven by q̈ and −g);
 - C with Ṁ − 2C skew-symmetric from the Christoffel symbols of M.
 """
 
