@@ -19,12 +19,13 @@ Computation (fixed size, no numeric library call per tick):
 2. A = L⁻¹ K L⁻ᵀ by forward substitution (symmetric positive definite).
 3. Vᵀ A V = diag(w) + E by a fixed number of cyclic Jacobi sweeps (:func:`jacobi_eigen`),
    E the small off-diagonal residual; then Φ = L⁻ᵀ V and Φ⁻¹ = Vᵀ Lᵀ.
-4. D = 2 ζ W (Ω + X) Wᵀ with W = L V, Ω = diag(ω_i), ω_i = √w_i, and X the first-order
-   (Fréchet) correction of the square root for E: (diag(w) + E)^{½} = Ω + X + O(‖E‖²) with
+4. D = 2 ζ W Y Wᵀ with W = L V and Y ≈ (diag(w) + E)^{½}: from Ω = diag(ω_i), ω_i = √w_i,
+   a few Newton steps for Y² = diag(w) + E with the Fréchet derivative frozen at Ω
+   (:func:`root_in_basis`). The first is the first-order correction Y = Ω + X,
    Ω X + X Ω = E, i.e. X_ij = E_ij / (ω_i + ω_j) (a Sylvester equation that is diagonal in
    this basis; its denominators are sums, never small differences, so clustered
-   eigenvalues do not matter). The correction makes the error second order in E, which
-   saves one sweep (:data:`DAMPING_SWEEPS`).
+   eigenvalues do not matter); each step makes the error one order higher in E and costs
+   about a third of a sweep, which is cheaper than the last sweeps (:data:`DAMPING_SWEEPS`).
 
 Equivalently D = 2 ζ L A^{½} Lᵀ: D is the symmetric positive definite solution of
 D Λ⁻¹ D = 4 ζ² K.
@@ -50,24 +51,24 @@ from symosc.linalg import reciprocal
 #: 1e-14, except m = 4, which gets one more (its 5-sweep worst, 5.4e-16, is close).
 #: Convergence is quadratic once the off-diagonal part is below the eigenvalue gaps; a
 #: closer cluster converges later, but D = f(A) stays accurate there because f = √·
-#: varies little across the cluster. Cost of the whole damping (CasADi instructions):
-#: m = 2: 95, m = 3: 692, m = 6: 9355.
+#: varies little across the cluster. The damping itself uses :data:`DAMPING_SWEEPS`.
 SWEEPS = {1: 0, 2: 1, 3: 4, 4: 6, 5: 6, 6: 7}
 
-#: Jacobi sweeps of :func:`double_diagonalization_damping` (with the first-order correction
-#: of step 4) by m, from the damping's own error: the worst ‖D − D_scipy‖_F / ‖D_scipy‖_F
-#: (D_scipy from scipy.linalg.eigh(K, Λ)) over 1000 seeded inputs per m of
-#: :data:`SWEEPS`' kind (Λ condition 1 to 1e4, K random SPD or diagonal) after k sweeps,
-#: uncorrected / corrected:
-#: m = 3, k = 2, 3: 1.7e-2 / 4.5e-4, 3.6e-7 / 6.4e-13;
-#: m = 4, k = 3, 4, 5: 1.2e-2 / 4.3e-4, 3.9e-6 / 4.6e-11, 1.9e-13 / 1.9e-13;
-#: m = 5, k = 4, 5, 6: 2.1e-3 / 3.6e-6, 1.0e-8 / 6.8e-13, 6.8e-13 / 6.8e-13;
-#: m = 6, k = 5, 6, 7: 4.1e-4 / 1.3e-7, 1.6e-10 / 1.0e-12, 1.0e-12 / 1.0e-12
-#: (the floor is scipy's). Each count is the first with a worst error below 1e-11 (m = 4
-#: gets 5: its 4-sweep 4.6e-11 is close). Cost of the whole damping with K a vector
-#: (CasADi instructions, cse): m = 2: 85, m = 3: 556 (uncorrected 4 sweeps: 645),
-#: m = 6: 8345 (uncorrected 7 sweeps: 8971).
-DAMPING_SWEEPS = {1: 0, 2: 1, 3: 3, 4: 5, 5: 5, 6: 6}
+#: (Jacobi sweeps, correction steps of :func:`root_in_basis`) of
+#: :func:`double_diagonalization_damping` by m, from the damping's own error: the worst
+#: ‖D − D_scipy‖_F / ‖D_scipy‖_F (D_scipy from scipy.linalg.eigh(K, Λ)) over 1000 seeded
+#: inputs per m of :data:`SWEEPS`' kind (Λ condition 1 to 1e4, K random SPD or diagonal),
+#: for (k sweeps, s steps):
+#: m = 3: (2, 0) 1.7e-2, (2, 1) 4.5e-4, (2, 4) 2.9e-9, (3, 0) 3.6e-7, (3, 1) 6.4e-13;
+#: m = 4: (4, 0) 3.9e-6, (4, 1) 4.6e-11, (4, 2) 1.9e-13, (5, 0) 1.9e-13;
+#: m = 5: (4, 1) 3.6e-6, (4, 2) 7.2e-9, (4, 3) 2.5e-11, (5, 0) 1.0e-8, (5, 1) 6.8e-13;
+#: m = 6: (5, 0) 4.1e-4, (5, 1) 1.3e-7, (5, 2) 7.6e-11, (5, 3) 1.0e-12, (6, 0) 1.6e-10,
+#: (6, 1) 1.0e-12, (7, 0) 1.0e-12 (the floor is scipy's). Each entry is the cheapest pair
+#: with a worst error below 1e-11. Cost of the whole damping with K a vector (CasADi
+#: instructions, cse): m = 2: 86; m = 3: 557 ((4, 0): 645); m = 4: 1848 ((6, 0): 2240);
+#: m = 5: 4079 ((6, 0): 4456); m = 6: 7913 ((6, 1): 8346, (7, 0): 8971). A correction
+#: step costs about a third of a sweep at m = 6 (383 vs 1200 instructions).
+DAMPING_SWEEPS = {1: (0, 0), 2: (1, 0), 3: (3, 1), 4: (4, 2), 5: (5, 1), 6: (5, 3)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -199,15 +200,57 @@ def whitened_stiffness(L: list, inv: list, K: ca.SX) -> ca.SX:
     return ca.SX(ca.blockcat([[A[i][j] if i >= j else A[j][i] for j in range(m)] for i in range(m)]))
 
 
-def double_diagonalization_damping(Lambda: ca.SX, K: ca.SX, zeta, sweeps: int | None = None) -> ca.SX:
+def _guarded_reciprocal(denominator, residual):
+    """1 / max(denominator, √|residual|, smallest normal double): the Sylvester
+    denominator ω_i + ω_j, which is 0 only where both stiffness directions are 0; then the
+    correction is bounded by the square root of the residual entry (its size there)."""
+    return reciprocal(ca.fmax(ca.fmax(denominator, ca.sqrt(ca.fabs(residual))), 2.2250738585072014e-308))
+
+
+def root_in_basis(eigen: Eigen, omega: list, steps: int) -> list:
+    """Y ≈ (diag(w) + E)^{½} from Ω = diag(ω): ``steps`` Newton steps with the Sylvester
+    operator frozen at Ω, Y_{k+1} = Y_k + S⁻¹(T − Y_k²), T = diag(w) + E, (S⁻¹ R)_ij =
+    R_ij / (ω_i + ω_j) (the Fréchet derivative of X ↦ X² at Ω is diagonal in this basis).
+
+    Y_0 = Ω; the first step is Y_1 = Ω + X, X_ij = E_ij / (ω_i + ω_j), the first-order
+    (Fréchet) correction; each further step gains about one more power of ‖E‖ / min ω².
+
+    Args:
+        eigen: the Jacobi decomposition (w, E).
+        omega: ω_i = √max(w_i, 0).
+        steps: number of steps (0: Y = Ω, the uncorrected square root).
+
+    Returns:
+        Y as nested lists, symmetric (1/s).
+    """
+    m = len(omega)
+    Y = [[omega[i] if i == j else ca.SX(0) for j in range(m)] for i in range(m)]
+    for step in range(steps):
+        new = [row[:] for row in Y]
+        for i in range(m):
+            for j in range(i + 1):
+                if step == 0:  # T − Ω² = E off the diagonal, and 0 on it (ω_i² = w_i or w_i < 0 clipped)
+                    if i == j:
+                        continue
+                    residual = eigen.E[i, j]
+                else:
+                    residual = ((eigen.w[i] if i == j else eigen.E[i, j])
+                                - sum((Y[i][k] * Y[k][j] for k in range(m)), ca.SX(0)))
+                new[i][j] = new[j][i] = Y[i][j] + residual * _guarded_reciprocal(omega[i] + omega[j], residual)
+        Y = new
+    return Y
+
+
+def double_diagonalization_damping(Lambda: ca.SX, K: ca.SX, zeta, sweeps: int | None = None,
+                                   steps: int | None = None) -> ca.SX:
     """Damping matrix D with modal damping ratio ζ for Λ ẍ + D ẋ + K x = 0.
 
-    D = 2 ζ L V (Ω + X) Vᵀ Lᵀ with Λ = L Lᵀ, Vᵀ L⁻¹ K L⁻ᵀ V = diag(ω_i²) + E and
-    X_ij = E_ij / (ω_i + ω_j) (module docstring; Wu Table I, footnote *). The square
-    roots ω_i = √max(w_i, 0) are bounded below by 0, so a rounding-negative eigenvalue of a
-    singular K gives ω_i = 0; the correction's denominator is at least √|E_ij| (the size of
-    the square root of an entry E_ij where ω_i = ω_j = 0, i.e. two zero stiffness
-    directions) and the smallest normal double, so it never divides by 0.
+    D = 2 ζ L V Y Vᵀ Lᵀ with Λ = L Lᵀ, Vᵀ L⁻¹ K L⁻ᵀ V = diag(w_i) + E and Y ≈
+    (diag(w) + E)^{½} by :func:`root_in_basis` (module docstring; Wu Table I, footnote *).
+    The square roots ω_i = √max(w_i, 0) are bounded below by 0, so a rounding-negative
+    eigenvalue of a singular K gives ω_i = 0; the correction's denominator ω_i + ω_j is
+    raised to the square root of its residual entry (where two stiffness directions are 0)
+    and the smallest normal double, so it never divides by 0.
 
     Args:
         Lambda: symmetric positive definite m×m SX task inertia (kg, kg m² in the task's
@@ -216,6 +259,7 @@ def double_diagonalization_damping(Lambda: ca.SX, K: ca.SX, zeta, sweeps: int | 
             diagonal (N/m, N m/rad).
         zeta: damping ratio (float or SX scalar), e.g. 0.7 (Wu Table I).
         sweeps: Jacobi sweeps (default :data:`DAMPING_SWEEPS` of m).
+        steps: correction steps of :func:`root_in_basis` (default :data:`DAMPING_SWEEPS` of m).
 
     Returns:
         Symmetric m×m SX damping matrix D (N s/m, N m s/rad).
@@ -224,22 +268,17 @@ def double_diagonalization_damping(Lambda: ca.SX, K: ca.SX, zeta, sweeps: int | 
     K = ca.SX(K)
     if K.shape == (m, 1):
         K = ca.diag(K)
-    if sweeps is None and m in DAMPING_SWEEPS:
-        sweeps = DAMPING_SWEEPS[m]
+    default_sweeps, default_steps = DAMPING_SWEEPS.get(m, (None, 1))
+    sweeps = default_sweeps if sweeps is None else sweeps
+    steps = default_steps if steps is None else steps
     L, inv = cholesky(Lambda)
     eigen = jacobi_eigen(whitened_stiffness(L, inv, K), sweeps)
     omega = [ca.sqrt(ca.fmax(eigen.w[i], 0)) for i in range(m)]  # ω_i, 1/s
-    S = [[None] * m for _ in range(m)]  # 2 ζ (Ω + X), 1/s
-    for i in range(m):
-        S[i][i] = 2 * zeta * omega[i]
-        for j in range(i):
-            e = eigen.E[i, j]
-            floor = ca.fmax(ca.fmax(omega[i] + omega[j], ca.sqrt(ca.fabs(e))), 2.2250738585072014e-308)
-            S[i][j] = S[j][i] = 2 * zeta * e * reciprocal(floor)
+    S = root_in_basis(eigen, omega, steps)  # ≈ (Vᵀ A V)^{½}, 1/s
     W = [[sum((L[i][k] * eigen.V[k, j] for k in range(i + 1)), ca.SX(0)) for j in range(m)] for i in range(m)]
     WS = [[sum((W[i][k] * S[k][j] for k in range(m)), ca.SX(0)) for j in range(m)] for i in range(m)]
     D = [[None] * m for _ in range(m)]
     for i in range(m):
         for j in range(i + 1):
-            D[i][j] = D[j][i] = sum((WS[i][k] * W[j][k] for k in range(m)), ca.SX(0))
+            D[i][j] = D[j][i] = 2 * zeta * sum((WS[i][k] * W[j][k] for k in range(m)), ca.SX(0))
     return ca.SX(ca.blockcat(D))

@@ -18,21 +18,21 @@ from symosc.damping import (DAMPING_SWEEPS, SWEEPS, cholesky, double_diagonaliza
 
 
 @functools.lru_cache(maxsize=None)
-def damping_function(m: int, sweeps: int | None = None) -> ca.Function:
-    """(Lambda m×m, K m×m, zeta) → D as an SX function (default sweeps: DAMPING_SWEEPS)."""
+def damping_function(m: int, sweeps: int | None = None, steps: int | None = None) -> ca.Function:
+    """(Lambda m×m, K m×m, zeta) → D as an SX function (default sweeps, steps: DAMPING_SWEEPS)."""
     Lambda, K, zeta = ca.SX.sym("Lambda", m, m), ca.SX.sym("K", m, m), ca.SX.sym("zeta")
-    return ca.Function("damping", [Lambda, K, zeta], [double_diagonalization_damping(Lambda, K, zeta, sweeps)],
+    return ca.Function("damping", [Lambda, K, zeta], [double_diagonalization_damping(Lambda, K, zeta, sweeps, steps)],
                        ["Lambda", "K", "zeta"], ["D"])
 
 
 @functools.lru_cache(maxsize=None)
 def jacobi_function(m: int, sweeps: int) -> ca.Function:
-    """(Lambda, K) → (off-diagonal residual / ‖A‖_F, A, w, V) of A = L⁻¹ K L⁻ᵀ."""
+    """(Lambda, K) → (off-diagonal residual / ‖A‖_F, A, w, V, E) of A = L⁻¹ K L⁻ᵀ."""
     Lambda, K = ca.SX.sym("Lambda", m, m), ca.SX.sym("K", m, m)
     L, inv = cholesky(Lambda)
     A = whitened_stiffness(L, inv, K)
     eigen = jacobi_eigen(A, sweeps)
-    return ca.Function("jacobi", [Lambda, K], [eigen.off / ca.norm_fro(A), A, eigen.w, eigen.V])
+    return ca.Function("jacobi", [Lambda, K], [eigen.off / ca.norm_fro(A), A, eigen.w, eigen.V, eigen.E])
 
 
 def random_spd(rng, m: int, condition: float) -> np.ndarray:
@@ -117,26 +117,19 @@ def worst_damping_error(f: ca.Function, m: int, count: int = 1000) -> float:
 
 @pytest.mark.parametrize("m", [2, 3, 4, 5, 6])
 def test_corrected_damping_within_its_sweeps(m):
-    """With DAMPING_SWEEPS[m] sweeps and the first-order correction, D equals scipy's to
-    1e-10 relative over 1000 seeded inputs (Λ condition to 1e4) and on clustered
-    generalised eigenvalues at condition 1e4; the correction is what makes the count
-    enough (the same sweeps without E, and one sweep fewer with it, miss 1e-10 where the
-    table says so)."""
+    """With DAMPING_SWEEPS[m] (sweeps, correction steps), D equals scipy's to 1e-10
+    relative over 1000 seeded inputs (Λ condition to 1e4) and on clustered generalised
+    eigenvalues at condition 1e4; each part of the pair is needed (one sweep fewer, or no
+    correction, misses 1e-10)."""
+    sweeps, steps = DAMPING_SWEEPS[m]
     f = damping_function(m)
     assert worst_damping_error(f, m) < 1e-10
     for Lambda, K in clustered_cases(m):
         reference = scipy_damping(Lambda, K, 0.7)
         assert np.linalg.norm(np.array(f(Lambda, K, 0.7)) - reference) < 1e-10 * np.linalg.norm(reference)
-    if m in (3, 5, 6):
-        assert worst_damping_error(damping_function(m, DAMPING_SWEEPS[m] - 1), m) > 1e-10
-        Lambda_s, K_s = ca.SX.sym("Lambda", m, m), ca.SX.sym("K", m, m)
-        L, inv = cholesky(Lambda_s)
-        eigen = jacobi_eigen(whitened_stiffness(L, inv, K_s), DAMPING_SWEEPS[m])
-        W = ca.mtimes(ca.tril(ca.SX(ca.blockcat([[L[i][j] if j <= i else 0 for j in range(m)] for i in range(m)]))),
-                      eigen.V)
-        plain = ca.mtimes(ca.mtimes(W, ca.diag(1.4 * ca.sqrt(ca.fmax(eigen.w, 0)))), W.T)
-        uncorrected = ca.Function("plain", [Lambda_s, K_s, ca.SX.sym("zeta")], [plain])
-        assert worst_damping_error(uncorrected, m) > 1e-10
+    if m > 2:
+        assert worst_damping_error(damping_function(m, sweeps - 1, steps), m) > 1e-10
+        assert worst_damping_error(damping_function(m, sweeps, 0), m) > 1e-10
 
 
 def test_two_zero_stiffness_directions():
@@ -239,18 +232,22 @@ def convergence_inputs(m: int, count: int):
 @pytest.mark.parametrize("m", [2, 3, 4, 5, 6])
 def test_jacobi_converges_within_the_fixed_sweeps(m):
     """Over 1000 seeded inputs: off(Vᵀ A V)/‖A‖_F < 1e-14 after SWEEPS[m] sweeps, V is
-    orthogonal and V diag(w) Vᵀ = A; and one sweep fewer is not enough (m = 3, 5, 6: the
+    orthogonal, V diag(w) Vᵀ = A and Vᵀ A V = diag(w) + E (E: zero diagonal, its
+    Frobenius norm the residual); and one sweep fewer is not enough (m = 3, 5, 6: the
     table holds the first sufficient count there)."""
     count = 1000
     Lambdas, Ks = convergence_inputs(m, count)
-    off, A, w, V = jacobi_function(m, SWEEPS[m]).map(count)(Lambdas, Ks)
-    off, A, w, V = np.array(off).ravel(), np.array(A), np.array(w), np.array(V)
+    off, A, w, V, E = jacobi_function(m, SWEEPS[m]).map(count)(Lambdas, Ks)
+    off, A, w, V, E = np.array(off).ravel(), np.array(A), np.array(w), np.array(V), np.array(E)
     assert off.max() < 1e-14, off.max()
     for n in range(0, count, 50):
         An, Vn = A[:, n * m:(n + 1) * m], V[:, n * m:(n + 1) * m]
         np.testing.assert_allclose(Vn.T @ Vn, np.eye(m), rtol=0, atol=1e-14)
         assert np.linalg.norm(Vn @ np.diag(w[:, n]) @ Vn.T - An) < 1e-13 * np.linalg.norm(An)
         np.testing.assert_allclose(np.sort(w[:, n]), np.linalg.eigvalsh(An), rtol=1e-12)
+        En = E[:, n * m:(n + 1) * m]
+        assert np.all(np.diag(En) == 0) and np.isclose(np.linalg.norm(En), off[n] * np.linalg.norm(An), rtol=1e-12)
+        assert np.linalg.norm(Vn.T @ An @ Vn - np.diag(w[:, n]) - En) < 1e-13 * np.linalg.norm(An)
     if m in (3, 5, 6):
         fewer = np.array(jacobi_function(m, SWEEPS[m] - 1).map(count)(Lambdas, Ks)[0])
         assert fewer.max() > 1e-14, fewer.max()
