@@ -262,7 +262,10 @@ class StackedLaw:
         Ḃ B⁻¹ part is strictly lower block-triangular, so no diagonal block holds Ḃ. C u_i is
         ½ ∂c/∂q̇ u_i, c = C q̇ = h − g (the RNEA's velocity terms): c = Γ(q̇, q̇) with Γ the
         symmetric bilinear Christoffel form (C(q̇) u = Γ(q̇, u)), so ∂c/∂q̇ = 2 C. One forward
-        directional derivative of c per level; C itself is not formed.
+        directional derivative of c per level; C itself is not formed. (A hand-written
+        bilinear Newton–Euler pass for Γ(q̇, u_i), the same forward and backward recursions on
+        the body velocities of q̇ and u_i, measured 14001 instructions for the four levels of
+        g1_upper against 13961 for this derivative, so the derivative stays.)
         """
         sym = self.ops.sym
         B_rows = [self.B[self.rows(i), :] for i in range(len(self.Lambda))]
