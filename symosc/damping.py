@@ -65,9 +65,9 @@ SWEEPS = {1: 0, 2: 1, 3: 4, 4: 6, 5: 6, 6: 7}
 #: m = 6: (5, 0) 4.1e-4, (5, 1) 1.3e-7, (5, 2) 7.6e-11, (5, 3) 1.0e-12, (6, 0) 1.6e-10,
 #: (6, 1) 1.0e-12, (7, 0) 1.0e-12 (the floor is scipy's). Each entry is the cheapest pair
 #: with a worst error below 1e-11. Cost of the whole damping with K a vector (CasADi
-#: instructions, cse): m = 2: 86; m = 3: 557 ((4, 0): 645); m = 4: 1848 ((6, 0): 2240);
-#: m = 5: 4079 ((6, 0): 4456); m = 6: 7913 ((6, 1): 8346, (7, 0): 8971). A correction
-#: step costs about a third of a sweep at m = 6 (383 vs 1200 instructions).
+#: instructions, cse): m = 2: 86; m = 3: 557 ((4, 0): 645); m = 4: 1815 ((6, 0): 2240);
+#: m = 5: 4079 ((6, 0): 4456); m = 6: 7831 ((6, 1): 8346, (7, 0): 8971). A correction
+#: step costs about a third of a sweep at m = 6 (300-380 vs 1200 instructions).
 DAMPING_SWEEPS = {1: (0, 0), 2: (1, 0), 3: (3, 1), 4: (4, 2), 5: (5, 1), 6: (5, 3)}
 
 
@@ -213,7 +213,8 @@ def root_in_basis(eigen: Eigen, omega: list, steps: int) -> list:
     R_ij / (ω_i + ω_j) (the Fréchet derivative of X ↦ X² at Ω is diagonal in this basis).
 
     Y_0 = Ω; the first step is Y_1 = Ω + X, X_ij = E_ij / (ω_i + ω_j), the first-order
-    (Fréchet) correction; each further step gains about one more power of ‖E‖ / min ω².
+    (Fréchet) correction; the second step's residual is −X² (Ω X + X Ω = E), the later
+    ones T − Y_k² in full; each step gains about one more power of ‖E‖ / min ω².
 
     Args:
         eigen: the Jacobi decomposition (w, E).
@@ -233,6 +234,8 @@ def root_in_basis(eigen: Eigen, omega: list, steps: int) -> list:
                     if i == j:
                         continue
                     residual = eigen.E[i, j]
+                elif step == 1:  # T − (Ω + X)² = E − (Ω X + X Ω) − X² = −X² (X has a zero diagonal)
+                    residual = -sum((Y[i][k] * Y[k][j] for k in range(m) if k not in (i, j)), ca.SX(0))
                 else:
                     residual = ((eigen.w[i] if i == j else eigen.E[i, j])
                                 - sum((Y[i][k] * Y[k][j] for k in range(m)), ca.SX(0)))
