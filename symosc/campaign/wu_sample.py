@@ -22,8 +22,7 @@ from symosc.campaign.spec import AXES, EXPERIMENTS
 from symosc.controllers.wu import LAWS
 from symosc.reproduce import wu_scenarios as sc
 from symosc.reproduce.wu import EXP1_DURATION, closed_loop, summary
-from symosc.reproduce.wu_report import ROWS, TABLE_II, TABLE_III
-from symosc.reproduce.wu_report import _table as table_markdown
+from symosc.reproduce.wu_report import ROWS, TABLE_II, TABLE_III, level_table
 from symosc.robot import RobotModel
 
 #: Tabulated references per (robot model, duration), kept per process (a few MB each).
@@ -123,7 +122,7 @@ def tables_html(rows: list[dict]) -> list[str]:
         if not all(law in runs for law in doc["laws"]):
             continue  # a case without every law has no comparable row
         paper = {"nominal": TABLE_II, "20%": TABLE_III}.get(case)
-        lines = [line.strip("|").split("|") for line in table_markdown(doc, case, paper).splitlines()]
+        lines = [line.strip("|").split("|") for line in level_table(doc, case, paper).splitlines()]
         head, body = lines[0], lines[2:]
         cells = "".join("<tr>" + "".join(f"<{t}>{html.escape(c.strip())}</{t}>" for c in line) + "</tr>"
                         for t, line in [("th", head)] + [("td", b) for b in body])

@@ -142,7 +142,7 @@ def _fmt(value, spread=None) -> str:
     return f"{value:.3g}" if spread is None else f"{value:.3g} ± {spread:.2g}"
 
 
-def _table(doc: dict, case: str, paper: dict | None) -> str:
+def level_table(doc: dict, case: str, paper: dict | None) -> str:
     laws, runs = doc["laws"], doc["experiment1"][case]
     head = "| level | " + " | ".join(f"ours {law}" for law in laws) + " | ours winner |"
     if paper:
@@ -283,11 +283,11 @@ def write(out: Path, doc: dict, traces1: dict, traces2: dict) -> Path:
         "# Wu, Ott, Dietrich: Experiments #1 and #2 on g1_upper (MuJoCo)", "",
         f"Laws: {', '.join(doc['laws'])}; quick: {doc['quick']}; mass errors {doc['mass_errors']} × seeds "
         f"{doc['seeds']} (arm links only, controller model). Reference peak speeds (m/s; L4 rad/s): {speeds}.", "",
-        "## Experiment #1, nominal model (beside Wu Table II)", "", _table(doc, "nominal", TABLE_II), ""]
+        "## Experiment #1, nominal model (beside Wu Table II)", "", level_table(doc, "nominal", TABLE_II), ""]
     for case in (c for c in e1 if c.endswith("%")):
         paper = TABLE_III if case == "20%" else None
         parts += [f"## Experiment #1, {case} arm-link mass error (mean ± half-range over seeds"
-                  + (", beside Wu Table III)" if paper else ")"), "", _table(doc, case, paper), ""]
+                  + (", beside Wu Table III)" if paper else ")"), "", level_table(doc, case, paper), ""]
     parts += ["## Experiment #2 (Table I Experiments #2 gains)", "",
               f"Block face at x = {doc['experiment2']['wall_x_m']:.4f} m (world); duration "
               f"{doc['experiment2']['duration_s']:g} s.", "", _experiment2_table(doc), "",
