@@ -124,7 +124,7 @@ def breakdown(spec, settings) -> list[tuple[str, float, int | None]]:
             ("importing symosc.campaign.sample on both workers (spawned workers re-import the main module: "
              "mostly paid in the start above)", warm, None),
             (f"builds of the {len(keys)} keys as Dask tasks (cache warm)", builds, len(keys)),
-            ("empty sample tasks, engine's in-flight loop (<= 1 per worker thread)", flight, n),
+            (f"empty sample tasks, engine's in-flight loop (<= {engine.IN_FLIGHT_PER_THREAD} per worker thread)", flight, n),
             ("the same tasks submitted all at once (as_completed)", at_once, n),
             ("closed-loop sample tasks, engine's in-flight loop", closed, n),
             (f"  of which computing in the workers (sum over both; {busy / (2 * closed):.0%} of 2 x wall)", busy, n),

@@ -32,6 +32,17 @@ from symosc.campaign.spec import CampaignSpec
 from symosc.errors import InputError
 
 
+#: Sample tasks in flight per worker thread: a second one waits on the worker while the first
+#: runs, so no worker idles for a round trip between samples. A sample queued beside one that
+#: kills its worker is counted suspicious by Dask, but it runs again alone before it is recorded.
+IN_FLIGHT_PER_THREAD = 2
+#: Dask settings of the LocalCluster's workers: their periodic timers (profiler every 10 ms,
+#: event-loop tick every 20 ms, memory monitor every 100 ms) each wake a process that then
+#: preempts a closed loop when the cores are all busy.
+QUIET_WORKERS = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                 "distributed.worker.memory.monitor-interval": "1s", "distributed.admin.system-monitor.interval": "2s"}
+
+
 @dataclass(frozen=True)
 class CampaignRun:
     """Outcome of :func:`run_campaign`: the results file and what this run did."""
@@ -108,14 +119,16 @@ def _client(scheduler: str | None, workers: int | None, max_failures: int):
             return Client(scheduler, timeout="20s"), None
         except (OSError, TimeoutError, ValueError) as error:
             raise InputError(f"--scheduler {scheduler}: cannot connect ({error})") from None
+    dask.config.set(QUIET_WORKERS)  # the spawned workers and nannies inherit it
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                            dashboard_address="127.0.0.1:0", host="127.0.0.1")
     return Client(cluster), cluster
 
 
 def _slots(client) -> int:
-    """Threads of the workers running now (at least 1: a task can wait for a worker)."""
-    return max(1, sum(client.nthreads().values()))
+    """:data:`IN_FLIGHT_PER_THREAD` × the threads of the workers running now (at least 1: a
+    task can wait for a worker)."""
+    return max(1, IN_FLIGHT_PER_THREAD * sum(client.nthreads().values()))
 
 
 def _drain(client, queue: deque, limit: Callable[[], int], done: Callable) -> None:
