@@ -42,7 +42,9 @@ from symosc.controllers.spec import make_function
 from symosc.hierarchy import hierarchy, numeric_stacked_jacobian
 from symosc.opspace import opspace, task_scales
 from symosc.robot import load_robot, robots_dir
-from symosc.square_solve import SINGULAR_TOLERANCE, SquareFactor, block_qr, raised_reciprocals, square_factor
+from symosc.square_solve import (
+    SINGULAR_TOLERANCE, SquareFactor, back_substitution, block_qr, raised_reciprocals, square_factor,
+)
 from symosc.symbolic import symbolic_model
 
 
@@ -64,9 +66,7 @@ class BlockLU:
             b = _swap(b, j, index)
         for i in range(len(b)):
             b[i] = b[i] - sum((self.L[i][k] * b[k] for k in range(i)), ca.SX(0))
-        for i in range(len(b) - 1, -1, -1):
-            b[i] = (b[i] - sum((self.U[i][k] * b[k] for k in range(i + 1, len(b))), ca.SX(0))) * U_inv[i]
-        return b
+        return back_substitution(self.U, b, U_inv)
 
     def solve_transpose(self, c: list, U_inv: tuple) -> list:
         n = len(c)

@@ -129,8 +129,10 @@ def unit_lower_inverse(L: dict, offsets: tuple[int, ...]) -> ca.SX:
     return B
 
 
-def _check_square(ops: OpspaceModel) -> None:
-    """InputError unless the task dimensions sum to nv and nq = nv (:func:`hierarchy`)."""
+def level_offsets(ops: OpspaceModel) -> tuple[int, ...]:
+    """First row of each level in the stacked vectors (r + 1 entries, the last nv), after
+    checking the hierarchy is square: InputError unless the task dimensions sum to nv and
+    nq = nv (:func:`hierarchy`, :func:`stacked_law`)."""
     robot = ops.sym.robot
     dims = [task.dim for task in ops.tasks]
     names = ", ".join(f"{task.name} ({task.dim})" for task in ops.tasks)
@@ -140,6 +142,7 @@ def _check_square(ops: OpspaceModel) -> None:
     if robot.nq != robot.nv:
         raise InputError(f"robot '{robot.name}': a hierarchy needs nq = nv (no free-flyer, ball or continuous "
                          f"joints), got nq = {robot.nq}, nv = {robot.nv}")
+    return tuple(sum(dims[:i]) for i in range(len(dims) + 1))
 
 
 def hierarchy(ops: OpspaceModel) -> Hierarchy:
@@ -157,9 +160,7 @@ def hierarchy(ops: OpspaceModel) -> Hierarchy:
     """
     sym = ops.sym
     robot = sym.robot
-    _check_square(ops)
-    dims = [task.dim for task in ops.tasks]
-    offsets = tuple(sum(dims[:i]) for i in range(len(dims) + 1))
+    offsets = level_offsets(ops)
     J = ca.vertcat(*ops.J)  # Wu eq. 3
     Jbar, Jbar_inv = ops.stacked_jacobian()  # Wu eqs. 5-6
     Lambda = ca.diagcat(*ops.Lambda)  # Wu eq. 7b
@@ -285,10 +286,8 @@ def stacked_law(ops: OpspaceModel) -> StackedLaw:
     :func:`symosc.opspace.opspace`.
     """
     sym = ops.sym
-    _check_square(ops)
-    dims = [task.dim for task in ops.tasks]
-    offsets = tuple(sum(dims[:i]) for i in range(len(dims) + 1))
-    r, factor = len(dims), ops.factor
+    offsets = level_offsets(ops)
+    r, factor = len(offsets) - 1, ops.factor
     thresholds = damping_thresholds(ops.scales)
     scaled = [factor.scale(Y) for Y in ops.Y]
     E, P, Delta, Lambda, damped = {}, {}, [], [], ca.SX(0)

@@ -68,10 +68,7 @@ class BlockQR:
 
     def solve(self, b: list, R_inv: tuple) -> list:
         """X⁻¹ b = R⁻¹ Qᵀ b (back substitution), with 1/R_kk taken from ``R_inv``."""
-        z = self.apply_qt(b)
-        for i in range(len(z) - 1, -1, -1):
-            z[i] = (z[i] - _dot(self.R[i][i + 1:], z[i + 1:])) * R_inv[i]
-        return z
+        return back_substitution(self.R, self.apply_qt(b), R_inv)
 
     def solve_transpose(self, c: list, R_inv: tuple) -> list:
         """X⁻ᵀ c = Q R⁻ᵀ c (forward substitution with Rᵀ), with 1/R_kk from ``R_inv``."""
@@ -168,6 +165,15 @@ class SquareFactor:
         for k, r in enumerate(self.rows):
             y[r] = y_t[k]
         return ca.vertcat(*y)
+
+
+def back_substitution(U: tuple, z: list, U_inv: tuple) -> list:
+    """U⁻¹ z for an upper-triangular U (rows of SX scalars, U[i][j] for j ≥ i), with 1/U_ii
+    taken from ``U_inv`` (the factors' shared last step)."""
+    z = list(z)
+    for i in range(len(z) - 1, -1, -1):
+        z[i] = (z[i] - _dot(U[i][i + 1:], z[i + 1:])) * U_inv[i]
+    return z
 
 
 def _dot(a: list, b: list) -> ca.SX:
