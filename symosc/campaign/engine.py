@@ -113,15 +113,16 @@ def _client(scheduler: str | None, workers: int | None, max_failures: int):
     import dask
     from distributed import Client, LocalCluster
 
-    dask.config.set({"distributed.scheduler.allowed-failures": max_failures - 1})
-    if scheduler is not None:
+    if scheduler is not None:  # its max_failures is that scheduler's own allowed-failures setting
         try:
             return Client(scheduler, timeout="20s"), None
         except (OSError, TimeoutError, ValueError) as error:
             raise InputError(f"--scheduler {scheduler}: cannot connect ({error})") from None
-    dask.config.set(QUIET_WORKERS)  # the spawned workers and nannies inherit it
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                           dashboard_address="127.0.0.1:0", host="127.0.0.1")
+    # Read once, when the scheduler and the nannies start (the spawned workers inherit it);
+    # scoped so that the caller's Dask configuration is left as it was.
+    with dask.config.set({"distributed.scheduler.allowed-failures": max_failures - 1, **QUIET_WORKERS}):
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                               dashboard_address="127.0.0.1:0", host="127.0.0.1")
     return Client(cluster), cluster
 
 
