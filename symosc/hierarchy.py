@@ -272,7 +272,7 @@ class StackedLaw:
         B_rows = [self.B[self.rows(i), :] for i in range(len(self.Lambda))]
         u = [self.Minv_JT(ca.mtimes(B_i.T, ca.mtimes(Lambda_i, y[self.rows(i)])))
              for i, (B_i, Lambda_i) in enumerate(zip(B_rows, self.Lambda))]
-        Cu = 0.5 * ca.jtimes(sym.h - sym.g, sym.dq, ca.horzcat(*u))  # C u_i, N·m
+        Cu = 0.5 * ca.jtimes(sym.c, sym.dq, ca.horzcat(*u))  # C u_i, N·m
         return ca.vertcat(*[ca.mtimes(Lambda_i, ca.mtimes(B_i, self.J_Minv(Cu[:, i]) - ca.mtimes(self.dJ, u[i])))
                             for i, (B_i, Lambda_i) in enumerate(zip(B_rows, self.Lambda))])
 

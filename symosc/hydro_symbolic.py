@@ -68,7 +68,8 @@ def with_hydro(sym):
     if hydro is None:
         return sym
     terms = hydro_terms(sym, hydro)
-    M, h = sym.M, sym.h + terms.D + terms.G_B
+    M, c = sym.M, sym.c + terms.D
     if hydro.with_added_mass:
-        M, h = M + terms.M_A, h + terms.h_A
-    return dataclasses.replace(sym, M=M, h=h, g=sym.g + terms.G_B, hydro=terms)
+        M, c = M + terms.M_A, c + terms.h_A
+    g = sym.g + terms.G_B
+    return dataclasses.replace(sym, M=M, h=c + g, g=g, c=c, hydro=terms)

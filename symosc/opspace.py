@@ -250,7 +250,7 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None, scales=No
     scales = task_scales(sym.robot, tasks) if scales is None else tuple(tuple(row) for row in scales)
     thresholds = damping_thresholds(scales)
     factor = tree_ldl(sym.M, dof_parents(sym.robot.model))
-    b = sym.h - sym.g  # C(q, q̇) q̇, N·m
+    b = sym.c  # C(q, q̇) q̇, N·m
     Js, dJdqs, Ys, Minv_JTs, factors, Lambdas, Jbars, mus, ps, eulers = ([] for _ in range(10))
     damped, singular = ca.SX(0), ca.SX(0)
     projectors = [ca.SX.eye(sym.robot.nv)]  # N_1 = I

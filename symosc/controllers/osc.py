@@ -113,7 +113,10 @@ def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
                 not_rotations.append(not_rotation(R_d))
                 inputs.append((f"R{i}_d", R_d, f"task {i}: desired rotation of frame '{task.frame}' (world, column-major)"))
             error = full[list(task.rows)]
-        velocity = ca.mtimes(ops.J[i - 1], sym.dq)
+        if task.kind in ("joints", "euler"):
+            velocity = ca.mtimes(ops.J[i - 1], sym.dq)
+        else:  # J q̇ from the body velocity of the frame's joint, without the product
+            velocity = sym.frame_velocity(task.frame)[list(task.rows)]
         rows = f"rows {list(task.rows)}"
         units = ("(rad/s, Euler-angle rates)", "(rad/s²)") if task.kind == "euler" else ("(m/s, rad/s, world)",
                                                                                          "(m/s², rad/s²)")
@@ -138,7 +141,7 @@ def single_task_torque(sym: SymbolicModel, ops: OpspaceModel, u: ca.SX, tau_null
     applied through the LDLᵀ of Λ⁻¹: neither M⁻¹, Λ nor J̄ is formed.
     """
     x = sym.g + tau_null
-    projected = ops.J_Minv(1, sym.h - x)
+    projected = ops.J_Minv(1, sym.c - tau_null)  # h − x
     force = ops.Lambda_factor[0].solve(u - ops.dJdq[0] + projected)
     return x + ca.mtimes(ops.J[0].T, force)
 

@@ -11,10 +11,11 @@ v_i and velocity-product accelerations a_i (q̈ = 0, no gravity) in body axes. T
   acceleration of the frame origin at q̈ = 0);
 - M by the composite-rigid-body algorithm (RBDA Table 6.2), composites in body frames,
   plus the joint armature (rotor inertia, ``model.armature``) on its diagonal;
-- h = C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm (RBDA Table 5.1) with
-  gravity as a base acceleration; g by the same pass at q̇ = 0 (composite form); the same
-  pass with a symbolic q̈ gives the inverse dynamics M q̈ + h without forming M (its body
-  accelerations split as a_i(0) + b_i, the a_i(0) of J̇q̇ plus the part driven by q̈ and −g);
+- c = C(q, q̇)q̇ by the recursive Newton–Euler algorithm (RBDA Table 5.1) at q̈ = 0 without
+  gravity; g from the composite inertias of the CRBA (the same pass at q̇ = 0, in composite
+  form); h = c + g; the same pass with a symbolic q̈ and gravity as a base acceleration
+  gives the inverse dynamics M q̈ + h without forming M (its body accelerations split as
+  a_i(0) + b_i, the a_i(0) of J̇q̇ plus the part driven by q̈ and −g);
 - C with Ṁ − 2C skew-symmetric from the Christoffel symbols of M.
 """
 
@@ -40,8 +41,10 @@ class SymbolicModel:
         q: configuration symbols (nq), Pinocchio's ordering and joint conventions.
         dq: velocity symbols (nv), rad/s or m/s (free-flyer: local frame).
         M: joint-space inertia matrix (nv×nv), kg·m² (Basso eq. 5), armature included.
-        h: C(q, q̇) q̇ + g(q) (nv), N·m.
+        h: C(q, q̇) q̇ + g(q) (nv), N·m: c + g.
         g: gravity torque (nv), N·m.
+        c: C(q, q̇) q̇ (nv), N·m, the velocity-product torque (h − g; with ``hydro`` also the
+            hydrodynamic damping and added-mass Coriolis terms).
         placements: per joint (universe first) world rotation oR and position op (m).
         subspaces: per joint (universe: None) the motion subspace S as SX constants
             ``(S_lin, S_ang)``, its linear and angular rows (3×nv_j each, joint frame).
@@ -66,6 +69,7 @@ class SymbolicModel:
     M: ca.SX
     h: ca.SX
     g: ca.SX
+    c: ca.SX
     placements: tuple
     subspaces: tuple
     velocities: tuple
@@ -172,25 +176,17 @@ def _moved_inertia(R: ca.SX, rotational: ca.SX, Rh: ca.SX, p: ca.SX, mass: ca.SX
     return moved
 
 
-def _newton_euler(mass: ca.SX, c: ca.SX, I_c: ca.SX, v: ca.SX, omega: ca.SX, a: ca.SX, alpha: ca.SX,
-                  fused: bool = False):
+def _newton_euler(mass: ca.SX, c: ca.SX, I_c: ca.SX, v: ca.SX, omega: ca.SX, a: ca.SX, alpha: ca.SX):
     """Body force at the joint origin, I a + v ×* I v (RBDA eq. 5.9), in centre-of-mass form.
 
     With v, ω the spatial velocity and a, α the spatial acceleration (gravity included)
     at the origin, the centre of mass has the classical acceleration
-    a_c = a + ω × v + α × c + ω × (ω × c); then F = m a_c and
+    a_c = a + α × c + ω × (v + ω × c) (the velocity of the centre of mass first, one cross
+    product fewer than a + ω × v + α × c + ω × (ω × c)); then F = m a_c and
     n = I_c α + ω × (I_c ω) + c × F (Newton–Euler about the centre of mass, moved to
-    the origin). Same force as the spatial form, about 15 % fewer operations.
-
-    ``fused``: a_c = a + α × c + ω × (v + ω × c), the velocity of the centre of mass first
-    (one cross product fewer; used by ``inverse_dynamics``). h and g keep the unfused
-    order, so their SX graphs, and the committed generated code, stay the same.
+    the origin). Same force as the spatial form, about 20 % fewer operations.
     """
-    omega_c = ca.cross(omega, c)
-    if fused:
-        a_c = a + ca.cross(alpha, c) + ca.cross(omega, v + omega_c)
-    else:
-        a_c = a + ca.cross(omega, v) + ca.cross(alpha, c) + ca.cross(omega, omega_c)
+    a_c = a + ca.cross(alpha, c) + ca.cross(omega, v + ca.cross(omega, c))
     F = mass * a_c
     n = ca.mtimes(I_c, alpha) + ca.cross(omega, ca.mtimes(I_c, omega)) + ca.cross(c, F)
     return F, n
@@ -265,12 +261,12 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
         composite.append((mass, mass * c, I_c - mass * ca.mtimes(skew(c), skew(c))))
         v_lin, v_ang = velocities[j]
         a_lin, a_ang = accelerations[j]
-        forces.append(_newton_euler(mass, c, I_c, v_lin, v_ang, a_lin + gravities[j], a_ang))
+        forces.append(_newton_euler(mass, c, I_c, v_lin, v_ang, a_lin, a_ang))  # of C q̇: no gravity
         b_lin, b_ang = driven[j]
-        forces_ddq.append(_newton_euler(mass, c, I_c, v_lin, v_ang, a_lin + b_lin, a_ang + b_ang, fused=True))
+        forces_ddq.append(_newton_euler(mass, c, I_c, v_lin, v_ang, a_lin + b_lin, a_ang + b_ang))
 
     M = ca.SX.zeros(model.nv, model.nv)
-    h = ca.SX.zeros(model.nv, 1)
+    velocity_products = ca.SX.zeros(model.nv, 1)  # C q̇
     g = ca.SX.zeros(model.nv, 1)
     tau = ca.SX.zeros(model.nv, 1)  # M q̈ + h
     for j in range(model.njoints - 1, 0, -1):
@@ -279,7 +275,7 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
         S_lin, S_ang = subspaces[j]
         mass, first, rotational = composite[j]
         f_lin, f_ang = forces[j]
-        h[iv:iv + nv_j] = ca.mtimes(S_lin.T, f_lin) + ca.mtimes(S_ang.T, f_ang)
+        velocity_products[iv:iv + nv_j] = ca.mtimes(S_lin.T, f_lin) + ca.mtimes(S_ang.T, f_ang)
         tau[iv:iv + nv_j] = ca.mtimes(S_lin.T, forces_ddq[j][0]) + ca.mtimes(S_ang.T, forces_ddq[j][1])
         g_lin, g_ang = inertia_times(mass, first, rotational, gravities[j], zero)
         g[iv:iv + nv_j] = ca.mtimes(S_lin.T, g_lin) + ca.mtimes(S_ang.T, g_ang)
@@ -319,7 +315,7 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
     from symosc.hydro_symbolic import with_hydro  # it builds on this module's SymbolicModel
 
     return with_hydro(SymbolicModel(  # hydrodynamic terms, for a robot with a hydro.toml
-        robot=robot, q=q, dq=dq, M=M, h=h, g=g,
+        robot=robot, q=q, dq=dq, M=M, h=velocity_products + g, g=g, c=velocity_products,
         placements=tuple(world), subspaces=tuple(subspaces),
         velocities=tuple(velocities), accelerations=tuple(accelerations), ddq=ddq, inverse_dynamics=tau,
         lanes=constants.lanes(model, q, dq),

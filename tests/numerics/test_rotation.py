@@ -38,3 +38,16 @@ def test_quaternion_sign_and_norm_on_random_rotations():
         q = pin.Quaternion(rotation)
         expected = np.array([q.w, q.x, q.y, q.z]) * (1 if q.w >= 0 else -1)
         assert np.abs(np.concatenate([w, v]) - expected).max() < 1e-12
+
+
+@pytest.mark.parametrize("angle", [1e-14, 1e-10, 1e-8, 2e-8, 1e-6])
+def test_log3_is_relatively_exact_at_tiny_angles(angle):
+    """The clamped ‖v‖ (no series branch) keeps log3 exact to rounding relative to θ:
+    a wrong small-angle factor (e.g. 2/w without its n²/3 term, or a clamp at 1e-7) would
+    show here as a relative error ≫ 1e-15."""
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        axis = rng.standard_normal(3)
+        axis /= np.linalg.norm(axis)
+        rotation = pin.exp3(angle * axis)
+        assert np.abs(np.array(LOG3(rotation)).ravel() - pin.log3(rotation)).max() < 1e-15 * angle

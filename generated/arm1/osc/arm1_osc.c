@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 43f40c8f37225ac3ec9ac67b7953804e84ebf34ab7a2701ab4691345aac64753
+ * spec sha256: 93dd6402035f030a40fe2332fa18c5c23eef6f88aa417a365d4262d1196d965b
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -136,19 +136,19 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real sc2[2]; symosc_sincos(x0[0], sc2, sc2 + 1);
   const casadi_real t2 = sc2[1];
   const casadi_real t3 = 0.5*t2;
-  const casadi_real t8 = t3*x1[0];
-  const casadi_real t9 = x3[0]-t8;
-  const casadi_real t10 = x6[0]*t9;
-  const casadi_real t11 = x4[0]+t10;
-  const casadi_real t14 = sc2[0];
-  const casadi_real t15 = 0.5*t14;
-  const casadi_real t16 = x2[1]-t15;
-  const casadi_real t17 = x5[0]*t16;
-  const casadi_real t18 = t11+t17;
-  const casadi_real t19 = 0.5*x1[0];
-  const casadi_real t20 = x1[0]*t19;
-  const casadi_real t21 = t14*t20;
-  const casadi_real t22 = t18+t21;
+  const casadi_real t8 = 0.5*x1[0];
+  const casadi_real t9 = t2*t8;
+  const casadi_real t10 = x3[0]-t9;
+  const casadi_real t11 = x6[0]*t10;
+  const casadi_real t12 = x4[0]+t11;
+  const casadi_real t15 = sc2[0];
+  const casadi_real t16 = 0.5*t15;
+  const casadi_real t17 = x2[1]-t16;
+  const casadi_real t18 = x5[0]*t17;
+  const casadi_real t19 = t12+t18;
+  const casadi_real t20 = x1[0]*t8;
+  const casadi_real t21 = t15*t20;
+  const casadi_real t22 = t19+t21;
   const casadi_real t25 = x9[0]*x1[0];
   const casadi_real t28 = x0[0]-x7[0];
   const casadi_real t29 = x8[0]*t28;
@@ -490,7 +490,7 @@ CASADI_SYMBOL_EXPORT int arm1_osc_opspace_work_bytes(casadi_int *sz_arg, casadi_
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) {
-  return "43f40c8f37225ac3ec9ac67b7953804e84ebf34ab7a2701ab4691345aac64753";
+  return "93dd6402035f030a40fe2332fa18c5c23eef6f88aa417a365d4262d1196d965b";
 }
 
 CASADI_SYMBOL_EXPORT const char* arm1_osc_symosc_version(void) {
@@ -590,22 +590,22 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "43f40c8f37225ac3ec9ac67b7953804e84ebf34ab7a2701ab4691345aac64753"; }
+CASADI_SYMBOL_EXPORT const char* arm1_osc_spec_sha256(void) { return "93dd6402035f030a40fe2332fa18c5c23eef6f88aa417a365d4262d1196d965b"; }
 static void symosc_block0_part0(const V* x, const V* trig, V* m, V* y) {
   (void)x; (void)trig; (void)m; (void)y;
   const V t3 = (VSET(0.5)*trig[1]);
-  const V t8 = (t3*x[1]);
-  const V t9 = (x[5]-t8);
-  const V t10 = (x[8]*t9);
-  const V t11 = (x[6]+t10);
-  const V t15 = (VSET(0.5)*trig[0]);
-  const V t16 = (x[3]-t15);
-  const V t17 = (x[7]*t16);
-  const V t18 = (t11+t17);
-  const V t19 = (VSET(0.5)*x[1]);
-  const V t20 = (x[1]*t19);
+  const V t8 = (VSET(0.5)*x[1]);
+  const V t9 = (trig[1]*t8);
+  const V t10 = (x[5]-t9);
+  const V t11 = (x[8]*t10);
+  const V t12 = (x[6]+t11);
+  const V t16 = (VSET(0.5)*trig[0]);
+  const V t17 = (x[3]-t16);
+  const V t18 = (x[7]*t17);
+  const V t19 = (t12+t18);
+  const V t20 = (x[1]*t8);
   const V t21 = (trig[0]*t20);
-  const V t22 = (t18+t21);
+  const V t22 = (t19+t21);
   const V t25 = (x[11]*x[1]);
   const V t28 = (x[0]-x[9]);
   const V t29 = (x[10]*t28);

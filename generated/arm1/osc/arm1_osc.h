@@ -3,7 +3,7 @@
  *
  * robot:       arm1 (description sha256 bee09c38184430885b149e5c52d7874072c814de98d794b5c87b7dc6f628a688)
  * controller:  osc
- * spec sha256: 43f40c8f37225ac3ec9ac67b7953804e84ebf34ab7a2701ab4691345aac64753
+ * spec sha256: 93dd6402035f030a40fe2332fa18c5c23eef6f88aa417a365d4262d1196d965b
  * regenerate:  symosc generate arm1 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       exo4 (description sha256 9e9e4b72636480907153b86519b8a6d7eb5ba5fb5796049a4ee59ad58a914ecd)
  * controller:  osc
- * spec sha256: db03f2ac2cfadd09a6c327d57cef69c0070fa4bbe06f4b9f513a35bb330efb39
+ * spec sha256: 2d81e68a93854497a7425db5caec3a3e93a8838106da3ca1daa41f0d64c56c37
  * regenerate:  symosc generate exo4 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       orient5 (description sha256 19e6339e3bdd48cab642af954931bd95da4c2826d0c9ddce6fe6838ddda7dc35)
  * controller:  osc
- * spec sha256: 6923049e6a6ede5ef963908b9da75fe3fb419d338bd49b8e15819aacd540123f
+ * spec sha256: 45ec2bbe004f62c46382de078ad2e39dd9dc97ff16fa2e8404300f925b58e39f
  * regenerate:  symosc generate orient5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

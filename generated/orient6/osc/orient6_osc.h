@@ -3,7 +3,7 @@
  *
  * robot:       orient6 (description sha256 f14dfa0bd4a7909a8dce2227be655e4e1ff85f80f03b93ef08526a04411dd5ab)
  * controller:  osc
- * spec sha256: 359e0a10e3ebc7fa86a9b7ef217b95cead049dd7f749fe057c454705c84dabfb
+ * spec sha256: b0d4124ff5f6c64ab84ab7e6dd96ddf1423c835bf6e52a7f61f95c2aa196445a
  * regenerate:  symosc generate orient6 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

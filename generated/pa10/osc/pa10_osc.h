@@ -3,7 +3,7 @@
  *
  * robot:       pa10 (description sha256 2f14121bad7df7189c6de164ec69942191734a1af916bb2265163feaed7068ff)
  * controller:  osc
- * spec sha256: 0f9d85f3537f8dc70549b555430de3bf084b147bd7341ffe82e704e7801961d2
+ * spec sha256: 939898d60601220e081347ad0a3c854b9a4c9ac51744554386e2330e2852dca2
  * regenerate:  symosc generate pa10 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       panda (description sha256 d10cac934cb5ad2f9d87325b905d2cb6ecb25636667899b2e8782ee390e8a04d)
  * controller:  osc
- * spec sha256: 0b05e950bc7b8df48478ee9496c879e460cb9f4327092d01248daaf2d751bd0f
+ * spec sha256: c39991803670271d87ebca73befe3b6606414f0f85e16068ee335dbf533c3089
  * regenerate:  symosc generate panda --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       pantilt (description sha256 831e82156e88d8966b1f9336c267b9b223943311467a3847d449d5d217bab57d)
  * controller:  osc
- * spec sha256: 856adbb44ce933c7df763017a89cf001d47d260e580e69fd89f00e2fb6bf31dd
+ * spec sha256: 7652570579f1610e461a53463462883cdaaa22e896db42ef975cd9484c4d60c2
  * regenerate:  symosc generate pantilt --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call

@@ -3,7 +3,7 @@
  *
  * robot:       ur5 (description sha256 68baf53c9c569e30aacd4a6d40dc08647ed4f9e502f72ea434c2c29d72643af9)
  * controller:  osc
- * spec sha256: 97d43cba1bedce0bba624abc5d97827814061ec2198a9c1102d83923d3b31c1d
+ * spec sha256: 102fe18478ee390df3311f9bc64027d352f18dedd7a72491bd94ad0c151764ad
  * regenerate:  symosc generate ur5 --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
