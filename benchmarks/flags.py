@@ -9,9 +9,10 @@ and the median round median (this machine is shared: single timings vary by up t
 A variant whose compiler is not installed is skipped. Default flags are the library's
 (``symosc.codegen.build.default_flags``). With ``objdump`` on the path, each row also counts
 the machine instructions of the compiled ``tau`` and how many of them address the stack
-(register spills and reloads), to tell code size from arithmetic: if the AVX encoding
-(three-operand, no register copies) removes most of both without changing the time, the
-function is bound by its floating-point operations, not by their encoding.
+(register spills and reloads), to tell code size from arithmetic: where the AVX encoding
+(three-operand, no register copies, the same bits) removes many instructions without
+changing the time, the function is bound by its floating-point operations, not by their
+encoding (docs/benchmarks.md, "Where the time goes").
 """
 
 from __future__ import annotations
