@@ -141,3 +141,25 @@ def test_frame_velocity_is_J_dq(name, options):
         for k, _ in enumerate(frames):
             worst = max(worst, relative(np.array(out[k]).ravel(), ref["J"][k] @ v))
     assert worst < 1e-12
+
+
+@pytest.mark.parametrize("name,options", SOME_ROBOTS,
+                         ids=[n.split("/")[-1] + ("-ff" if o.get("floating_base") else "") for n, o in SOME_ROBOTS])
+def test_velocity_products_are_pinocchio_coriolis_times_dq(name, options):
+    """``SymbolicModel.c`` (the gravity-free Newton–Euler pass) = C(q, q̇) q̇ with C from
+    Pinocchio's ``computeCoriolisMatrix`` (an independent algorithm), and h = c + g, to
+    1e-10 relative on 50 seeded states."""
+    import pinocchio as pin
+
+    robot = load(name, options)
+    sym = symbolic_model(robot)
+    function = ca.Function("c", [sym.q, sym.dq], [sym.c, sym.h - sym.g], {"cse": True})
+    data = robot.model.createData()
+    rng = np.random.default_rng(13)
+    worst = 0.0
+    for _ in range(50):
+        q, v = random_state(robot.model, rng)
+        c, h_minus_g = (np.array(x).ravel() for x in function(q, v))
+        expected = pin.computeCoriolisMatrix(robot.model, data, q, v) @ v
+        worst = max(worst, relative(c, expected), relative(h_minus_g, expected))
+    assert worst < 1e-10
