@@ -37,7 +37,7 @@ def stages(sym, ops) -> tuple[list, list[tuple[str, list]]]:
     h = hierarchy(ops)
     refs, x_tilde, dx_des, ddx_des, rotation_status = wu.references(sym, ops)
     gains, K, D, Lambda_des = wu.gain_inputs(ops, None, desired=True)
-    pd = -ca.mtimes(D, wu.osf_task_velocity(sym, h) - dx_des) - K * x_tilde
+    pd = -ca.mtimes(D, wu.osf_task_velocity(ops) - dx_des) - K * x_tilde
     factor = square_factor(h.J)
     F_ext = factor.solve_transpose(h.tau_ext)
     ddx_ref = ddx_des + (F_ext + pd) / Lambda_des

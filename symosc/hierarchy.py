@@ -49,7 +49,7 @@ from symosc.errors import InputError
 from symosc.linalg import spd_ldl
 from symosc.opspace import OpspaceModel, damping_thresholds
 from symosc.robot import RobotModel
-from symosc.symbolic.euler import EULER_SINGULAR_BIT
+from symosc.symbolic.euler import singular_status
 
 
 @dataclass(frozen=True, eq=False)
@@ -302,14 +302,10 @@ def stacked_law(ops: OpspaceModel) -> StackedLaw:
             E[i, j] = ca.mtimes(ops.Y[i].T, scaled[j]) - sum((ca.mtimes(E[i, k], P[j, k].T) for k in range(j)),
                                                               ca.SX(0))
             P[i, j] = ca.mtimes(E[i, j], Lambda[j])
-    euler = ca.SX(0)
-    for rows in ops.euler:
-        if rows is not None:
-            euler = ca.fmax(euler, rows.singular)
     J = ca.vertcat(*ops.J)
     return StackedLaw(ops, offsets, J, time_derivative(J, sym), time_derivative(sym.M, sym),
                       tuple(Delta), tuple(Lambda), unit_lower_inverse(P, offsets),
-                      damped + EULER_SINGULAR_BIT * euler)
+                      damped + singular_status(ops.euler))
 
 
 def hierarchy_draft(prefix: str, ops: OpspaceModel) -> Draft:

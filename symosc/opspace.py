@@ -35,7 +35,7 @@ from symosc.errors import InputError
 from symosc.linalg import DenseFactor, TreeFactor, dof_parents, spd_ldl, tree_ldl
 from symosc.robot import RobotModel, Task
 from symosc.symbolic import SymbolicModel
-from symosc.symbolic.euler import EULER_SINGULAR_BIT, EulerRows, analytic_jacobian, euler_angles, inverse_rate_map
+from symosc.symbolic.euler import EulerRows, analytic_jacobian, euler_angles, inverse_rate_map, singular_status
 
 
 #: ε = λ₀²: a pivot d_j of Λ_i⁻¹ below ε s_j is damped (:func:`symosc.linalg.spd_ldl`).
@@ -205,6 +205,15 @@ class OpspaceModel:
         k = i - 2
         return w - self.apply_N(i - 1, ca.mtimes(self.J[k].T, ca.mtimes(self.Jbar[k].T, w)))
 
+    def task_velocity(self, i: int) -> ca.SX:
+        """ẋ_i = J_i q̇ of task i = 1..k: a frame task's rows from the body velocity of the
+        frame's joint (:meth:`SymbolicModel.frame_velocity`, no product with J_i), joint and
+        Euler-angle rows as J_i q̇."""
+        task = self.tasks[i - 1]
+        if task.kind in ("joints", "euler"):
+            return ca.mtimes(self.J[i - 1], self.sym.dq)
+        return self.sym.frame_velocity(task.frame)[list(task.rows)]
+
     def N(self, i: int) -> ca.SX:
         """The n×n projector N_i, i = 1..k+1 (Basso eq. 19)."""
         return self.projectors[i - 1]
@@ -252,12 +261,10 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None, scales=No
     factor = tree_ldl(sym.M, dof_parents(sym.robot.model))
     b = sym.c  # C(q, q̇) q̇, N·m
     Js, dJdqs, Ys, Minv_JTs, factors, Lambdas, Jbars, mus, ps, eulers = ([] for _ in range(10))
-    damped, singular = ca.SX(0), ca.SX(0)
+    damped = ca.SX(0)
     projectors = [ca.SX.eye(sym.robot.nv)]  # N_1 = I
     for i, task in enumerate(tasks):
         euler = analytic_jacobian(sym, task.frame, task.convention) if task.kind == "euler" else None
-        if euler is not None:
-            singular = ca.fmax(singular, euler.singular)
         eulers.append(euler)
         J, dJdq = task_jacobian(sym, task, euler)
         Y = factor.solve_lt(J.T)  # L⁻ᵀ Jᵀ
@@ -286,7 +293,7 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None, scales=No
         ps.append(ca.mtimes(Lambda, ca.mtimes(Minv_JT.T, sym.g)))
         N_i = projectors[i]
         projectors.append(N_i - ca.mtimes(ca.mtimes(N_i, J.T), Jbar.T))  # N_{i+1}, Basso eq. 19
-    status = damped + EULER_SINGULAR_BIT * singular if any(e is not None for e in eulers) else damped  # bits 1, 16
+    status = damped + singular_status(eulers)  # bits 1, 16
     return OpspaceModel(sym, tasks, factor, tuple(Js), tuple(dJdqs), tuple(Ys), tuple(Minv_JTs), tuple(factors),
                         tuple(Lambdas), tuple(Jbars), tuple(mus), tuple(ps), tuple(projectors), scales, status,
                         tuple(eulers))

@@ -78,17 +78,17 @@ class BlockQR:
         return self.apply_q(z)
 
     def apply_qt(self, b: list) -> list:
-        """Qᵀ b for b a list of k SX scalars."""
-        b = list(b)
-        for j, (v, beta) in enumerate(self.reflections):
-            y = reflect(v, beta, ca.vertcat(*b[j:]))
-            b[j:] = [y[i] for i in range(y.numel())]
-        return b
+        """Qᵀ b = H_{k−2} … H_0 b for b a list of k SX scalars."""
+        return self._reflect(b, range(len(self.reflections)))
 
     def apply_q(self, b: list) -> list:
-        """Q b for b a list of k SX scalars (reflections in reverse order)."""
+        """Q b = H_0 … H_{k−2} b for b a list of k SX scalars."""
+        return self._reflect(b, reversed(range(len(self.reflections))))
+
+    def _reflect(self, b: list, order) -> list:
+        """The reflections H_j, j in ``order`` (each acting on entries j..k−1), applied to b."""
         b = list(b)
-        for j in range(len(self.reflections) - 1, -1, -1):
+        for j in order:
             v, beta = self.reflections[j]
             y = reflect(v, beta, ca.vertcat(*b[j:]))
             b[j:] = [y[i] for i in range(y.numel())]

@@ -113,10 +113,7 @@ def task_inputs(sym: SymbolicModel, ops: OpspaceModel):
                 not_rotations.append(not_rotation(R_d))
                 inputs.append((f"R{i}_d", R_d, f"task {i}: desired rotation of frame '{task.frame}' (world, column-major)"))
             error = full[list(task.rows)]
-        if task.kind in ("joints", "euler"):
-            velocity = ca.mtimes(ops.J[i - 1], sym.dq)
-        else:  # J q̇ from the body velocity of the frame's joint, without the product
-            velocity = sym.frame_velocity(task.frame)[list(task.rows)]
+        velocity = ops.task_velocity(i)
         rows = f"rows {list(task.rows)}"
         units = ("(rad/s, Euler-angle rates)", "(rad/s²)") if task.kind == "euler" else ("(m/s, rad/s, world)",
                                                                                          "(m/s², rad/s²)")

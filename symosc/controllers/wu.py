@@ -82,7 +82,7 @@ from symosc.opspace import OpspaceModel, damping_config, opspace, task_scales
 from symosc.robot import RobotModel, Task
 from symosc.square_solve import SINGULAR_TOLERANCE, SquareFactor, square_factor
 from symosc.symbolic import SymbolicModel
-from symosc.symbolic.euler import EULER_SINGULAR_BIT
+from symosc.symbolic.euler import singular_status
 
 #: Wu Table I, Experiments #1 (free-motion tracking), stiffness per Cartesian level: (position
 #: rows N/m, angle rows N·m/rad). L1, L2: diag((900, 900, 900) N/m, (150, 150, 150) N·m/rad);
@@ -206,27 +206,17 @@ def osf_torque(sym: SymbolicModel, h: Hierarchy, factor: SquareFactor, ddx_ref: 
     return ca.substitute(sym.inverse_dynamics, sym.ddq, y) - h.tau_ext
 
 
-def osf_task_velocity(sym: SymbolicModel, h: Hierarchy) -> ca.SX:
-    """ẋ = J q̇ (n×1) of ``osf``: frame rows from the body velocities of the Newton–Euler pass
-    (:meth:`SymbolicModel.frame_velocity`), the rows of other tasks (joints, Euler angles) as J_i q̇."""
-    rows = []
-    for task, J_i in zip(h.ops.tasks, h.ops.J):
-        if task.kind in ("joints", "euler"):
-            rows.append(ca.mtimes(J_i, sym.dq))
-        else:
-            rows.append(sym.frame_velocity(task.frame)[list(task.rows)])
-    return ca.vertcat(*rows)
+def osf_task_velocity(ops: OpspaceModel) -> ca.SX:
+    """ẋ = J q̇ (n×1) of ``osf``, level by level (:meth:`OpspaceModel.task_velocity`: frame rows
+    from the body velocities of the Newton–Euler pass)."""
+    return ca.vertcat(*[ops.task_velocity(i) for i in range(1, len(ops.tasks) + 1)])
 
 
 def osf_status(ops: OpspaceModel, factor: SquareFactor) -> ca.SX:
     """Status bits 1 and 16 of ``osf``: J (3) near-singular (``factor.singular``, J⁻¹ bounded)
     in place of the damped-Λ_i bit of :attr:`OpspaceModel.status` (``osf`` forms no Λ_i),
     and the Euler-angle representation bit of its tasks."""
-    euler = ca.SX(0)
-    for rows in ops.euler:
-        if rows is not None:
-            euler = ca.fmax(euler, rows.singular)
-    return factor.singular + EULER_SINGULAR_BIT * euler
+    return factor.singular + singular_status(ops.euler)
 
 
 def pdmt_torque(sym: SymbolicModel, s: StackedLaw, tau_ext: ca.SX, pd: ca.SX, dx_tilde, ddx_des) -> ca.SX:
@@ -282,7 +272,7 @@ def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -
     stacked = None if law == "osf" else stacked_law(ops)  # Wu eqs. 3-7, 10 as products, no projector
     natural = None if law == "osf" else list(stacked.Lambda)
     gains, K, D, Lambda_des = gain_inputs(ops, natural, desired=law == "osf")
-    dx_tilde = (osf_task_velocity(sym, h) if law == "osf" else ca.mtimes(h.J, sym.dq)) - dx_des
+    dx_tilde = (osf_task_velocity(ops) if law == "osf" else ca.mtimes(h.J, sym.dq)) - dx_des
     pd = -ca.mtimes(D, dx_tilde) - K * x_tilde
     status = ops.status
     if law == "osf":

@@ -135,6 +135,19 @@ class EulerRows:
     singular: ca.SX
 
 
+def singular_status(rows) -> ca.SX:
+    """Status bit :data:`EULER_SINGULAR_BIT` if the representation of any task's Euler angles is
+    singular, else 0 (SX; the constant 0 when ``rows``, one :class:`EulerRows` or None per task,
+    holds none)."""
+    present = [r for r in rows if r is not None]
+    if not present:
+        return ca.SX(0)
+    singular = ca.SX(0)
+    for r in present:
+        singular = ca.fmax(singular, r.singular)
+    return EULER_SINGULAR_BIT * singular
+
+
 def analytic_jacobian(sym, frame: str, convention: str) -> EulerRows:
     """Euler angles of ``frame`` and their analytic Jacobian on a symbolic model.
 

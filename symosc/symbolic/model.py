@@ -176,6 +176,27 @@ def _moved_inertia(R: ca.SX, rotational: ca.SX, Rh: ca.SX, p: ca.SX, mass: ca.SX
     return moved
 
 
+def _motion_to_child(R: ca.SX, p: ca.SX, parent: tuple, joint: tuple) -> tuple[ca.SX, ca.SX]:
+    """A parent body's motion vector (linear at its origin, angular; its axes) in the child
+    frame (R, p) of the parent, plus the joint's own term: (Rᵀ(v + ω × p) + j_lin, Rᵀω + j_ang)
+    (the motion transform of RBDA eq. 2.24 for velocities and accelerations alike)."""
+    (lin, ang), (joint_lin, joint_ang) = parent, joint
+    return ca.mtimes(R.T, lin + ca.cross(ang, p)) + joint_lin, ca.mtimes(R.T, ang) + joint_ang
+
+
+def _project(subspace: tuple, force: tuple) -> ca.SX:
+    """Sᵀ f: the joint's generalized force of a body force (f, n) at its origin (its axes)."""
+    (S_lin, S_ang), (lin, ang) = subspace, force
+    return ca.mtimes(S_lin.T, lin) + ca.mtimes(S_ang.T, ang)
+
+
+def _add_to_parent(total: tuple, R: ca.SX, p: ca.SX, force: tuple) -> tuple[ca.SX, ca.SX]:
+    """``total`` (a parent's body force) plus a child's force (f, n) at the child origin, moved to
+    the parent: (R f, R n + p × R f) (the force transform, RBDA eq. 2.25)."""
+    rf = ca.mtimes(R, force[0])
+    return total[0] + rf, total[1] + ca.mtimes(R, force[1]) + ca.cross(p, rf)
+
+
 def _newton_euler(mass: ca.SX, c: ca.SX, I_c: ca.SX, v: ca.SX, omega: ca.SX, a: ca.SX, alpha: ca.SX):
     """Body force at the joint origin, I a + v ×* I v (RBDA eq. 5.9), in centre-of-mass form.
 
@@ -236,18 +257,13 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
         # Motion transform parent → child: (R, p)⁻¹ acting on (linear, angular).
         joint_lin = ca.mtimes(S_lin, dq[iv:iv + nv_j])
         joint_ang = ca.mtimes(S_ang, dq[iv:iv + nv_j])
-        v_lin_p, v_ang_p = velocities[parent]
-        v_ang = ca.mtimes(R.T, v_ang_p) + joint_ang
-        v_lin = ca.mtimes(R.T, v_lin_p + ca.cross(v_ang_p, p)) + joint_lin
+        v_lin, v_ang = _motion_to_child(R, p, velocities[parent], (joint_lin, joint_ang))
         velocities.append((v_lin, v_ang))
-        a_lin_p, a_ang_p = accelerations[parent]
-        c_lin, c_ang = cross_motion(v_lin, v_ang, joint_lin, joint_ang)  # v × S q̇
-        accelerations.append((ca.mtimes(R.T, a_lin_p + ca.cross(a_ang_p, p)) + c_lin,
-                              ca.mtimes(R.T, a_ang_p) + c_ang))
-        b_lin_p, b_ang_p = driven[parent]
+        accelerations.append(_motion_to_child(R, p, accelerations[parent],
+                                              cross_motion(v_lin, v_ang, joint_lin, joint_ang)))  # + v × S q̇
         joint_ddq = ddq[iv:iv + nv_j]
-        driven.append((ca.mtimes(R.T, b_lin_p + ca.cross(b_ang_p, p)) + ca.mtimes(S_lin, joint_ddq),
-                       ca.mtimes(R.T, b_ang_p) + ca.mtimes(S_ang, joint_ddq)))
+        driven.append(_motion_to_child(R, p, driven[parent],
+                                       (ca.mtimes(S_lin, joint_ddq), ca.mtimes(S_ang, joint_ddq))))
         gravities.append(ca.mtimes(R.T, gravities[parent]))
 
     # Body inertias in body frames: (m, h = m c, I about the joint origin), constants.
@@ -274,14 +290,12 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
         iv, nv_j = model.idx_vs[j], model.nvs[j]
         S_lin, S_ang = subspaces[j]
         mass, first, rotational = composite[j]
-        f_lin, f_ang = forces[j]
-        velocity_products[iv:iv + nv_j] = ca.mtimes(S_lin.T, f_lin) + ca.mtimes(S_ang.T, f_ang)
-        tau[iv:iv + nv_j] = ca.mtimes(S_lin.T, forces_ddq[j][0]) + ca.mtimes(S_ang.T, forces_ddq[j][1])
-        g_lin, g_ang = inertia_times(mass, first, rotational, gravities[j], zero)
-        g[iv:iv + nv_j] = ca.mtimes(S_lin.T, g_lin) + ca.mtimes(S_ang.T, g_ang)
+        velocity_products[iv:iv + nv_j] = _project(subspaces[j], forces[j])
+        tau[iv:iv + nv_j] = _project(subspaces[j], forces_ddq[j])
+        g[iv:iv + nv_j] = _project(subspaces[j], inertia_times(mass, first, rotational, gravities[j], zero))
         # CRBA: F = I^c_j S_j, carried up the support with force transforms (RBDA 6.2).
         F_lin, F_ang = inertia_times(mass, first, rotational, S_lin, S_ang)
-        M[iv:iv + nv_j, iv:iv + nv_j] = ca.mtimes(S_lin.T, F_lin) + ca.mtimes(S_ang.T, F_ang)
+        M[iv:iv + nv_j, iv:iv + nv_j] = _project(subspaces[j], (F_lin, F_ang))
         k = j
         while model.parents[k] > 0:
             R, p = local[k]
@@ -289,19 +303,13 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
             F_ang = ca.mtimes(R, F_ang) + ca.mtimes(skew(p), F_lin)
             k = model.parents[k]
             ik, nv_k = model.idx_vs[k], model.nvs[k]
-            S_lin_k, S_ang_k = subspaces[k]
-            block = ca.mtimes(S_lin_k.T, F_lin) + ca.mtimes(S_ang_k.T, F_ang)
+            block = _project(subspaces[k], (F_lin, F_ang))
             M[ik:ik + nv_k, iv:iv + nv_j] = block
             M[iv:iv + nv_j, ik:ik + nv_k] = block.T
         if parent > 0:
             R, p = local[j]
-            # Force transform child → parent of the body force: (R f, R n + p × R f).
-            rf = ca.mtimes(R, f_lin)
-            f_parent = forces[parent]
-            forces[parent] = (f_parent[0] + rf, f_parent[1] + ca.mtimes(R, f_ang) + ca.cross(p, rf))
-            rf_ddq, f_parent = ca.mtimes(R, forces_ddq[j][0]), forces_ddq[parent]
-            forces_ddq[parent] = (f_parent[0] + rf_ddq,
-                                  f_parent[1] + ca.mtimes(R, forces_ddq[j][1]) + ca.cross(p, rf_ddq))
+            forces[parent] = _add_to_parent(forces[parent], R, p, forces[j])
+            forces_ddq[parent] = _add_to_parent(forces_ddq[parent], R, p, forces_ddq[j])
             # Composite inertia in the parent frame: h' = R h + m p,
             # I' = R I Rᵀ − [R h]×[p]× − [p]×[R h]× − m [p]×².
             Rh = ca.mtimes(R, first)
