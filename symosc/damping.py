@@ -17,15 +17,22 @@ Computation (fixed size, no numeric library call per tick):
 
 1. Cholesky Λ = L Lᵀ (one square root and one reciprocal per pivot).
 2. A = L⁻¹ K L⁻ᵀ by forward substitution (symmetric positive definite).
-3. Vᵀ A V = diag(w) + E by a fixed number of cyclic Jacobi sweeps (:func:`jacobi_eigen`),
-   E the small off-diagonal residual; then Φ = L⁻ᵀ V and Φ⁻¹ = Vᵀ Lᵀ.
+3. Vᵀ A V = diag(w) + E by a fixed number of Jacobi sweeps in the parallel (round-robin)
+   order (:func:`jacobi_eigen`), E the small off-diagonal residual; then Φ = L⁻ᵀ V and
+   Φ⁻¹ = Vᵀ Lᵀ.
 4. D = 2 ζ W Y Wᵀ with W = L V and Y ≈ (diag(w) + E)^{½}: from Ω = diag(ω_i), ω_i = √w_i,
    a few Newton steps for Y² = diag(w) + E with the Fréchet derivative frozen at Ω
    (:func:`root_in_basis`). The first is the first-order correction Y = Ω + X,
    Ω X + X Ω = E, i.e. X_ij = E_ij / (ω_i + ω_j) (a Sylvester equation that is diagonal in
    this basis; its denominators are sums, never small differences, so clustered
    eigenvalues do not matter); each step makes the error one order higher in E and costs
-   about a third of a sweep, which is cheaper than the last sweeps (:data:`DAMPING_SWEEPS`).
+   a fraction of a sweep (:data:`DAMPING_SWEEPS`).
+
+The generated code of this is bound by the latency of its square roots and divisions, not
+by its operation count (``python benchmarks/damping_sweeps.py``: 0.26-0.6 ns per CasADi
+instruction in a C loop, against about 0.1 for throughput-bound code), so the rotations of
+a sweep are ordered in rounds of independent ones, each rotation's chain holds two square
+roots and one division, and the Newton steps share one set of reciprocals.
 
 Equivalently D = 2 ζ L A^{½} Lᵀ: D is the symmetric positive definite solution of
 D Λ⁻¹ D = 4 ζ² K.
@@ -39,36 +46,37 @@ import casadi as ca
 
 from symosc.linalg import reciprocal
 
-#: Cyclic Jacobi sweeps of :func:`jacobi_eigen` by matrix size m. Measured on 20 000
-#: seeded inputs per m, A = L⁻¹ K L⁻ᵀ with Λ random SPD of condition 1 to 1e4 and K
-#: random SPD (condition 1 to 1e2) or diagonal (100 to 1200): the worst off-diagonal
-#: Frobenius norm relative to ‖A‖_F after k = 1, 2, ... sweeps is
-#: m = 3: 3.8e-1, 5.4e-2, 2.3e-6, 3.2e-24;
-#: m = 4: 4.4e-1, 1.3e-1, 1.2e-2, 3.7e-5, 5.4e-16, 4.0e-49;
-#: m = 5: 4.6e-1, 1.9e-1, 4.4e-2, 1.6e-3, 1.5e-7, 1.1e-22;
-#: m = 6: 4.7e-1, 1.8e-1, 4.7e-2, 6.1e-3, 1.3e-4, 5.4e-10, 6.8e-28
+#: Jacobi sweeps of :func:`jacobi_eigen` by matrix size m. Measured on 20 000 seeded
+#: inputs per m (``python benchmarks/damping_sweeps.py``), A = L⁻¹ K L⁻ᵀ with Λ random SPD
+#: of condition 1 to 1e4 and K random SPD (condition 1 to 1e2) or diagonal (100 to 1200):
+#: the worst off-diagonal Frobenius norm relative to ‖A‖_F after k = 1, 2, ... sweeps is
+#: m = 3: 4.1e-1, 5.4e-2, 1.2e-5, 4.5e-21;
+#: m = 4: 5.8e-1, 1.3e-1, 8.9e-4, 2.1e-10, 9.6e-39;
+#: m = 5: 5.0e-1, 1.9e-1, 1.8e-2, 2.2e-5, 1.2e-13, 6.2e-43;
+#: m = 6: 4.6e-1, 2.0e-1, 2.9e-2, 7.1e-4, 1.8e-7, 5.2e-22, 9.7e-57
 #: (m = 2: one rotation is exact). Each count is the first whose worst case is below
-#: 1e-14, except m = 4, which gets one more (its 5-sweep worst, 5.4e-16, is close).
+#: 1e-14. (The cyclic row order used before needed 6 sweeps at m = 4 and 7 at m = 6.)
 #: Convergence is quadratic once the off-diagonal part is below the eigenvalue gaps; a
 #: closer cluster converges later, but D = f(A) stays accurate there because f = √·
 #: varies little across the cluster. The damping itself uses :data:`DAMPING_SWEEPS`.
-SWEEPS = {1: 0, 2: 1, 3: 4, 4: 6, 5: 6, 6: 7}
+SWEEPS = {1: 0, 2: 1, 3: 4, 4: 5, 5: 6, 6: 6}
 
 #: (Jacobi sweeps, correction steps of :func:`root_in_basis`) of
-#: :func:`double_diagonalization_damping` by m, from the damping's own error: the worst
-#: ‖D − D_scipy‖_F / ‖D_scipy‖_F (D_scipy from scipy.linalg.eigh(K, Λ)) over 1000 seeded
-#: inputs per m of :data:`SWEEPS`' kind (Λ condition 1 to 1e4, K random SPD or diagonal),
-#: for (k sweeps, s steps):
-#: m = 3: (2, 0) 1.7e-2, (2, 1) 4.5e-4, (2, 4) 2.9e-9, (3, 0) 3.6e-7, (3, 1) 6.4e-13;
-#: m = 4: (4, 0) 3.9e-6, (4, 1) 4.6e-11, (4, 2) 1.9e-13, (5, 0) 1.9e-13;
-#: m = 5: (4, 1) 3.6e-6, (4, 2) 7.2e-9, (4, 3) 2.5e-11, (5, 0) 1.0e-8, (5, 1) 6.8e-13;
-#: m = 6: (5, 0) 4.1e-4, (5, 1) 1.3e-7, (5, 2) 7.6e-11, (5, 3) 1.0e-12, (6, 0) 1.6e-10,
-#: (6, 1) 1.0e-12, (7, 0) 1.0e-12 (the floor is scipy's). Each entry is the cheapest pair
-#: with a worst error below 1e-11. Cost of the whole damping with K a vector (CasADi
-#: instructions, cse): m = 2: 86; m = 3: 557 ((4, 0): 645); m = 4: 1815 ((6, 0): 2240);
-#: m = 5: 4079 ((6, 0): 4456); m = 6: 7831 ((6, 1): 8346, (7, 0): 8971). A correction
-#: step costs about a third of a sweep at m = 6 (300-380 vs 1200 instructions).
-DAMPING_SWEEPS = {1: (0, 0), 2: (1, 0), 3: (3, 1), 4: (4, 2), 5: (5, 1), 6: (5, 3)}
+#: :func:`double_diagonalization_damping` by m, from the damping's own error
+#: (``python benchmarks/damping_sweeps.py``): the worst ‖D − D_scipy‖_F / ‖D_scipy‖_F
+#: (D_scipy from scipy.linalg.eigh(K, Λ)) over 1000 seeded inputs per m of
+#: :data:`SWEEPS`' kind, for (k sweeps, s steps):
+#: m = 3: (3, 0) 3.9e-6, (3, 1) 1.3e-11, (3, 2) 3.1e-13;
+#: m = 4: (3, 1) 1.3e-6, (3, 2) 1.7e-9, (3, 3) 2.9e-12, (4, 0) 3.2e-10, (4, 1) 1.9e-13;
+#: m = 5: (4, 0) 7.8e-6, (4, 1) 5.8e-11, (4, 2) 6.8e-13, (5, 0) 6.8e-13;
+#: m = 6: (4, 2) 1.5e-9, (4, 3) 6.9e-12, (5, 0) 2.6e-10, (5, 1) 1.0e-12 (the floor is
+#: scipy's). Each entry is the cheapest pair with a worst error below 1e-11 whose D, with
+#: two zero stiffness directions, keeps at most 1e-6 of its norm in them (m = 6: (4, 3)
+#: leaves 1.2e-5 there, (5, 1) 3.3e-7). Cost of the whole damping with K a vector (CasADi
+#: instructions, cse; ns per call in a C loop, 2026-12-16): m = 3: 596; m = 4: 1537;
+#: m = 5: 3484; m = 6: 6927, 1.7-1.8 µs (before the parallel order and the shared
+#: reciprocals: (5, 3) with 7623 instructions, 3.4 µs).
+DAMPING_SWEEPS = {1: (0, 0), 2: (1, 0), 3: (3, 2), 4: (3, 3), 5: (4, 2), 6: (5, 1)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,24 +98,52 @@ class Eigen:
     E: ca.SX
 
 
+def round_robin(m: int) -> list[list[tuple[int, int]]]:
+    """The pairs (p, q), p < q, of one Jacobi sweep in rounds of disjoint pairs.
+
+    The round-robin (tournament) ordering of parallel Jacobi methods (Golub & Van Loan,
+    Matrix Computations, 4th ed., Sec. 8.5.5; Brent & Luk 1985): index 0 stays, the others
+    move one place per round, so every pair occurs once per sweep, in m − 1 rounds of m/2
+    pairs (m even) or m rounds of (m − 1)/2 pairs (m odd, one index idle per round).
+    The rotations of one round touch disjoint rows and columns, so their angles do not
+    depend on each other: in the generated code the dependency chain of a sweep is m − 1
+    (or m) rotations long instead of m(m − 1)/2.
+
+    Args:
+        m: matrix size, ≥ 1.
+    """
+    players = list(range(m)) + ([None] if m % 2 else [])
+    count = len(players)
+    rounds = []
+    for _ in range(count - 1):
+        pairs = [(players[k], players[count - 1 - k]) for k in range(count // 2)]
+        rounds.append([(min(p, q), max(p, q)) for p, q in pairs if p is not None and q is not None])
+        players = [players[0], players[-1], *players[1:-1]]
+    return rounds
+
+
 def jacobi_eigen(A: ca.SX, sweeps: int | None = None) -> Eigen:
-    """Eigen-decomposition of a small symmetric matrix by fixed-sweep cyclic Jacobi.
+    """Eigen-decomposition of a small symmetric matrix by fixed-sweep parallel-order Jacobi.
 
-    Each sweep annihilates every off-diagonal entry (p, q), p < q, in row order with the
-    rotation J (J_pp = J_qq = c, J_pq = −J_qp = s) of the smaller angle |θ| ≤ π/4, which
-    converges quadratically (Golub & Van Loan, Matrix Computations, Sec. 8.5):
+    Each sweep annihilates every off-diagonal entry (p, q) once, in the rounds of
+    :func:`round_robin`, with the rotation J (J_pp = J_qq = c, J_pq = −J_qp = s) of the
+    smaller angle |θ| ≤ π/4, which converges quadratically (Golub & Van Loan, Matrix
+    Computations, Secs. 8.5.2-8.5.5):
 
-        d = a_qq − a_pp,   t = sgn(d) · 2 a_pq / (|d| + √(d² + 4 a_pq²)),
-        c = 1/√(1 + t²),   s = t c,   with sgn(0) = 1,
+        d = a_qq − a_pp,   r = √(d² + 4 a_pq²),   u = |d| + r,
+        t = sgn(d) · 2 a_pq / u,   c = 1/√(1 + t²) = u / √(u² + 4 a_pq²),   s = t c,
 
-    then a_pp −= t a_pq, a_qq += t a_pq, a_pq = 0 and the other entries of rows p, q and
-    the columns of V are rotated. The denominator is 0 only if a_pq = d = 0, where t = 0
-    (it is raised to the smallest normal double): no branch, no NaN.
+    with sgn(0) = 1; then a_pp −= t a_pq, a_qq += t a_pq, a_pq = 0 and the other entries
+    of rows p, q and the columns of V are rotated. c and s come from one reciprocal square
+    root of u² + 4 a_pq² and t a_pq = sgn(d) · 2 a_pq² / u from a reciprocal of u computed
+    beside it, so a rotation's dependency chain holds two square roots and one division.
+    u is raised to 1e-150 (it is 0 only if a_pq = d = 0, where then c = 1, s = 0); any u
+    keeps c² + s² = 1, so there is no branch and no NaN.
 
     Args:
         A: symmetric m×m SX matrix (only the lower triangle is read).
-        sweeps: number of cyclic sweeps (each m(m−1)/2 rotations); default
-            :data:`SWEEPS` of m, which must then be at most 6.
+        sweeps: number of sweeps (each m(m−1)/2 rotations); default :data:`SWEEPS` of m,
+            which must then be at most 6.
 
     Returns:
         The :class:`Eigen` decomposition.
@@ -130,17 +166,18 @@ def jacobi_eigen(A: ca.SX, sweeps: int | None = None) -> Eigen:
         a[max(i, j), min(i, j)] = value
 
     for _ in range(sweeps):
-        for p in range(m):
-            for q in range(p + 1, m):
+        for pairs in round_robin(m):
+            for p, q in pairs:
                 apq = entry(p, q)
                 d = entry(q, q) - entry(p, p)
-                sign = 2 * (d >= 0) - 1
-                denominator = ca.fmax(ca.fabs(d) + ca.sqrt(d * d + 4 * apq * apq), 2.2250738585072014e-308)
-                t = sign * 2 * apq * reciprocal(denominator)
-                c = reciprocal(ca.sqrt(1 + t * t))
-                s = t * c
-                put(p, p, entry(p, p) - t * apq)
-                put(q, q, entry(q, q) + t * apq)
+                twice_signed = (4 * (d >= 0) - 2) * apq  # sgn(d) · 2 a_pq
+                apq2 = 4 * apq * apq
+                u = ca.fmax(ca.fabs(d) + ca.sqrt(d * d + apq2), 1e-150)
+                w = reciprocal(ca.sqrt(u * u + apq2))
+                c, s = u * w, twice_signed * w
+                shift = twice_signed * apq * reciprocal(u)  # t a_pq
+                put(p, p, entry(p, p) - shift)
+                put(q, q, entry(q, q) + shift)
                 put(p, q, ca.SX(0))
                 for r in range(m):
                     if r not in (p, q):
@@ -200,13 +237,6 @@ def whitened_stiffness(L: list, inv: list, K: ca.SX) -> ca.SX:
     return ca.SX(ca.blockcat([[A[i][j] if i >= j else A[j][i] for j in range(m)] for i in range(m)]))
 
 
-def _guarded_reciprocal(denominator, residual):
-    """1 / max(denominator, √|residual|, smallest normal double): the Sylvester
-    denominator ω_i + ω_j, which is 0 only where both stiffness directions are 0; then the
-    correction is bounded by the square root of the residual entry (its size there)."""
-    return reciprocal(ca.fmax(ca.fmax(denominator, ca.sqrt(ca.fabs(residual))), 2.2250738585072014e-308))
-
-
 def root_in_basis(eigen: Eigen, omega: list, steps: int) -> list:
     """Y ≈ (diag(w) + E)^{½} from Ω = diag(ω): ``steps`` Newton steps with the Sylvester
     operator frozen at Ω, Y_{k+1} = Y_k + S⁻¹(T − Y_k²), T = diag(w) + E, (S⁻¹ R)_ij =
@@ -215,6 +245,12 @@ def root_in_basis(eigen: Eigen, omega: list, steps: int) -> list:
     Y_0 = Ω; the first step is Y_1 = Ω + X, X_ij = E_ij / (ω_i + ω_j), the first-order
     (Fréchet) correction; the second step's residual is −X² (Ω X + X Ω = E), the later
     ones T − Y_k² in full; each step gains about one more power of ‖E‖ / min ω².
+    The frozen operator's reciprocals are computed once and shared by every step (square
+    roots and divisions set this code's time): 1/max(ω_i + ω_j, √off), off = ‖E‖_F. The
+    guard √off matters only where ω_i + ω_j is about 0 (two directions without
+    stiffness), where no step converges; there the first step's change E_ij / √off is at
+    most √off, and each later one is clamped to ±(ω_i + ω_j + √off), so D stays bounded
+    (in the order of √off) in those directions.
 
     Args:
         eigen: the Jacobi decomposition (w, E).
@@ -226,6 +262,11 @@ def root_in_basis(eigen: Eigen, omega: list, steps: int) -> list:
     """
     m = len(omega)
     Y = [[omega[i] if i == j else ca.SX(0) for j in range(m)] for i in range(m)]
+    if steps == 0:
+        return Y
+    guard = ca.fmax(ca.sqrt(eigen.off), 2.2250738585072014e-308)
+    inverse = {(i, j): reciprocal(ca.fmax(omega[i] + omega[j], guard)) for i in range(m) for j in range(i + 1)}
+    bound = {(i, j): omega[i] + omega[j] + guard for i in range(m) for j in range(i + 1)}
     for step in range(steps):
         new = [row[:] for row in Y]
         for i in range(m):
@@ -239,7 +280,10 @@ def root_in_basis(eigen: Eigen, omega: list, steps: int) -> list:
                 else:
                     residual = ((eigen.w[i] if i == j else eigen.E[i, j])
                                 - sum((Y[i][k] * Y[k][j] for k in range(m)), ca.SX(0)))
-                new[i][j] = new[j][i] = Y[i][j] + residual * _guarded_reciprocal(omega[i] + omega[j], residual)
+                change = residual * inverse[i, j]
+                if step > 0:  # step 0: |E_ij| / max(ω_i + ω_j, √off) ≤ √off already
+                    change = ca.fmin(ca.fmax(change, -bound[i, j]), bound[i, j])
+                new[i][j] = new[j][i] = Y[i][j] + change
         Y = new
     return Y
 
@@ -252,8 +296,8 @@ def double_diagonalization_damping(Lambda: ca.SX, K: ca.SX, zeta, sweeps: int | 
     (diag(w) + E)^{½} by :func:`root_in_basis` (module docstring; Wu Table I, footnote *).
     The square roots ω_i = √max(w_i, 0) are bounded below by 0, so a rounding-negative
     eigenvalue of a singular K gives ω_i = 0; the correction's denominator ω_i + ω_j is
-    raised to the square root of its residual entry (where two stiffness directions are 0)
-    and the smallest normal double, so it never divides by 0.
+    raised to the square root of the Jacobi residual ‖E‖_F (where two stiffness directions
+    are 0) and the smallest normal double, so it never divides by 0.
 
     Args:
         Lambda: symmetric positive definite m×m SX task inertia (kg, kg m² in the task's

@@ -14,7 +14,7 @@ import scipy.linalg
 
 from symosc.codegen.build import compile_library, library_name
 from symosc.damping import (DAMPING_SWEEPS, SWEEPS, cholesky, double_diagonalization_damping, jacobi_eigen,
-                            whitened_stiffness)
+                            round_robin, whitened_stiffness)
 
 
 @functools.lru_cache(maxsize=None)
@@ -132,6 +132,37 @@ def test_corrected_damping_within_its_sweeps(m):
         assert worst_damping_error(damping_function(m, sweeps, 0), m) > 1e-10
 
 
+@pytest.mark.parametrize("m", range(1, 9))
+def test_round_robin_rounds_are_disjoint_and_cover_every_pair_once(m):
+    rounds = round_robin(m)
+    assert len(rounds) == (m if m % 2 else m - 1) or m == 1
+    for pairs in rounds:
+        indices = [i for pair in pairs for i in pair]
+        assert len(indices) == len(set(indices)) and len(pairs) == m // 2
+    assert sorted(pair for pairs in rounds for pair in pairs) == [(p, q) for p in range(m) for q in range(p + 1, m)]
+
+
+@pytest.mark.parametrize("sweeps, steps", [(5, 3), (6, 3), (6, 1)])
+def test_extra_steps_stay_bounded_without_stiffness(sweeps, steps):
+    """Two zero stiffness directions with more sweeps and Newton steps than the default:
+    where ω_i + ω_j = 0 no step converges, and without the clamp of root_in_basis the later
+    steps grow without bound (measured: D of norm 1e76 at (5, 3)). With it, D keeps at most
+    1e-5 of its norm there (measured 3.6e-7 at (5, 3), 1.1e-6 at (6, 1) and (6, 3), where
+    the converged sweeps leave √(rounding) eigenvalues, ~√(ε cond Λ); the default (5, 1)
+    keeps the 1e-6 of test_two_zero_stiffness_directions)."""
+    m = 6
+    rng = np.random.default_rng(11)
+    Lambda_s, k_s = ca.SX.sym("Lambda", m, m), ca.SX.sym("k", m)
+    f = ca.Function("d", [Lambda_s, k_s], [double_diagonalization_damping(Lambda_s, k_s, 0.7, sweeps, steps)])
+    for _ in range(20):
+        Lambda = random_spd(rng, m, 1e4)
+        k = rng.uniform(100.0, 1200.0, m)
+        k[[1, 4]] = 0.0
+        D = np.array(f(Lambda, k))
+        assert np.linalg.norm(D[:, [1, 4]]) < 1e-5 * np.linalg.norm(D)
+        assert np.linalg.norm(D @ np.linalg.solve(Lambda, D) - 4 * 0.49 * np.diag(k)) < 1e-9 * 1200
+
+
 def test_two_zero_stiffness_directions():
     """Two zero entries of K: ω_i = ω_j = 0 in the correction's denominator; D stays finite,
     D e_i = 0 there up to the square root of the eigen-solve's rounding (~√(ε cond Λ), measured
@@ -233,8 +264,9 @@ def convergence_inputs(m: int, count: int):
 def test_jacobi_converges_within_the_fixed_sweeps(m):
     """Over 1000 seeded inputs: off(Vᵀ A V)/‖A‖_F < 1e-14 after SWEEPS[m] sweeps, V is
     orthogonal, V diag(w) Vᵀ = A and Vᵀ A V = diag(w) + E (E: zero diagonal, its
-    Frobenius norm the residual); and one sweep fewer is not enough (m = 3, 5, 6: the
-    table holds the first sufficient count there)."""
+    Frobenius norm the residual); and one sweep fewer is not enough on these inputs
+    (m = 3, 4, 6; at m = 5 five sweeps leave at most 1.2e-13 over the 20 000 inputs of
+    ``benchmarks/damping_sweeps.py`` but none above 1e-14 among these 1000)."""
     count = 1000
     Lambdas, Ks = convergence_inputs(m, count)
     off, A, w, V, E = jacobi_function(m, SWEEPS[m]).map(count)(Lambdas, Ks)
@@ -248,7 +280,7 @@ def test_jacobi_converges_within_the_fixed_sweeps(m):
         En = E[:, n * m:(n + 1) * m]
         assert np.all(np.diag(En) == 0) and np.isclose(np.linalg.norm(En), off[n] * np.linalg.norm(An), rtol=1e-12)
         assert np.linalg.norm(Vn.T @ An @ Vn - np.diag(w[:, n]) - En) < 1e-13 * np.linalg.norm(An)
-    if m in (3, 5, 6):
+    if m in (3, 4, 6):
         fewer = np.array(jacobi_function(m, SWEEPS[m] - 1).map(count)(Lambdas, Ks)[0])
         assert fewer.max() > 1e-14, fewer.max()
 
