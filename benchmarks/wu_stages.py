@@ -19,19 +19,14 @@ median round median), with the generated library's flags.
 
 from __future__ import annotations
 
-import json
 import sys
-import tempfile
-from pathlib import Path
 
 import casadi as ca
 
 import symosc.controllers.wu as wu
 import symosc.hierarchy as hierarchy
 from symosc.benchmarking.pinocchio_cpp_wu import wu_states
-from symosc.benchmarking.timing import time_c_loop
-from symosc.codegen.build import default_flags
-from symosc.codegen.render import render, write_folder
+from symosc.benchmarking.timing import time_variants
 from symosc.controllers import build_controller
 from symosc.robot import load_robot, robots_dir
 
@@ -63,24 +58,11 @@ def build(robot, law: str, stubs: dict):
 def main(law: str) -> None:
     robot = load_robot("g1_upper", config=robots_dir() / "g1_upper" / "hierarchy.toml")
     specs = {name: build(robot, law, stubs) for name, stubs in VARIANTS.items()}
-    with tempfile.TemporaryDirectory(prefix="symosc-wu-stages-") as tmp:
-        timers = {}
-        for name, spec in specs.items():
-            files = render(spec)
-            folder = write_folder(files, Path(tmp) / str(len(timers)) / spec.prefix, build=False)
-            meta = json.loads(files["meta.json"])
-            entry = next(e for e in meta["functions"] if e["role"] == "tau")
-            flags = default_flags(len(files[f"{spec.prefix}.c"].encode()))
-            result = time_c_loop(folder, meta, entry, wu_states(robot, entry, 64), repeats=9, flags=flags, keep=folder)
-            timers[name] = (result["rerun"], [result["median_ns"]], entry["instructions"])
-        for _ in range(3):
-            for rerun, times, _ in timers.values():
-                times.append(rerun()[0])
+    timings = time_variants(specs, "tau", lambda entry: wu_states(robot, entry, 64))
     print(f"| {law} tau | CasADi instructions | ns (lowest) | median | ns per instruction |")
     print("|---|---:|---:|---:|---:|")
-    for name, (_, times, count) in timers.items():
-        best = min(times)
-        print(f"| {name} | {count} | {best:.0f} | {sorted(times)[len(times) // 2]:.0f} | {best / count:.3f} |")
+    for name, (best, median, count) in timings.items():
+        print(f"| {name} | {count} | {best:.0f} | {median:.0f} | {best / count:.3f} |")
 
 
 if __name__ == "__main__":

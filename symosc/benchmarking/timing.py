@@ -10,6 +10,7 @@ results can be checked) and prints the median and best ns per call.
 from __future__ import annotations
 
 import contextlib
+import json
 import subprocess
 import tempfile
 import time
@@ -23,6 +24,7 @@ from symosc._paths import templates_dir
 from symosc.benchmarking.states import flat_column_major
 from symosc.codegen.build import compile_object, default_flags, find_compiler, first_error, object_flags
 from symosc.codegen.load import meta_prefix
+from symosc.codegen.render import render, write_folder
 from symosc.errors import InputError
 
 
@@ -143,3 +145,35 @@ def time_batch(controller, values: dict[str, np.ndarray], repeats: int = 5, coun
                      "function": function.name, "ns": per_state, "best_ns": best, "states": count,
                      "threads": evaluator.threads, "rerun": run})
     return rows
+
+
+def time_variants(specs: dict, role: str, states, rounds: int = 4) -> dict[str, tuple[float, float, int]]:
+    """Time the ``role`` function of several controller specs in interleaved rounds.
+
+    Each spec is rendered into a temporary folder and compiled with its generated
+    library's flags; then every function's C loop (:func:`time_c_loop`, 9 repeats) runs
+    once per round, all of them in turn, so a slow minute of the host affects all alike.
+
+    Args:
+        specs: label → :class:`~symosc.controllers.spec.ControllerSpec`.
+        role: the function's role (``tau``, ``opspace``, ...).
+        states: callable(meta.json function entry) → the inputs to time on.
+        rounds: interleaved rounds.
+
+    Returns:
+        label → (lowest round median ns, median round median ns, CasADi instructions).
+    """
+    with tempfile.TemporaryDirectory(prefix="symosc-variants-") as tmp:
+        timers = {}
+        for label, spec in specs.items():
+            files = render(spec)
+            folder = write_folder(files, Path(tmp) / str(len(timers)) / spec.prefix, build=False)
+            meta = json.loads(files["meta.json"])
+            entry = next(e for e in meta["functions"] if e["role"] == role)
+            flags = default_flags(len(files[f"{spec.prefix}.c"].encode()))
+            result = time_c_loop(folder, meta, entry, states(entry), repeats=9, flags=flags, keep=folder)
+            timers[label] = (result["rerun"], [result["median_ns"]], entry["instructions"])
+        for _ in range(rounds - 1):
+            for rerun, times, _ in timers.values():
+                times.append(rerun()[0])
+    return {label: (min(times), sorted(times)[len(times) // 2], count) for label, (_, times, count) in timers.items()}
