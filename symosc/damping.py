@@ -74,8 +74,8 @@ SWEEPS = {1: 0, 2: 1, 3: 4, 4: 5, 5: 6, 6: 6}
 #: two zero stiffness directions, keeps at most 1e-6 of its norm in them (m = 6: (4, 3)
 #: leaves 1.2e-5 there, (5, 1) 3.3e-7). Cost of the whole damping with K a vector (CasADi
 #: instructions, cse; ns per call in a C loop, 2026-12-16): m = 3: 596; m = 4: 1537;
-#: m = 5: 3484; m = 6: 6927, 1.7-1.8 µs (before the parallel order and the shared
-#: reciprocals: (5, 3) with 7623 instructions, 3.4 µs).
+#: m = 5: 3484; m = 6: 6927, 1.7-2.0 µs (before the parallel order and the shared
+#: reciprocals: (5, 3) with 7623 instructions, 2.7-3.4 µs, in alternating runs).
 DAMPING_SWEEPS = {1: (0, 0), 2: (1, 0), 3: (3, 2), 4: (3, 3), 5: (4, 2), 6: (5, 1)}
 
 
