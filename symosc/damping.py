@@ -165,8 +165,9 @@ def jacobi_eigen(A: ca.SX, sweeps: int | None = None) -> Eigen:
     def put(i, j, value):
         a[max(i, j), min(i, j)] = value
 
+    rounds = round_robin(m)
     for _ in range(sweeps):
-        for pairs in round_robin(m):
+        for pairs in rounds:
             for p, q in pairs:
                 apq = entry(p, q)
                 d = entry(q, q) - entry(p, p)

@@ -71,5 +71,4 @@ def with_hydro(sym):
     M, c = sym.M, sym.c + terms.D
     if hydro.with_added_mass:
         M, c = M + terms.M_A, c + terms.h_A
-    g = sym.g + terms.G_B
-    return dataclasses.replace(sym, M=M, h=c + g, g=g, c=c, hydro=terms)
+    return dataclasses.replace(sym, M=M, g=sym.g + terms.G_B, c=c, hydro=terms)

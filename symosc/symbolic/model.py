@@ -21,6 +21,7 @@ v_i and velocity-product accelerations a_i (q̈ = 0, no gravity) in body axes. T
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -41,7 +42,6 @@ class SymbolicModel:
         q: configuration symbols (nq), Pinocchio's ordering and joint conventions.
         dq: velocity symbols (nv), rad/s or m/s (free-flyer: local frame).
         M: joint-space inertia matrix (nv×nv), kg·m² (Basso eq. 5), armature included.
-        h: C(q, q̇) q̇ + g(q) (nv), N·m: c + g.
         g: gravity torque (nv), N·m.
         c: C(q, q̇) q̇ (nv), N·m, the velocity-product torque (h − g; with ``hydro`` also the
             hydrodynamic damping and added-mass Coriolis terms).
@@ -67,7 +67,6 @@ class SymbolicModel:
     q: ca.SX
     dq: ca.SX
     M: ca.SX
-    h: ca.SX
     g: ca.SX
     c: ca.SX
     placements: tuple
@@ -78,6 +77,11 @@ class SymbolicModel:
     inverse_dynamics: ca.SX = None
     lanes: Lanes | None = None
     hydro: object = None
+
+    @functools.cached_property
+    def h(self) -> ca.SX:
+        """C(q, q̇) q̇ + g(q) (nv), N·m: c + g (one SX expression per model)."""
+        return self.c + self.g
 
     def _frame(self, name: str):
         model = self.robot.model
@@ -323,7 +327,7 @@ def symbolic_model(robot: RobotModel, lanes: bool = False) -> SymbolicModel:
     from symosc.hydro_symbolic import with_hydro  # it builds on this module's SymbolicModel
 
     return with_hydro(SymbolicModel(  # hydrodynamic terms, for a robot with a hydro.toml
-        robot=robot, q=q, dq=dq, M=M, h=velocity_products + g, g=g, c=velocity_products,
+        robot=robot, q=q, dq=dq, M=M, g=g, c=velocity_products,
         placements=tuple(world), subspaces=tuple(subspaces),
         velocities=tuple(velocities), accelerations=tuple(accelerations), ddq=ddq, inverse_dynamics=tau,
         lanes=constants.lanes(model, q, dq),
