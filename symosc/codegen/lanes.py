@@ -11,6 +11,13 @@ arithmetic is the same IEEE operations on the same operands as the scalar code, 
 results are equal bit for bit. Nodes that depend on lane parameters only (products of
 body constants) are evaluated here, in IEEE double arithmetic as the C code would; the
 batch kernels are generated from the same folded DAG (:func:`lane_code`).
+
+Seeds can also be computed values (interior seeds,
+:attr:`~symosc.controllers.spec.LaneFunction.interior`): two
+task levels' inertias, whose dampings (:mod:`symosc.damping`, chains of square roots,
+divisions, clamps and comparisons) then pair from there upwards. Square roots, fabs,
+fmax/fmin and comparisons have 2-lane forms through bit masks (:data:`_MASKED`), with the
+scalar forms' bits, NaN and signed zeros included.
 """
 
 from __future__ import annotations
@@ -33,6 +40,16 @@ _VECTOR = {
     ca.OP_INV: "SYMOSC_V2_DIV(SYMOSC_V2_ALL(1.), {a})",
 }
 _TRIG = (ca.OP_SIN, ca.OP_COS)
+#: Operations a pair is computed with through bit masks and the square root (the
+#: damping's Jacobi rotations and clamps, :mod:`symosc.damping`), each the same bits per
+#: lane as its scalar form in :data:`symosc.codegen.emit._SCALAR`: fmax/fmin keep the
+#: first operand when the second is NaN, a comparison gives 1.0 or 0.0. Operands equal in
+#: both lanes are passed as a full vector (``SYMOSC_V2_SET``), never as a scalar.
+_MASKED = {
+    ca.OP_SQRT: "SYMOSC_V2_SQRT({a})", ca.OP_FABS: "SYMOSC_V2_FABS({a})",
+    ca.OP_FMAX: "SYMOSC_V2_FMAX({a}, {b})", ca.OP_FMIN: "SYMOSC_V2_FMIN({a}, {b})",
+    ca.OP_LE: "SYMOSC_V2_LE({a}, {b})", ca.OP_LT: "SYMOSC_V2_LT({a}, {b})",
+}
 
 #: Evaluation of parameter-only nodes (Python floats are IEEE doubles, as in C).
 _FOLD = {
@@ -58,6 +75,23 @@ typedef double symosc_v2 __attribute__((vector_size(16)));
 #define SYMOSC_V2_MUL(a, b) ((a) * (b))
 #define SYMOSC_V2_DIV(a, b) ((a) / (b))
 #define SYMOSC_V2_NEG(a) (-(a))
+typedef long long symosc_v2i __attribute__((vector_size(16)));
+#define SYMOSC_V2_BITS(a) ((symosc_v2i)(a))
+#define SYMOSC_V2_SELECT(m, a, b) ((symosc_v2)(((m) & SYMOSC_V2_BITS(a)) | (~(m) & SYMOSC_V2_BITS(b))))
+#define SYMOSC_V2_FMAX(a, b) SYMOSC_V2_SELECT((symosc_v2i)((a) > (b)) | (symosc_v2i)((b) != (b)), a, b)
+#define SYMOSC_V2_FMIN(a, b) SYMOSC_V2_SELECT((symosc_v2i)((a) < (b)) | (symosc_v2i)((b) != (b)), a, b)
+#define SYMOSC_V2_FABS(a) ((symosc_v2)(SYMOSC_V2_BITS(a) & (symosc_v2i){0x7fffffffffffffffLL, 0x7fffffffffffffffLL}))
+#define SYMOSC_V2_LE(a, b) ((symosc_v2)((symosc_v2i)((a) <= (b)) & SYMOSC_V2_BITS(((symosc_v2){1., 1.}))))
+#define SYMOSC_V2_LT(a, b) ((symosc_v2)((symosc_v2i)((a) < (b)) & SYMOSC_V2_BITS(((symosc_v2){1., 1.}))))
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#define SYMOSC_V2_SQRT(a) ((symosc_v2)_mm_sqrt_pd((__m128d)(a)))
+#elif defined(__aarch64__) && defined(__ARM_NEON)
+#include <arm_neon.h>
+#define SYMOSC_V2_SQRT(a) ((symosc_v2)vsqrtq_f64((float64x2_t)(a)))
+#else
+#define SYMOSC_V2_SQRT(a) ((symosc_v2){sqrt((a)[0]), sqrt((a)[1])})
+#endif
 #define SYMOSC_NOINLINE __attribute__((noinline))
 #else
 #if defined(_MSC_VER)
@@ -74,6 +108,15 @@ SYMOSC_V2_OP(symosc_v2_sub, -)
 SYMOSC_V2_OP(symosc_v2_mul, *)
 SYMOSC_V2_OP(symosc_v2_div, /)
 static SYMOSC_INLINE symosc_v2 symosc_v2_neg(symosc_v2 a) { return symosc_v2_set(-a.lane[0], -a.lane[1]); }
+#define SYMOSC_V2_LANEWISE(name, x) static SYMOSC_INLINE symosc_v2 name(symosc_v2 a, symosc_v2 b) \
+  { double r[2]; int k; for (k = 0; k < 2; ++k) { const double a_ = a.lane[k], b_ = b.lane[k]; (void)b_; r[k] = (x); } \
+    return symosc_v2_set(r[0], r[1]); }
+SYMOSC_V2_LANEWISE(symosc_v2_fmax, a_ > b_ || b_ != b_ ? a_ : b_)
+SYMOSC_V2_LANEWISE(symosc_v2_fmin, a_ < b_ || b_ != b_ ? a_ : b_)
+SYMOSC_V2_LANEWISE(symosc_v2_le, a_ <= b_)
+SYMOSC_V2_LANEWISE(symosc_v2_lt, a_ < b_)
+SYMOSC_V2_LANEWISE(symosc_v2_fabs, fabs(a_))
+SYMOSC_V2_LANEWISE(symosc_v2_sqrt, sqrt(a_))
 #define SYMOSC_V2_SET(a, b) symosc_v2_set(a, b)
 #define SYMOSC_V2_ALL(a) symosc_v2_set(a, a)
 #define SYMOSC_V2_LANE(x, k) ((x).lane[k])
@@ -82,6 +125,12 @@ static SYMOSC_INLINE symosc_v2 symosc_v2_neg(symosc_v2 a) { return symosc_v2_set
 #define SYMOSC_V2_MUL(a, b) symosc_v2_mul(a, b)
 #define SYMOSC_V2_DIV(a, b) symosc_v2_div(a, b)
 #define SYMOSC_V2_NEG(a) symosc_v2_neg(a)
+#define SYMOSC_V2_FMAX(a, b) symosc_v2_fmax(a, b)
+#define SYMOSC_V2_FMIN(a, b) symosc_v2_fmin(a, b)
+#define SYMOSC_V2_LE(a, b) symosc_v2_le(a, b)
+#define SYMOSC_V2_LT(a, b) symosc_v2_lt(a, b)
+#define SYMOSC_V2_FABS(a) symosc_v2_fabs(a, a)
+#define SYMOSC_V2_SQRT(a) symosc_v2_sqrt(a, a)
 #define SYMOSC_NOINLINE
 #endif
 #endif
@@ -117,7 +166,11 @@ class Pairing:
         return i if i in self.first or i not in self.partner else self.partner[i]
 
 
-def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int) -> Pairing:
+def _pairable(op: int) -> bool:
+    return op in _VECTOR or op in _TRIG or op in _MASKED
+
+
+def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int, interior=()) -> Pairing:
     """Match the lane-0 and lane-1 subgraphs of ``dag`` (see the module docstring).
 
     Only nodes of the same operation pair, and each lane keeps its own operands, so
@@ -128,6 +181,9 @@ def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int)
         seeds: ((input, nz), (input, nz)) pairs of corresponding leaves.
         values: the lane parameters' values.
         parameter_input: index of the input holding the lane parameters (the last).
+        interior: (lane-0 node, lane-1 node) pairs of corresponding computed values
+            (e.g. two task levels' inertias, whose dampings are computed alike): the
+            nodes above them pair as above leaves; they themselves are computed singly.
 
     Returns:
         The :class:`Pairing`.
@@ -140,6 +196,12 @@ def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int)
         if a in leaf and b in leaf:
             partner[leaf[a]], partner[leaf[b]] = leaf[b], leaf[a]
             lane[leaf[a]], lane[leaf[b]] = LANE0, LANE1
+    mate: dict[int, int] = {}  # interior seed -> its counterpart (for matching only)
+    seeded: dict[int, int] = {}  # interior seed -> its lane
+    for a, b in interior:
+        if a != b and not {a, b} & (set(mate) | set(partner)):
+            mate[a], mate[b] = b, a
+            seeded[a], seeded[b] = LANE0, LANE1
     folded: dict[int, float] = {}
     for i, node in enumerate(nodes):
         if node.op == ca.OP_CONST:
@@ -150,6 +212,7 @@ def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int)
         else:
             for a in node.args:
                 lane[i] |= lane[a]
+            lane[i] = seeded.get(i, lane[i])
             if node.op in _FOLD and all(a in folded for a in node.args):
                 x = [folded[a] for a in node.args]
                 try:
@@ -164,18 +227,19 @@ def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int)
             if lane[a] == NEUTRAL:
                 args.append(("c", repr(nodes[a].leaf)) if nodes[a].op == ca.OP_CONST else a)
             elif swap:
-                if a not in partner:
+                counterpart = partner.get(a, mate.get(a))
+                if counterpart is None:
                     return None
-                args.append(partner[a])
+                args.append(counterpart)
             else:
                 args.append(a)
         return node.op, tuple(args)
 
     ones = {key(i, False): i for i, node in enumerate(nodes)
-            if lane[i] == LANE1 and node.args and (node.op in _VECTOR or node.op in _TRIG)}
+            if lane[i] == LANE1 and node.args and _pairable(node.op)}
     first = {}
     for i, node in enumerate(nodes):
-        if lane[i] != LANE0 or not node.args or not (node.op in _VECTOR or node.op in _TRIG):
+        if lane[i] != LANE0 or not node.args or not _pairable(node.op):
             continue
         match = ones.get(key(i, True))
         if match is not None and match not in partner and (i in folded) == (match in folded):
@@ -225,8 +289,8 @@ def _units(nodes: list[Node], pairing: Pairing, outputs) -> tuple[list[int], dic
     return order, children
 
 
-def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
-              split_above: int = LANE_SPLIT_ABOVE, part_size: int = LANE_PART_SIZE) -> tuple[list[str], list[str]]:
+def lane_body(function: ca.Function, dag: Dag, pairing: Pairing, split_above: int = LANE_SPLIT_ABOVE,
+              part_size: int = LANE_PART_SIZE, n_out: int | None = None) -> tuple[list[str], list[str]]:
     """(helper functions, body lines) of CasADi's ``casadi_fK`` for the lane build
     ``function`` (its :func:`~symosc.codegen.emit.build_dag` ``dag``, paired by
     ``pairing``): the inputs read in place, one ``const casadi_real`` per single node and
@@ -242,6 +306,8 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
         pairing: :func:`pair_nodes` of ``dag``.
         split_above: split into parts above this many units.
         part_size: units per part.
+        n_out: outputs of the generated function (default all of ``function``'s; fewer
+            when its last output marks interior seeds, :attr:`LaneFunction.interior`).
 
     Returns:
         (helper functions, body lines).
@@ -273,10 +339,12 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
             return f"SYMOSC_V2_LANE({name(partner[i], here)}, 1)"
         return name(i, here)
 
-    def vector(a: int, b: int, here: int) -> tuple[str, bool]:
-        """Operand text for lanes (a, b), and whether it differs between the lanes."""
+    def vector(a: int, b: int, here: int, full: bool = False) -> tuple[str, bool]:
+        """Operand text for lanes (a, b), and whether it differs between the lanes
+        (``full``: a value equal in both lanes as a vector, for :data:`_MASKED`)."""
         if (a in folded and b in folded and repr(folded[a]) == repr(folded[b])) or a == b:
-            return f"SYMOSC_V2_ALL({scalar(a, here)})", False  # the same value in both lanes
+            text = scalar(a, here)
+            return (f"SYMOSC_V2_SET({text}, {text})" if full else f"SYMOSC_V2_ALL({text})"), False
         if a in first and first[a] == b and a not in folded:
             return name(a, here), True
         return f"SYMOSC_V2_SET({scalar(a, here)}, {scalar(b, here)})", True
@@ -298,9 +366,11 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
                     k = int(node.op == ca.OP_COS)
                     expression = f"SYMOSC_V2_SET({cached}[{k}], {cached}[{k + 2}])"
                 else:
-                    operands = [vector(a, b, here) for a, b in zip(node.args, other.args)]
+                    masked = node.op in _MASKED
+                    operands = [vector(a, b, here, masked) for a, b in zip(node.args, other.args)]
                     if any(differs for _, differs in operands):
-                        expression = _VECTOR[node.op].format(a=operands[0][0], b=operands[-1][0])
+                        form = _MASKED[node.op] if masked else _VECTOR[node.op]
+                        expression = form.format(a=operands[0][0], b=operands[-1][0])
                     else:  # equal lanes (constants that coincide): one scalar operation
                         same = _SCALAR[node.op].format(a=scalar(node.args[0], here), b=scalar(node.args[-1], here))
                         expression = f"SYMOSC_V2_SET({same}, {same})"
@@ -317,7 +387,8 @@ def lane_body(function: ca.Function, dag: Dag, pairing: Pairing,
 
     n_in = function.n_in() - 1  # the lane parameters are literals
     stacks = [("casadi_real", "m", count["m"]), ("symosc_v2", "mv", count["mv"])] if split else []
-    helpers, body = body_frame(function.name(), [function.nnz_in(i) for i in range(n_in)], function.n_out(),
+    n_out = function.n_out() if n_out is None else n_out
+    helpers, body = body_frame(function.name(), [function.nnz_in(i) for i in range(n_in)], n_out,
                                statements, parts.chunks if split else [order], stacks, "static SYMOSC_NOINLINE")
     body += parts.leftover_stores(scalar, write_output)  # outputs that are inputs or constants
     body.append("  return 0;")
@@ -339,6 +410,21 @@ class LaneCode:
     dag: Dag
 
 
+def _without_dead_nodes(nodes: list[Node], outputs) -> tuple[list[Node], list, dict[int, int]]:
+    """The nodes ``outputs`` depend on, in their order, renumbered.
+
+    Returns:
+        (nodes, outputs, old id → new id of every kept node).
+    """
+    live = {node for _, _, node in outputs}
+    for i in range(len(nodes) - 1, -1, -1):
+        if i in live:
+            live.update(nodes[i].args)
+    index = {old: new for new, old in enumerate(sorted(live))}
+    kept = [Node(nodes[i].op, tuple(index[a] for a in nodes[i].args), nodes[i].leaf) for i in sorted(live)]
+    return kept, [(output, nz, index[node]) for output, nz, node in outputs], index
+
+
 def lane_code(lanes, plain_instructions: int) -> LaneCode | None:
     """Pair, emit and constant-fold a :class:`~symosc.controllers.spec.LaneFunction`.
 
@@ -352,13 +438,19 @@ def lane_code(lanes, plain_instructions: int) -> LaneCode | None:
         instructions (subtrees of the same shape but unrelated constants, which lose
         CasADi's folding of exact 0/±1).
     """
-    dag = build_dag(lanes.function)
-    nodes, outputs = dag
+    nodes, every_output = build_dag(lanes.function)
     if not supported(nodes):
         return None
-    pairing = pair_nodes(dag, lanes.seeds, lanes.values, lanes.function.n_in() - 1)
+    n_out = lanes.n_out
+    outputs = [entry for entry in every_output if entry[0] < n_out]
+    nodes, outputs, index = _without_dead_nodes(nodes, outputs)  # those only the marker output used
+    marker = {nz: index[node] for output, nz, node in every_output if output == n_out and node in index}
+    interior = [(marker[k], marker[k + lanes.interior]) for k in range(lanes.interior)
+                if k in marker and k + lanes.interior in marker]
+    dag = (nodes, outputs)
+    pairing = pair_nodes(dag, lanes.seeds, lanes.values, lanes.function.n_in() - 1, interior)
     if len(_units(nodes, pairing, outputs)[0]) >= plain_instructions:
         return None
     folded_nodes = [Node(ca.OP_CONST, (), pairing.folded[i]) if i in pairing.folded else node
                     for i, node in enumerate(nodes)]
-    return LaneCode(body=lane_body(lanes.function, dag, pairing), dag=(folded_nodes, outputs))
+    return LaneCode(body=lane_body(lanes.function, dag, pairing, n_out=n_out), dag=(folded_nodes, outputs))

@@ -58,11 +58,20 @@ class LaneFunction:
             input holding the lane parameters (the per-body constants that differ).
         seeds: ((input, nz) of lane 0, (input, nz) of lane 1) of corresponding leaves.
         values: the lane parameters' values, in the order of the last input.
+        interior: number of corresponding computed values paired as seeds too
+            (:attr:`Draft.lane_seeds`); when not 0, ``function`` has one output more, last,
+            holding the lane-0 values and then the lane-1 values, which is not generated.
     """
 
     function: ca.Function
     seeds: tuple[tuple[tuple[int, int], tuple[int, int]], ...]
     values: tuple[float, ...]
+    interior: int = 0
+
+    @property
+    def n_out(self) -> int:
+        """Outputs of the generated function (without the interior seeds' marker)."""
+        return self.function.n_out() - (1 if self.interior else 0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,6 +169,9 @@ class Draft:
         outputs: (name, SX, doc) triples.
         defaults: default values of inputs, by name.
         meta: extra JSON-ready entries of the function in meta.json, by key.
+        lane_seeds: (lane-0 SX, lane-1 SX) pairs of values computed alike from them
+            upwards, e.g. two task levels' inertias and gains, whose dampings then run as
+            2-lane code; used by the lock-step build only (:func:`lane_function`).
     """
 
     name: str
@@ -168,6 +180,7 @@ class Draft:
     outputs: list
     defaults: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
+    lane_seeds: tuple = ()
 
 
 def make_functions(robot: RobotModel, drafts) -> tuple[FunctionSpec, ...]:
@@ -201,12 +214,12 @@ def make_functions(robot: RobotModel, drafts) -> tuple[FunctionSpec, ...]:
                            f"differ from {[f.name for f in made]}")
     specs = []
     for function, twin in zip(made, twins):
-        lanes = lane_function(sym, twin.name, twin.inputs, twin.outputs)
+        lanes = lane_function(sym, twin.name, twin.inputs, twin.outputs, twin.lane_seeds)
         if lanes is None:  # a function of other inputs than the state (e.g. an admittance filter)
             specs.append(function)
             continue
         plain, lane = function.function, lanes.function
-        same = (plain.n_in() == lane.n_in() - 1 and plain.n_out() == lane.n_out()
+        same = (plain.n_in() == lane.n_in() - 1 and plain.n_out() == lanes.n_out
                 and all(plain.sparsity_in(i) == lane.sparsity_in(i) for i in range(plain.n_in()))
                 and all(plain.sparsity_out(j) == lane.sparsity_out(j) for j in range(plain.n_out())))
         if not same:
@@ -215,13 +228,16 @@ def make_functions(robot: RobotModel, drafts) -> tuple[FunctionSpec, ...]:
     return tuple(specs)
 
 
-def lane_function(sym: SymbolicModel, name: str, inputs: list, outputs: list) -> LaneFunction | None:
+def lane_function(sym: SymbolicModel, name: str, inputs: list, outputs: list,
+                  lane_seeds=()) -> LaneFunction | None:
     """The :class:`LaneFunction` ``<name>_lanes`` of (name, SX, doc) inputs and outputs built
     on ``sym``, a model made with ``lanes=True`` (None if it has no mirrored subtrees or
     the function has no ``q`` input, whose entries seed the lanes).
 
-    Seeds are the model's (q, dq, differing constants) and the per-joint inputs of
-    :data:`PER_JOINT_INPUTS`.
+    Seeds are the model's (q, dq, differing constants), the per-joint inputs of
+    :data:`PER_JOINT_INPUTS` and, entry by entry, the (lane-0, lane-1) SX pairs
+    ``lane_seeds`` (:attr:`Draft.lane_seeds`): inputs among them as leaves, computed
+    values as interior seeds (:attr:`LaneFunction.interior`).
     """
     lanes = sym.lanes
     if lanes is None or "q" not in [port for port, _, _ in inputs]:
@@ -237,12 +253,24 @@ def lane_function(sym: SymbolicModel, name: str, inputs: list, outputs: list) ->
     for i, x in enumerate([x for _, x, _ in inputs] + [parameters]):
         for k in range(x.numel()):
             where[x[k].element_hash()] = (i, k)
+    interior = []
+    for a, b in lane_seeds:
+        a, b = ca.vec(ca.SX(a)), ca.vec(ca.SX(b))
+        for k in range(a.numel()):
+            if a[k].element_hash() in where and b[k].element_hash() in where:
+                seeds.append((a[k], b[k]))
+            elif not (a[k].is_constant() or b[k].is_constant()):
+                interior.append((a[k], b[k]))
+                if a[k].is_op(ca.OP_NEG) and b[k].is_op(ca.OP_NEG):  # CasADi folds −x into its users
+                    interior.append((a[k].dep(0), b[k].dep(0)))
+    marker = [("lane_seeds", ca.vertcat(*[a for a, _ in interior], *[b for _, b in interior]), "")] if interior else []
     function = _cse_function(f"{name}_lanes",
-                             inputs + [("lane_parameters", parameters, "")], outputs)
+                             inputs + [("lane_parameters", parameters, "")], outputs + marker)
     return LaneFunction(
         function=function,
         seeds=tuple((where[a.element_hash()], where[b.element_hash()]) for a, b in seeds),
         values=tuple(value for _, value in lanes.parameters),
+        interior=len(interior),
     )
 
 

@@ -191,6 +191,36 @@ def gain_inputs(ops: OpspaceModel, inertias, desired: bool):
     return inputs, ca.vertcat(*K), ca.diagcat(*D), (ca.vertcat(*Lambda_des) if desired else None)
 
 
+def damping_lane_seeds(ops: OpspaceModel, inertias, gains: list) -> tuple:
+    """Lane seeds (:attr:`~symosc.controllers.spec.Draft.lane_seeds`) that run the
+    dampings of consecutive levels of the same size as one 2-lane computation.
+
+    The double diagonalisation is a chain of dependent square roots and divisions
+    (:mod:`symosc.damping`); two levels' chains computed as one 2-lane stream take about
+    the time of one. Levels pair greedily from the top (g1_upper: the two hands).
+
+    Args:
+        ops: the levels.
+        inertias: per level the inertia the damping ratio refers to (m_i×m_i SX).
+        gains: the (name, SX, doc) triples of :func:`gain_inputs`.
+
+    Returns:
+        (lane-0 SX, lane-1 SX) pairs: the inertias and the ``K<i>``, ``zeta<i>``, ``D<i>``
+        inputs of each paired level.
+    """
+    by_name = {name: x for name, x, _ in gains}
+    seeds, i, levels = [], 0, len(ops.tasks)
+    while i + 1 < levels:
+        if ops.tasks[i].dim == ops.tasks[i + 1].dim:
+            a, b = i + 1, i + 2
+            seeds += [(inertias[i], inertias[i + 1])] + [(by_name[f"{k}{a}"], by_name[f"{k}{b}"])
+                                                         for k in ("K", "zeta", "D")]
+            i += 2
+        else:
+            i += 1
+    return tuple(seeds)
+
+
 def osf_torque(sym: SymbolicModel, h: Hierarchy, factor: SquareFactor, ddx_ref: ca.SX) -> ca.SX:
     """Wu eq. (8) by a solve with the square J (3): τ = M y + h − τ_ext, J y = ẍ_ref − J̇ q̇.
 
@@ -298,7 +328,8 @@ def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -
         defaults.update(natural_inertia_diagonal(sym, ops, robot.q_rest))
     outputs = [("tau", tau, f"joint torque command (N·m), {equations}"),
                ("status", status + rotation_status, STATUS_DOC + (OSF_STATUS_DOC if law == "osf" else ""))]
-    return Draft(f"{prefix}_tau", "tau", inputs, outputs, defaults)
+    seeds = () if law == "osf" else damping_lane_seeds(ops, natural, gains)
+    return Draft(f"{prefix}_tau", "tau", inputs, outputs, defaults, lane_seeds=seeds)
 
 
 def build_wu(robot: RobotModel, controller: str) -> ControllerSpec:

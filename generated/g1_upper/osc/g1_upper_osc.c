@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 224d312ac638e70347d865341f59fa9652c1533798a450e362e28bfbf5a1f2a2
+ * spec sha256: 5731154b22e44b95f0ce5137f07a354bfcf4ba759fb44445dcd392ff7250ee30
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
@@ -154,6 +154,23 @@ typedef double symosc_v2 __attribute__((vector_size(16)));
 #define SYMOSC_V2_MUL(a, b) ((a) * (b))
 #define SYMOSC_V2_DIV(a, b) ((a) / (b))
 #define SYMOSC_V2_NEG(a) (-(a))
+typedef long long symosc_v2i __attribute__((vector_size(16)));
+#define SYMOSC_V2_BITS(a) ((symosc_v2i)(a))
+#define SYMOSC_V2_SELECT(m, a, b) ((symosc_v2)(((m) & SYMOSC_V2_BITS(a)) | (~(m) & SYMOSC_V2_BITS(b))))
+#define SYMOSC_V2_FMAX(a, b) SYMOSC_V2_SELECT((symosc_v2i)((a) > (b)) | (symosc_v2i)((b) != (b)), a, b)
+#define SYMOSC_V2_FMIN(a, b) SYMOSC_V2_SELECT((symosc_v2i)((a) < (b)) | (symosc_v2i)((b) != (b)), a, b)
+#define SYMOSC_V2_FABS(a) ((symosc_v2)(SYMOSC_V2_BITS(a) & (symosc_v2i){0x7fffffffffffffffLL, 0x7fffffffffffffffLL}))
+#define SYMOSC_V2_LE(a, b) ((symosc_v2)((symosc_v2i)((a) <= (b)) & SYMOSC_V2_BITS(((symosc_v2){1., 1.}))))
+#define SYMOSC_V2_LT(a, b) ((symosc_v2)((symosc_v2i)((a) < (b)) & SYMOSC_V2_BITS(((symosc_v2){1., 1.}))))
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#define SYMOSC_V2_SQRT(a) ((symosc_v2)_mm_sqrt_pd((__m128d)(a)))
+#elif defined(__aarch64__) && defined(__ARM_NEON)
+#include <arm_neon.h>
+#define SYMOSC_V2_SQRT(a) ((symosc_v2)vsqrtq_f64((float64x2_t)(a)))
+#else
+#define SYMOSC_V2_SQRT(a) ((symosc_v2){sqrt((a)[0]), sqrt((a)[1])})
+#endif
 #define SYMOSC_NOINLINE __attribute__((noinline))
 #else
 #if defined(_MSC_VER)
@@ -170,6 +187,15 @@ SYMOSC_V2_OP(symosc_v2_sub, -)
 SYMOSC_V2_OP(symosc_v2_mul, *)
 SYMOSC_V2_OP(symosc_v2_div, /)
 static SYMOSC_INLINE symosc_v2 symosc_v2_neg(symosc_v2 a) { return symosc_v2_set(-a.lane[0], -a.lane[1]); }
+#define SYMOSC_V2_LANEWISE(name, x) static SYMOSC_INLINE symosc_v2 name(symosc_v2 a, symosc_v2 b) \
+  { double r[2]; int k; for (k = 0; k < 2; ++k) { const double a_ = a.lane[k], b_ = b.lane[k]; (void)b_; r[k] = (x); } \
+    return symosc_v2_set(r[0], r[1]); }
+SYMOSC_V2_LANEWISE(symosc_v2_fmax, a_ > b_ || b_ != b_ ? a_ : b_)
+SYMOSC_V2_LANEWISE(symosc_v2_fmin, a_ < b_ || b_ != b_ ? a_ : b_)
+SYMOSC_V2_LANEWISE(symosc_v2_le, a_ <= b_)
+SYMOSC_V2_LANEWISE(symosc_v2_lt, a_ < b_)
+SYMOSC_V2_LANEWISE(symosc_v2_fabs, fabs(a_))
+SYMOSC_V2_LANEWISE(symosc_v2_sqrt, sqrt(a_))
 #define SYMOSC_V2_SET(a, b) symosc_v2_set(a, b)
 #define SYMOSC_V2_ALL(a) symosc_v2_set(a, a)
 #define SYMOSC_V2_LANE(x, k) ((x).lane[k])
@@ -178,6 +204,12 @@ static SYMOSC_INLINE symosc_v2 symosc_v2_neg(symosc_v2 a) { return symosc_v2_set
 #define SYMOSC_V2_MUL(a, b) symosc_v2_mul(a, b)
 #define SYMOSC_V2_DIV(a, b) symosc_v2_div(a, b)
 #define SYMOSC_V2_NEG(a) symosc_v2_neg(a)
+#define SYMOSC_V2_FMAX(a, b) symosc_v2_fmax(a, b)
+#define SYMOSC_V2_FMIN(a, b) symosc_v2_fmin(a, b)
+#define SYMOSC_V2_LE(a, b) symosc_v2_le(a, b)
+#define SYMOSC_V2_LT(a, b) symosc_v2_lt(a, b)
+#define SYMOSC_V2_FABS(a) symosc_v2_fabs(a, a)
+#define SYMOSC_V2_SQRT(a) symosc_v2_sqrt(a, a)
 #define SYMOSC_NOINLINE
 #endif
 #endif
@@ -19058,7 +19090,7 @@ CASADI_SYMBOL_EXPORT int g1_upper_osc_opspace_work_bytes(casadi_int *sz_arg, cas
 
 /* symosc: identity of this file, checked by symosc.load() against meta.json. */
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) {
-  return "224d312ac638e70347d865341f59fa9652c1533798a450e362e28bfbf5a1f2a2";
+  return "5731154b22e44b95f0ce5137f07a354bfcf4ba759fb44445dcd392ff7250ee30";
 }
 
 CASADI_SYMBOL_EXPORT const char* g1_upper_osc_symosc_version(void) {
@@ -19158,7 +19190,7 @@ static inline void symosc_vsincos(V x, V* s, V* c) {
 #define LANE1(name, expr) static inline V name(V x) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l]; r[l] = (expr); } return r; }
 #define LANE2(name, expr) static inline V name(V x, V y) { V r; for (int l = 0; l < SYMOSC_LANES; ++l) { double a = x[l], b = y[l]; r[l] = (expr); } return r; }
 
-CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "224d312ac638e70347d865341f59fa9652c1533798a450e362e28bfbf5a1f2a2"; }
+CASADI_SYMBOL_EXPORT const char* g1_upper_osc_spec_sha256(void) { return "5731154b22e44b95f0ce5137f07a354bfcf4ba759fb44445dcd392ff7250ee30"; }
 LANE2(v_atan2, atan2(a, b))
 LANE1(v_fabs, fabs(a))
 LANE1(v_sqrt, sqrt(a))

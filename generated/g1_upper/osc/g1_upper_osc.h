@@ -3,7 +3,7 @@
  *
  * robot:       g1_upper (description sha256 caa96d86eed84611f31b54f4ac3e0aa23d28c7aa8dfbf1c5fa95bde488bbf65d)
  * controller:  osc
- * spec sha256: 224d312ac638e70347d865341f59fa9652c1533798a450e362e28bfbf5a1f2a2
+ * spec sha256: 5731154b22e44b95f0ce5137f07a354bfcf4ba759fb44445dcd392ff7250ee30
  * regenerate:  symosc generate g1_upper --controller osc
  *
  * Every function below follows CasADi's generated-function C API: call
