@@ -255,6 +255,13 @@ class StackedLaw:
             out.append(-ca.mtimes(self.B[self.rows(i), :], Adot_z))
         return ca.vertcat(*out)
 
+    def mu_bar_directions(self, y: ca.SX) -> list:
+        """u_i = M⁻¹ Jᵀ B_i·ᵀ Λ_i y_i (n×1 each, dense), the joint velocities :meth:`mu_bar`
+        applies C to; every level's computation from there on has the same form (the lane
+        seeds of :func:`symosc.controllers.wu.mu_bar_lane_seeds`)."""
+        return [self.Minv_JT(ca.mtimes(self.B[self.rows(i), :].T, ca.mtimes(Lambda_i, y[self.rows(i)])))
+                for i, Lambda_i in enumerate(self.Lambda)]
+
     def mu_bar(self, y: ca.SX) -> ca.SX:
         """μ̄ y (Wu eq. 10b), level by level: μ_ii y_i = Λ_i B_i· (J M⁻¹ C − J̇) u_i with
         u_i = J̄_i^{M+} y_i = M⁻¹ Jᵀ B_i·ᵀ Λ_i y_i.
@@ -270,8 +277,7 @@ class StackedLaw:
         """
         sym = self.ops.sym
         B_rows = [self.B[self.rows(i), :] for i in range(len(self.Lambda))]
-        u = [self.Minv_JT(ca.mtimes(B_i.T, ca.mtimes(Lambda_i, y[self.rows(i)])))
-             for i, (B_i, Lambda_i) in enumerate(zip(B_rows, self.Lambda))]
+        u = self.mu_bar_directions(y)
         Cu = 0.5 * ca.jtimes(sym.c, sym.dq, ca.horzcat(*u))  # C u_i, N·m
         return ca.vertcat(*[ca.mtimes(Lambda_i, ca.mtimes(B_i, self.J_Minv(Cu[:, i]) - ca.mtimes(self.dJ, u[i])))
                             for i, (B_i, Lambda_i) in enumerate(zip(B_rows, self.Lambda))])

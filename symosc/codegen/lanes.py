@@ -170,6 +170,45 @@ def _pairable(op: int) -> bool:
     return op in _VECTOR or op in _TRIG or op in _MASKED
 
 
+def _lanes(nodes: list[Node], lane: list[int]) -> list[int]:
+    """``lane`` (the seeds' lanes) with every other compute node's lane: its operands' or-ed."""
+    for i, node in enumerate(nodes):
+        if node.args and lane[i] == NEUTRAL:
+            for a in node.args:
+                lane[i] |= lane[a]
+    return lane
+
+
+def _match(nodes: list[Node], lane: list[int], counterpart: dict, partner: dict, first: dict, folded: dict) -> None:
+    """Pair lane-0 compute nodes with lane-1 nodes of the same operation on the
+    counterparts of their operands (``counterpart``: seeds and the pairs found so far);
+    nodes already in ``partner`` stay as they are. Adds to ``counterpart``, ``partner``
+    and ``first``."""
+    def key(i: int, swap: bool):
+        args = []
+        for a in nodes[i].args:
+            if lane[a] == NEUTRAL:
+                args.append(("c", repr(nodes[a].leaf)) if nodes[a].op == ca.OP_CONST else a)
+            elif swap:
+                if a not in counterpart:
+                    return None
+                args.append(counterpart[a])
+            else:
+                args.append(a)
+        return nodes[i].op, tuple(args)
+
+    ones = {key(i, False): i for i, node in enumerate(nodes)
+            if lane[i] == LANE1 and node.args and _pairable(node.op) and i not in partner}
+    for i, node in enumerate(nodes):
+        if lane[i] != LANE0 or not node.args or not _pairable(node.op) or i in partner:
+            continue
+        match = ones.get(key(i, True))
+        if match is not None and match not in partner and (i in folded) == (match in folded):
+            partner[i], partner[match] = match, i
+            counterpart[i], counterpart[match] = match, i
+            first[i] = match
+
+
 def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int, interior=()) -> Pairing:
     """Match the lane-0 and lane-1 subgraphs of ``dag`` (see the module docstring).
 
@@ -182,8 +221,11 @@ def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int,
         values: the lane parameters' values.
         parameter_input: index of the input holding the lane parameters (the last).
         interior: (lane-0 node, lane-1 node) pairs of corresponding computed values
-            (e.g. two task levels' inertias, whose dampings are computed alike): the
-            nodes above them pair as above leaves; they themselves are computed singly.
+            (e.g. two task levels' inertias, whose dampings are computed alike), matched
+            in a second pass of their own, after the leaves' pass: there every node not
+            above an interior seed counts as shared by both lanes (the same q-dependent
+            value used by both levels' computations), and the seeds themselves are
+            computed singly.
 
     Returns:
         The :class:`Pairing`.
@@ -196,12 +238,6 @@ def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int,
         if a in leaf and b in leaf:
             partner[leaf[a]], partner[leaf[b]] = leaf[b], leaf[a]
             lane[leaf[a]], lane[leaf[b]] = LANE0, LANE1
-    mate: dict[int, int] = {}  # interior seed -> its counterpart (for matching only)
-    seeded: dict[int, int] = {}  # interior seed -> its lane
-    for a, b in interior:
-        if a != b and not {a, b} & (set(mate) | set(partner)):
-            mate[a], mate[b] = b, a
-            seeded[a], seeded[b] = LANE0, LANE1
     folded: dict[int, float] = {}
     for i, node in enumerate(nodes):
         if node.op == ca.OP_CONST:
@@ -209,42 +245,21 @@ def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int,
         elif node.op == ca.OP_INPUT:
             if node.leaf[0] == parameter_input:
                 folded[i] = values[node.leaf[1]]
-        else:
-            for a in node.args:
-                lane[i] |= lane[a]
-            lane[i] = seeded.get(i, lane[i])
-            if node.op in _FOLD and all(a in folded for a in node.args):
-                x = [folded[a] for a in node.args]
-                try:
-                    folded[i] = _FOLD[node.op](x[0], x[-1])
-                except (ZeroDivisionError, ValueError):  # left to the C code (inf, NaN)
-                    pass
-
-    def key(i: int, swap: bool):
-        node = nodes[i]
-        args = []
-        for a in node.args:
-            if lane[a] == NEUTRAL:
-                args.append(("c", repr(nodes[a].leaf)) if nodes[a].op == ca.OP_CONST else a)
-            elif swap:
-                counterpart = partner.get(a, mate.get(a))
-                if counterpart is None:
-                    return None
-                args.append(counterpart)
-            else:
-                args.append(a)
-        return node.op, tuple(args)
-
-    ones = {key(i, False): i for i, node in enumerate(nodes)
-            if lane[i] == LANE1 and node.args and _pairable(node.op)}
-    first = {}
-    for i, node in enumerate(nodes):
-        if lane[i] != LANE0 or not node.args or not _pairable(node.op):
-            continue
-        match = ones.get(key(i, True))
-        if match is not None and match not in partner and (i in folded) == (match in folded):
-            partner[i], partner[match] = match, i
-            first[i] = match
+        elif node.op in _FOLD and all(a in folded for a in node.args):
+            x = [folded[a] for a in node.args]
+            try:
+                folded[i] = _FOLD[node.op](x[0], x[-1])
+            except (ZeroDivisionError, ValueError):  # left to the C code (inf, NaN)
+                pass
+    first: dict[int, int] = {}
+    _match(nodes, _lanes(nodes, lane), dict(partner), partner, first, folded)  # mirrored subtrees
+    if interior:
+        lane, mate = [NEUTRAL] * len(nodes), {}
+        for a, b in interior:
+            if a != b and not {a, b} & (set(mate) | set(partner)):
+                mate[a], mate[b] = b, a
+                lane[a], lane[b] = LANE0, LANE1
+        _match(nodes, _lanes(nodes, lane), mate, partner, first, folded)
     return Pairing(partner=partner, first=first, folded=folded)
 
 

@@ -58,9 +58,10 @@ class LaneFunction:
             input holding the lane parameters (the per-body constants that differ).
         seeds: ((input, nz) of lane 0, (input, nz) of lane 1) of corresponding leaves.
         values: the lane parameters' values, in the order of the last input.
-        interior: number of corresponding computed values paired as seeds too
-            (:attr:`Draft.lane_seeds`); when not 0, ``function`` has one output more, last,
-            holding the lane-0 values and then the lane-1 values, which is not generated.
+        interior: number of interior seeds (:attr:`Draft.lane_seeds`, paired in a pass of
+            their own, :func:`symosc.codegen.lanes.pair_nodes`); when not 0, ``function``
+            has one output more, last, holding their lane-0 values and then their lane-1
+            values, which is not generated.
     """
 
     function: ca.Function
@@ -234,10 +235,10 @@ def lane_function(sym: SymbolicModel, name: str, inputs: list, outputs: list,
     on ``sym``, a model made with ``lanes=True`` (None if it has no mirrored subtrees or
     the function has no ``q`` input, whose entries seed the lanes).
 
-    Seeds are the model's (q, dq, differing constants), the per-joint inputs of
-    :data:`PER_JOINT_INPUTS` and, entry by entry, the (lane-0, lane-1) SX pairs
-    ``lane_seeds`` (:attr:`Draft.lane_seeds`): inputs among them as leaves, computed
-    values as interior seeds (:attr:`LaneFunction.interior`).
+    Seeds are the model's (q, dq, differing constants) and the per-joint inputs of
+    :data:`PER_JOINT_INPUTS`; entry by entry, the (lane-0, lane-1) SX pairs ``lane_seeds``
+    (:attr:`Draft.lane_seeds`, inputs or computed values) are interior seeds
+    (:attr:`LaneFunction.interior`), paired in a pass of their own.
     """
     lanes = sym.lanes
     if lanes is None or "q" not in [port for port, _, _ in inputs]:
@@ -257,9 +258,7 @@ def lane_function(sym: SymbolicModel, name: str, inputs: list, outputs: list,
     for a, b in lane_seeds:
         a, b = ca.vec(ca.SX(a)), ca.vec(ca.SX(b))
         for k in range(a.numel()):
-            if a[k].element_hash() in where and b[k].element_hash() in where:
-                seeds.append((a[k], b[k]))
-            elif not (a[k].is_constant() or b[k].is_constant()):
+            if not (a[k].is_constant() or b[k].is_constant()):
                 interior.append((a[k], b[k]))
                 if a[k].is_op(ca.OP_NEG) and b[k].is_op(ca.OP_NEG):  # CasADi folds −x into its users
                     interior.append((a[k].dep(0), b[k].dep(0)))

@@ -221,6 +221,14 @@ def damping_lane_seeds(ops: OpspaceModel, inertias, gains: list) -> tuple:
     return tuple(seeds)
 
 
+def mu_bar_lane_seeds(s: StackedLaw, y: ca.SX) -> tuple:
+    """Lane seeds that compute μ̄ y (Wu eq. 10b) for levels 1 and 2, and 3 and 4, as 2-lane
+    code: from the joint velocities u_i on, each level's C u_i (a forward derivative of the
+    Newton–Euler pass) and J M⁻¹ C u_i have the same form (:meth:`StackedLaw.mu_bar`)."""
+    u = s.mu_bar_directions(y)
+    return tuple((u[i], u[i + 1]) for i in range(0, len(u) - 1, 2))
+
+
 def osf_torque(sym: SymbolicModel, h: Hierarchy, factor: SquareFactor, ddx_ref: ca.SX) -> ca.SX:
     """Wu eq. (8) by a solve with the square J (3): τ = M y + h − τ_ext, J y = ẍ_ref − J̇ q̇.
 
@@ -328,7 +336,9 @@ def wu_tau_draft(prefix: str, law: str, sym: SymbolicModel, ops: OpspaceModel) -
         defaults.update(natural_inertia_diagonal(sym, ops, robot.q_rest))
     outputs = [("tau", tau, f"joint torque command (N·m), {equations}"),
                ("status", status + rotation_status, STATUS_DOC + (OSF_STATUS_DOC if law == "osf" else ""))]
-    seeds = () if law == "osf" else damping_lane_seeds(ops, natural, gains)
+    seeds = () if law == "osf" else (damping_lane_seeds(ops, natural, gains)
+                                     + mu_bar_lane_seeds(stacked, dx_tilde if law == "pdmt"
+                                                         else ca.mtimes(stacked.B, dx_tilde)))
     return Draft(f"{prefix}_tau", "tau", inputs, outputs, defaults, lane_seeds=seeds)
 
 

@@ -107,14 +107,17 @@ def test_interior_seeds_pair_two_dampings_with_the_scalar_bits(tmp_path):
         assert np.abs(x - expected).max() <= 1e-12 * np.abs(expected).max()
 
 
-def test_hpdplus_runs_both_hand_dampings_as_two_lane_code():
+def test_hpdplus_runs_both_hand_dampings_and_mu_bar_as_two_lane_code():
     """g1_upper's levels 1 and 2 (6-D each) pair their dampings through their Λ_i, K_i,
     ζ_i, D_i (``wu.damping_lane_seeds``); CasADi's −x folding is seen through (the Λ_i
-    entries that are negations are seeded by their operands too)."""
+    entries that are negations are seeded by their operands too). μ̄ y's C u_i of levels
+    1 and 2, and 3 and 4, pair through u_i (``wu.mu_bar_lane_seeds``)."""
     robot = load_robot("g1_upper", config=robots_dir() / "g1_upper" / "hierarchy.toml")
     tau = build_controller(robot, "hpdplus").functions[0]
     code = lane_code(tau.lanes, tau.function.n_instructions())
     body = code.body[0] + code.body[1]
     # A 6x6 damping has 164 square roots; the arms' recursions have none.
     assert sum(line.count("SYMOSC_V2_SQRT") for line in body) >= 160
-    assert sum(line.startswith("  const symosc_v2") for line in body) > 12000  # ~6000 before the seeds
+    # 2-lane statements: 5920 with the arms' seeds only, 12952 with the dampings', 17910 with
+    # μ̄ y's too (a forward derivative of the Newton–Euler pass is about 3500 instructions).
+    assert sum(line.startswith("  const symosc_v2") for line in body) > 17000
