@@ -256,7 +256,7 @@ def pair_nodes(dag: Dag, seeds, values: tuple[float, ...], parameter_input: int,
     if interior:
         lane, mate = [NEUTRAL] * len(nodes), {}
         for a, b in interior:
-            if a != b and not {a, b} & (set(mate) | set(partner)):
+            if a != b and not any(x in mate or x in partner for x in (a, b)):
                 mate[a], mate[b] = b, a
                 lane[a], lane[b] = LANE0, LANE1
         _match(nodes, _lanes(nodes, lane), mate, partner, first, folded)
