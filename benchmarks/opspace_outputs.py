@@ -20,7 +20,7 @@ import sys
 
 import symosc.controllers.osc as osc
 from symosc.benchmarking.states import bench_states, resolve_robot
-from symosc.benchmarking.timing import time_variants
+from symosc.benchmarking.timing import time_variants, variant_table
 from symosc.controllers import build_controller
 
 GROUPS = {"as generated": (), "without N": ("N",), "without N, Jstack, Jstack_inv": ("N", "Jstack", "Jstack_inv"),
@@ -52,11 +52,7 @@ def build(robot, groups: tuple[str, ...]):
 def main(name: str) -> None:
     robot = resolve_robot(name)
     specs = {label: build(robot, groups) for label, groups in GROUPS.items()}
-    timings = time_variants(specs, "opspace", lambda entry: bench_states(robot, entry))
-    print(f"| {name} opspace | CasADi instructions | ns (lowest) | median |")
-    print("|---|---:|---:|---:|")
-    for label, (best, median, count) in timings.items():
-        print(f"| {label} | {count} | {best:.0f} | {median:.0f} |")
+    print(variant_table(f"{name} opspace", time_variants(specs, "opspace", lambda entry: bench_states(robot, entry))))
 
 
 if __name__ == "__main__":

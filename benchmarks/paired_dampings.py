@@ -16,7 +16,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symosc.benchmarking.timing import time_variants
+from symosc.benchmarking.timing import time_variants, variant_table
 from symosc.controllers.spec import ControllerSpec, LaneFunction, _cse_function, make_function
 from symosc.damping import double_diagonalization_damping
 from symosc.robot import load_robot
@@ -53,10 +53,7 @@ def main() -> None:
         return {"q": spd[0], "Lambda2": spd[1], "K1": rng.uniform(100, 1200, (count, M, 1)),
                 "K2": rng.uniform(100, 1200, (count, M, 1)), "zeta": np.full((count, 1, 1), 0.7)}
 
-    print("| two 6×6 dampings | CasADi instructions | ns (lowest) | median |")
-    print("|---|---:|---:|---:|")
-    for label, (best, median, count) in time_variants(specs, "tau", states, rounds=5).items():
-        print(f"| {label} | {count} | {best:.0f} | {median:.0f} |")
+    print(variant_table("two 6×6 dampings", time_variants(specs, "tau", states, rounds=5)))
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from symosc.benchmarking.states import bench_states
-from symosc.benchmarking.timing import time_variants
+from symosc.benchmarking.timing import time_variants, variant_table
 from symosc.controllers.spec import ControllerSpec, lane_function, make_function, state_inputs
 from symosc.hierarchy import stacked_law
 from symosc.opspace import opspace, task_scales
@@ -66,10 +66,7 @@ def main() -> None:
         values["y"] = np.random.default_rng(0).uniform(-1.0, 1.0, (len(values["q"]), robot.nv, 1))
         return values
 
-    print("| g1_upper piece | CasADi instructions | ns (lowest) | median | ns per instruction |")
-    print("|---|---:|---:|---:|---:|")
-    for label, (best, median, count) in time_variants(specs, "tau", states).items():
-        print(f"| {label} | {count} | {best:.0f} | {median:.0f} | {best / count:.3f} |")
+    print(variant_table("g1_upper piece", time_variants(specs, "tau", states), per_instruction=True))
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ import casadi as ca
 import symosc.controllers.wu as wu
 import symosc.hierarchy as hierarchy
 from symosc.benchmarking.pinocchio_cpp_wu import wu_states
-from symosc.benchmarking.timing import time_variants
+from symosc.benchmarking.timing import time_variants, variant_table
 from symosc.controllers import build_controller
 from symosc.robot import load_robot, robots_dir
 
@@ -59,10 +59,7 @@ def main(law: str) -> None:
     robot = load_robot("g1_upper", config=robots_dir() / "g1_upper" / "hierarchy.toml")
     specs = {name: build(robot, law, stubs) for name, stubs in VARIANTS.items()}
     timings = time_variants(specs, "tau", lambda entry: wu_states(robot, entry, 64))
-    print(f"| {law} tau | CasADi instructions | ns (lowest) | median | ns per instruction |")
-    print("|---|---:|---:|---:|---:|")
-    for name, (best, median, count) in timings.items():
-        print(f"| {name} | {count} | {best:.0f} | {median:.0f} | {best / count:.3f} |")
+    print(variant_table(f"{law} tau", timings, per_instruction=True))
 
 
 if __name__ == "__main__":

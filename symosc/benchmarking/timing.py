@@ -177,3 +177,14 @@ def time_variants(specs: dict, role: str, states, rounds: int = 4) -> dict[str, 
             for rerun, times, _ in timers.values():
                 times.append(rerun()[0])
     return {label: (min(times), sorted(times)[len(times) // 2], count) for label, (_, times, count) in timers.items()}
+
+
+def variant_table(title: str, timings: dict[str, tuple[float, float, int]], per_instruction: bool = False) -> str:
+    """The Markdown table of :func:`time_variants`' results: one row per label with its
+    CasADi instructions, lowest and median ns (and, with ``per_instruction``, lowest ns
+    per instruction); ``title`` heads the label column."""
+    head = f"| {title} | CasADi instructions | ns (lowest) | median |" + (" ns per instruction |" if per_instruction else "")
+    rows = [head, "|---|---:|---:|---:|" + ("---:|" if per_instruction else "")]
+    for label, (best, median, count) in timings.items():
+        rows.append(f"| {label} | {count} | {best:.0f} | {median:.0f} |" + (f" {best / count:.3f} |" if per_instruction else ""))
+    return "\n".join(rows)

@@ -435,8 +435,9 @@ def _without_dead_nodes(nodes: list[Node], outputs) -> tuple[list[Node], list, d
     for i in range(len(nodes) - 1, -1, -1):
         if i in live:
             live.update(nodes[i].args)
-    index = {old: new for new, old in enumerate(sorted(live))}
-    kept = [Node(nodes[i].op, tuple(index[a] for a in nodes[i].args), nodes[i].leaf) for i in sorted(live)]
+    ids = sorted(live)
+    index = {old: new for new, old in enumerate(ids)}
+    kept = [Node(nodes[i].op, tuple(index[a] for a in nodes[i].args), nodes[i].leaf) for i in ids]
     return kept, [(output, nz, index[node]) for output, nz, node in outputs], index
 
 
