@@ -9,13 +9,14 @@ Timings are measured, never asserted. The C++ program takes minutes to build hea
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import symosc
-from symosc.benchmarking.pinocchio_cpp import BaselineUnavailable
+from symosc.benchmarking.pinocchio_cpp import BaselineUnavailable, render_baseline
 from symosc.benchmarking.pinocchio_cpp_wu import (
     MAX_STACKED_COND, model_text, run_wu_baseline, stacked_jacobian, state_matrix, wu_states,
 )
@@ -83,6 +84,19 @@ def test_states_are_seeded_well_conditioned_and_laid_out(robot):
 def per_state(values: dict, k: int) -> dict:
     """State k as the numpy laws take it: vectors flat, rotations 3×3."""
     return {name: (value[k] if value.shape[1:] == (3, 3) else value[k][:, 0]) for name, value in values.items()}
+
+
+def test_stage_build_only_adds_ordered_exits():
+    # benchmarks/wu_cpp_stages.py times the baseline up to each stage: its build must be
+    # the baseline plus the exits 1..9 in the law's order, and the timed build has none.
+    plain, staged = render_baseline("pinocchio_wu"), render_baseline("pinocchio_wu", stages=True)
+    assert "stop_after" not in plain
+    assert re.findall(r"if \(stop_after == (\d+)\) return tau;", staged) == [str(k) for k in range(1, 10)]
+    law = staged[staged.index("hierarchy_law(const State & s)"):]
+    assert law.index("stop_after == 1") < law.index("computeCoriolisMatrix") < law.index("stop_after == 2")
+    assert law.index("stop_after == 8") < law.index("damping_force(s, levels[i]") < law.index("stop_after == 9")
+    without = [line for line in staged.splitlines() if "stop_after" not in line and "Stage build" not in line]
+    assert [line for line in without if line.strip()] == [line for line in plain.splitlines() if line.strip()]
 
 
 @pytest.mark.slow

@@ -82,19 +82,27 @@ def find_cxx() -> str:
                         "no C++ compiler found (install g++ or set CXX)")
 
 
-def build_baseline(progress=None, program: str = "pinocchio_osc") -> Path:
+def render_baseline(program: str, stages: bool = False) -> str:
+    """C++ source of the baseline ``templates/<program>.cpp.j2`` (``stages``: with the stage
+    exits of :func:`build_baseline`)."""
+    environment = jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates_dir())), keep_trailing_newline=True)
+    return environment.get_template(f"{program}.cpp.j2").render(symosc_version=__version__, stages=stages)
+
+
+def build_baseline(progress=None, program: str = "pinocchio_osc", stages: bool = False) -> Path:
     """Compile (or reuse from the cache) a baseline program; returns its path.
 
     Args:
         progress: callable(str) for progress lines, or None.
         program: the template ``templates/<program>.cpp.j2`` (it may include
             ``pinocchio_model.hpp.j2``, the model reader and timing loop they share).
+        stages: render the template's stage exits (``pinocchio_wu``: the law returns after
+            stage ``$SYMOSC_STOP_AFTER``; ``benchmarks/wu_cpp_stages.py``), a separate build.
 
     Raises:
         BaselineUnavailable: headers or compiler missing, or the build failed.
     """
-    environment = jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates_dir())), keep_trailing_newline=True)
-    source = environment.get_template(f"{program}.cpp.j2").render(symosc_version=__version__)
+    source = render_baseline(program, stages)
     cxx = find_cxx()
     includes = include_dirs()
     command_tail = [*CXX_FLAGS, *tuning_flags(), *PINOCCHIO_DEFINES, *[f"-I{p}" for p in includes]]
