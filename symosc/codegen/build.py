@@ -55,9 +55,11 @@ def _opt_flags() -> list[str]:
 
 
 def machine_key(flags: tuple[str, ...]) -> bytes:
-    """The CPU's identity when ``flags`` tune for it (``-march=native``, ``-mcpu=native``),
-    so a cache shared between machines never hands one machine's library to another."""
-    if not any("native" in flag for flag in flags):
+    """The CPU's identity when ``flags`` choose the instruction set: ``-march=...``,
+    ``-mcpu=...``, ``-mavx2``, ``-mfma`` and any other ``-m`` option (``-mtune`` included,
+    to keep the rule simple), so a cache shared between machines (a network home folder)
+    never hands a library with instructions one CPU has to another that lacks them."""
+    if not any(flag.startswith("-m") for flag in flags):
         return b""
     import platform
 

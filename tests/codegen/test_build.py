@@ -20,7 +20,12 @@ def test_symosc_opt_is_split_into_flags_and_feeds_the_baseline(monkeypatch):
     assert default_flags(1000, environment=False) == BUILD_FLAGS  # what meta.json records
 
 
-def test_native_builds_are_cached_per_cpu():
+def test_builds_that_choose_the_instruction_set_are_cached_per_cpu():
+    # -mavx2 (the same bits as the portable build, docs/benchmarks.md) or -march=x86-64-v3
+    # libraries must not be handed to a CPU without AVX2 through a shared cache.
     assert machine_key(BUILD_FLAGS) == b""
+    assert machine_key(("-O3", "-fno-plt")) == b""
     key = machine_key(("-O3", "-march=native"))
     assert key and key != machine_key(("-O3",))
+    for flags in (("-O3", "-mavx2"), ("-Os", "-march=x86-64-v3"), ("-O3", "-mcpu=native"), ("-O2", "-mfma")):
+        assert machine_key(flags) == key
