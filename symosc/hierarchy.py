@@ -46,7 +46,7 @@ import pinocchio as pin
 
 from symosc.controllers.spec import STATUS_DOC, Draft, state_inputs
 from symosc.errors import InputError
-from symosc.linalg import spd_ldl
+from symosc.linalg import spd_ldl, symmetric_product
 from symosc.opspace import OpspaceModel, damping_thresholds
 from symosc.robot import RobotModel
 from symosc.symbolic.euler import singular_status
@@ -298,8 +298,8 @@ def stacked_law(ops: OpspaceModel) -> StackedLaw:
     scaled = [factor.scale(Y) for Y in ops.Y]
     E, P, Delta, Lambda, damped = {}, {}, [], [], ca.SX(0)
     for j in range(r):
-        D_j = ca.mtimes(ops.Y[j].T, scaled[j]) - sum((ca.mtimes(E[j, k], P[j, k].T) for k in range(j)), ca.SX(0))
-        D_j = 0.5 * (D_j + D_j.T)
+        D_j = (symmetric_product(ops.Y[j], scaled[j])
+               - sum((symmetric_product(E[j, k].T, P[j, k].T) for k in range(j)), ca.SX(0)))
         Lambda_factor = spd_ldl(D_j, thresholds[j])
         damped = ca.fmax(damped, Lambda_factor.damped)
         Delta.append(D_j)

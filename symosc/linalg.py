@@ -52,6 +52,26 @@ def reciprocal(d: ca.SX) -> ca.SX:
         return 1 / d
 
 
+def symmetric_product(A: ca.SX, B: ca.SX) -> ca.SX:
+    """Aᵀ B for a product known to be symmetric (e.g. Yᵀ D⁻¹ Y, E Λ Eᵀ as E Pᵀ): the lower
+    triangle computed, the upper one its mirror image.
+
+    Entry (p, q) of ``ca.mtimes(A.T, B)`` sums A_kp B_kq and entry (q, p) sums A_kq B_kp,
+    other products that CSE cannot merge, so the full product computes the off-diagonal
+    part twice (and a later ½(X + Xᵀ) adds both). Here each entry is computed once and
+    the result is exactly symmetric.
+
+    Args:
+        A, B: k×m SX matrices with Aᵀ B symmetric.
+    """
+    m = A.shape[1]
+    rows = [[None] * m for _ in range(m)]
+    for p in range(m):
+        for q in range(p + 1):
+            rows[p][q] = rows[q][p] = ca.mtimes(A[:, p].T, B[:, q])
+    return ca.SX(ca.blockcat(rows))
+
+
 @dataclass(frozen=True, eq=False)
 class TreeFactor:
     """M = Lᵀ D L with L unit lower triangular, nonzero only at (i, ancestor of i).

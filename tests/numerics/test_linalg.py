@@ -6,7 +6,7 @@ import pinocchio as pin
 
 from conftest import random_state
 from symosc.controllers.spec import make_function
-from symosc.linalg import dof_parents, spd_ldl, tree_ldl
+from symosc.linalg import dof_parents, spd_ldl, symmetric_product, tree_ldl
 from symosc.robot import load_robot
 from symosc.symbolic import symbolic_model
 
@@ -117,3 +117,20 @@ def test_one_division_per_pivot_through_generated_function_cse():
     assert np.abs(x - np.linalg.solve(Mn, Bn)).max() < 1e-13 * np.linalg.cond(Mn) * np.abs(x).max()
     assert np.abs(y.ravel() - np.linalg.solve(An, bn)).max() < 1e-13 * np.linalg.cond(An) * np.abs(y).max()
     assert np.abs(inverse - np.linalg.inv(An)).max() < 1e-13 * np.linalg.cond(An) * np.abs(inverse).max()
+
+
+def test_symmetric_product_computes_each_entry_once():
+    """Yᵀ D⁻¹ Y from its lower triangle: the numpy product, exactly symmetric, and cheaper
+    than the full product symmetrised as ½(X + Xᵀ) (whose two triangles CSE cannot merge)."""
+    Y, d = ca.SX.sym("Y", 9, 5), ca.SX.sym("d", 9)
+    scaled = ca.mtimes(ca.diag(d), Y)
+    X = symmetric_product(Y, scaled)
+    full = ca.mtimes(Y.T, scaled)
+    f = ca.Function("f", [Y, d], [X], {"cse": True})
+    g = ca.Function("g", [Y, d], [0.5 * (full + full.T)], {"cse": True})
+    rng = np.random.default_rng(7)
+    y, dd = rng.standard_normal((9, 5)), rng.uniform(0.5, 2.0, 9)
+    value = np.array(f(y, dd))
+    assert np.array_equal(value, value.T)
+    assert np.allclose(value, y.T @ np.diag(dd) @ y, rtol=1e-14, atol=1e-14)
+    assert f.n_instructions() < 0.7 * g.n_instructions()
