@@ -44,7 +44,6 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from symosc.controllers.spec import STATUS_DOC, Draft, state_inputs
 from symosc.errors import InputError
 from symosc.linalg import spd_ldl, symmetric_product
 from symosc.opspace import OpspaceModel, damping_thresholds
@@ -317,6 +316,7 @@ def stacked_law(ops: OpspaceModel) -> StackedLaw:
 def hierarchy_draft(prefix: str, ops: OpspaceModel) -> Draft:
     """The ``hierarchy`` role ``<prefix>_hierarchy``: q, dq, τ_ext → Λ, μ, μ̄, B, Ḃ, F_ext,
     status (Wu eqs. 4, 7, 10), for controllers of a square task hierarchy."""
+    from symosc.controllers.spec import STATUS_DOC, Draft, state_inputs  # not at the top: an import cycle
     h = hierarchy(ops)
     levels = "; ".join(f"L{i} '{task.name}' rows {h.offsets[i - 1]}-{h.offsets[i] - 1}"
                        for i, task in enumerate(ops.tasks, start=1))

@@ -57,7 +57,6 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symosc.controllers.spec import STATUS_DOC, Draft, state_inputs
 from symosc.errors import InputError
 from symosc.symbolic import SymbolicModel
 
@@ -96,6 +95,7 @@ def observer_draft(prefix: str, sym: SymbolicModel, gain: float = DEFAULT_GAIN) 
     Raises:
         InputError: the robot has nq ≠ nv, or ``gain`` is not a positive finite number.
     """
+    from symosc.controllers.spec import STATUS_DOC, Draft, state_inputs  # not at the top: an import cycle
     robot = sym.robot
     if not (np.isfinite(gain) and gain > 0):
         raise InputError(f"robot '{robot.name}': observer gain K_O must be a positive number (1/s), got {gain}")
