@@ -40,7 +40,7 @@ STAGES = (
     "C J̄⁻¹, J̇ J̄⁻¹",
     "μ_ii (Wu eq. 10b)",
     "dampings: GeneralizedSelfAdjointEigenSolver per level",
-    "the rest: Ḃ y, μ v, F_ext, the torque",
+    "the rest: h, F_ext, Ḃ ẋ̃ (HPD+), the torque",
 )
 ROUNDS, REPEATS, ITERATIONS = 3, 15, 10000
 

@@ -100,11 +100,12 @@ def test_stage_build_only_adds_ordered_exits():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("law", ["osf", "pdmt"])
+@pytest.mark.parametrize("law", ["osf", "pdmt", "hpdplus_eff"])
 def test_pinocchio_cpp_baseline_computes_the_wu_torque(robot, law, tmp_path):
-    # The baseline's own route (osf: LU of J; pdmt: block LDL^T of J M^-1 J^T, Bdot and
-    # mu v as products, Eigen's generalised eigensolver) against the generated tau and
-    # the numpy law with explicit inverses.
+    # The baseline's own route (osf: LU of J; pdmt, hpdplus_eff: block LDL^T of J M^-1 J^T,
+    # the laws reassociated, Bdot dx~ as products, Eigen's generalised eigensolver) against
+    # the generated tau and the numpy law with explicit inverses (Wu eqs. 10a-e, 12-14 as
+    # printed: mu v, both Bdot terms, (I - B^-T) F).
     spec = build_controller(robot, law)
     tau_only = dataclasses.replace(spec, functions=tuple(f for f in spec.functions if f.role == "tau"))
     loaded = symosc.load(write_folder(render(tau_only), tmp_path / law))
