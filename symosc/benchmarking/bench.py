@@ -107,8 +107,9 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                 if hierarchy_law:
                     median, best, tau, rerun = run_wu_baseline(model, controller, values, repeats, iterations,
                                                                progress=say, keep=baseline)
-                    passes = "nle, LU of J" if controller == "osf" else "Coriolis, UDU^T, block LDL^T"
-                    name = f"Pinocchio C++ {controller} (crba WORLD+{passes})"
+                    passes = ("FK+joint Jacobians, LU of J, rnea" if controller == "osf"
+                              else "crba WORLD+Coriolis, UDU^T, block LDL^T")
+                    name = f"Pinocchio C++ {controller} ({passes})"
                 else:
                     median, best, tau, rerun = run_baseline(model, values, repeats, iterations, progress=say,
                                                             keep=baseline)

@@ -3,12 +3,14 @@
 
 ``templates/pinocchio_wu.cpp.j2`` computes the same torque as the generated ``tau`` of
 each law, as a Pinocchio expert would (its header lists the passes and identities):
-``osf`` (Wu eqs. 8-9) from ``crba(Convention::WORLD)``, one ``nonLinearEffects`` and one
-LU of the square stacked J (Wu eq. 3), needing neither Λ_i nor J̄; the hierarchical laws
-(Wu eqs. 10a-e, 12-14) from ``crba(Convention::WORLD)`` and one ``computeCoriolisMatrix``
-(C and J̇), the tree-sparse U D Uᵀ of M, the block LDLᵀ J M⁻¹ Jᵀ = B⁻¹ diag{Λ_i⁻¹} B⁻ᵀ
-(Sentis–Khatib's Λ_i and B = J̄ J⁻¹ at once), Ḃ y and μ v as matrix-vector products,
-only μ̄'s diagonal blocks as matrices, and the double-diagonalisation damping by Eigen's
+``osf`` (Wu eqs. 8-9) from ``forwardKinematics(q, q̇, 0)``, the joint Jacobians of its
+placements, one LU of the square stacked J (Wu eq. 3), needing neither Λ_i nor J̄, and
+τ = M y + h − τ_ext as one ``rnea(q, q̇, y)``; the hierarchical laws (Wu eqs. 10a-e, 12-14)
+from ``crba(Convention::WORLD)`` and one ``computeCoriolisMatrix`` (C and J̇), the
+tree-sparse U D Uᵀ of M, the block LDLᵀ J M⁻¹ Jᵀ = B⁻¹ diag{Λ_i⁻¹} B⁻ᵀ (Sentis–Khatib's Λ_i
+and B = J̄ J⁻¹ at once), the laws reassociated as :mod:`symosc.controllers.wu` computes them
+(pdmt without Ḃ and μ v, which cancel; HPD+ with one Ḃ ẋ̃ as matrix-vector products), only
+μ̄'s diagonal blocks as matrices, and the double-diagonalisation damping by Eigen's
 ``GeneralizedSelfAdjointEigenSolver`` on the m_i×m_i blocks.
 
 The states are those of :func:`symosc.benchmarking.states.bench_states` (Table I gains,
