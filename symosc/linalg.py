@@ -61,6 +61,13 @@ def symmetric_product(A: ca.SX, B: ca.SX) -> ca.SX:
     part twice (and a later ½(X + Xᵀ) adds both). Here each entry is computed once and
     the result is exactly symmetric.
 
+    Used where the symmetry is structural (the same factors on both sides). Not for a later
+    task's J N_iᵀ M⁻¹ Jᵀ (opspace, TPFL), whose symmetry rests on the projectors' dynamic
+    consistency and holds up to rounding: there ½(X + Xᵀ) stays. Put there, it changed
+    Λ_i⁻¹ at rounding level and turned the one compatibility change of ``python -m
+    symosc.reproduce basso`` into nine: TPFL's rank decision at that crossing is that
+    sensitive (tests/reproduce/test_basso_reproduce.py).
+
     Args:
         A, B: k×m SX matrices with Aᵀ B symmetric.
     """

@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from symosc.errors import InputError
-from symosc.linalg import DenseFactor, TreeFactor, dof_parents, spd_ldl, symmetric_product, tree_ldl
+from symosc.linalg import DenseFactor, TreeFactor, dof_parents, spd_ldl, tree_ldl
 from symosc.robot import RobotModel, Task
 from symosc.symbolic import SymbolicModel
 from symosc.symbolic.euler import EulerRows, analytic_jacobian, euler_angles, inverse_rate_map, singular_status
@@ -276,7 +276,8 @@ def opspace(sym: SymbolicModel, tasks: tuple[Task, ...] | None = None, scales=No
         else:
             # M⁻¹ N_i J_iᵀ = N_iᵀ M⁻¹ J_iᵀ (dynamic consistency of N_i).
             Z = ca.mtimes(projectors[i].T, Minv_JT)
-            Lambda_inv = symmetric_product(J.T, Z)  # J Z, symmetric
+            Lambda_inv = ca.mtimes(J, Z)
+            Lambda_inv = 0.5 * (Lambda_inv + Lambda_inv.T)
         Lambda_factor = spd_ldl(Lambda_inv, thresholds[i])
         Lambda = Lambda_factor.inverse()
         damped = ca.fmax(damped, Lambda_factor.damped)

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from symosc.linalg import dof_parents, spd_ldl, symmetric_product, tree_ldl
+from symosc.linalg import dof_parents, spd_ldl, tree_ldl
 from symosc.pivoted_qr import pivoted_qr
 from symosc.symbolic import SymbolicModel
 
@@ -109,7 +109,8 @@ def feedback_form(sym: SymbolicModel, J: list, dJdq: list, thresholds,
         E = qr.kept
         J_hat = ca.mtimes(ca.diag(E), J_i)  # step 3
         Z = ca.mtimes(N.T, factor.solve(J_hat.T))  # M⁻¹ Ň_i Ĵ_iᵀ = Ň_iᵀ M⁻¹ Ĵ_iᵀ
-        Lambda_inv = symmetric_product(J_hat.T, Z) + ca.diag(1 - E)  # Ĵ Z, identity where dropped
+        Lambda_inv = ca.mtimes(J_hat, Z)
+        Lambda_inv = 0.5 * (Lambda_inv + Lambda_inv.T) + ca.diag(1 - E)  # identity where dropped
         Lambda_factor = spd_ldl(Lambda_inv, thresholds[i])  # step 5, eq. (17)
         damped = ca.fmax(damped, Lambda_factor.damped)
         Lambda = Lambda_factor.inverse()
