@@ -27,7 +27,7 @@ from pathlib import Path
 from symosc.api import generate, load
 from symosc.benchmarking import python_contenders, timing
 from symosc.benchmarking.pinocchio_cpp import BaselineUnavailable, run_baseline
-from symosc.benchmarking.pinocchio_cpp_wu import run_wu_baseline, wu_law, wu_states
+from symosc.benchmarking.pinocchio_cpp_wu import baseline_name, run_wu_baseline, wu_law, wu_states
 from symosc.benchmarking.states import bench_states, relative_error, resolve_robot
 from symosc.robot import DEFAULT_ROBOT, RobotModel
 
@@ -107,9 +107,7 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                 if hierarchy_law:
                     median, best, tau, rerun = run_wu_baseline(model, controller, values, repeats, iterations,
                                                                progress=say, keep=baseline)
-                    passes = ("FK+joint Jacobians, LU of J, rnea" if controller == "osf"
-                              else "crba WORLD+Coriolis, UDU^T, block LDL^T")
-                    name = f"Pinocchio C++ {controller} ({passes})"
+                    name = baseline_name(controller)
                 else:
                     median, best, tau, rerun = run_baseline(model, values, repeats, iterations, progress=say,
                                                             keep=baseline)

@@ -46,6 +46,12 @@ def wu_law(controller: str) -> bool:
     return controller in LAWS
 
 
+def baseline_name(law: str) -> str:
+    """The baseline's row in ``symosc bench``: the law and the passes the template makes."""
+    passes = "FK+joint Jacobians, LU of J, rnea" if law == "osf" else "crba WORLD+Coriolis, UDU^T, block LDL^T"
+    return f"Pinocchio C++ {law} ({passes})"
+
+
 def stacked_jacobian(robot: RobotModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
     """J = [J_1; …; J_r] (Wu eq. 3) at q: :func:`symosc.hierarchy.numeric_stacked_jacobian`."""
     from symosc.hierarchy import numeric_stacked_jacobian  # via symosc.controllers: no import cycle
