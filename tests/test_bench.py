@@ -2,7 +2,8 @@
 
 Timings are measured, never asserted. The Pinocchio C++ baseline takes about a minute
 and a half to build header-only (once: it is cached), so one slow test runs it on a pose
-task (6 rows) and a position task (3 rows).
+task (6 rows) and a position task (3 rows), for the torque and for every output of the
+``opspace`` function.
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ import sys
 import numpy as np
 import pytest
 
-from symosc.benchmarking.bench import bench, format_table
-from symosc.benchmarking.states import bench_states
+from symosc.benchmarking.bench import OPSPACE_BASELINE, bench, format_table
+from symosc.benchmarking.states import bench_states, flat_column_major, split_column_major
 from symosc.benchmarking.pinocchio_cpp import BaselineUnavailable, model_text
 from symosc.robot import load_robot
 
@@ -57,6 +58,18 @@ def test_bench_states_are_reproducible_and_well_conditioned():
     np.testing.assert_array_equal(a["kp1"][:, :, 0], np.ones((6, 6)))
 
 
+def test_split_column_major_inverts_flat_column_major():
+    rng = np.random.default_rng(3)
+    ports = [{"name": "A", "shape": [3, 2]}, {"name": "v", "shape": [4, 1]}, {"name": "B", "shape": [2, 5]}]
+    values = {p["name"]: rng.standard_normal((5, *p["shape"])) for p in ports}
+    flat = flat_column_major(values, ports)
+    assert flat.shape == (5, 6 + 4 + 10)
+    np.testing.assert_array_equal(flat[:, :6], values["A"].transpose(0, 2, 1).reshape(5, 6))  # column-major
+    back = split_column_major(flat, ports)
+    for name, value in values.items():
+        np.testing.assert_array_equal(back[name], value)
+
+
 def test_baseline_model_file_describes_the_reduced_model():
     robot = load_robot("panda")
     lines = model_text(robot).splitlines()
@@ -70,10 +83,15 @@ def test_baseline_model_file_describes_the_reduced_model():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["panda", "arm1"])
-def test_pinocchio_cpp_baseline_computes_the_osc_torque(name):
+def test_pinocchio_cpp_baselines_compute_the_osc_torque_and_opspace(name):
     # The baseline's own passes (gravity from crba's data.Ag, dJ dq from nonLinearEffects'
     # a_gf, the tree-sparse U D U^T of M) against symosc's generated torque.
+    # The opspace program: each of M, h, g, J, dJdq, Lambda, mu, p, Jbar, N1, N2, Jstack and
+    # Jstack_inv against the generated opspace function.
     result = bench(name, states=16, repeats=2, python=False, batch=False, rounds=1)
     assert not result["notes"], result["notes"]
     assert result["checks"]["pinocchio_cpp_tau_max_rel_err"] < 1e-12
+    assert result["checks"]["pinocchio_cpp_opspace_max_rel_err"] < 1e-12
     assert any(row["name"].startswith("Pinocchio C++") and row["ns"] > 0 for row in result["rows"])
+    assert set(result["same_work_ratios"]) == {"symosc opspace (C loop)"}
+    assert OPSPACE_BASELINE in format_table(result)

@@ -10,7 +10,9 @@ ratio to the Pinocchio C++ baseline:
 - ``Pinocchio C++``: the same torque hand-written with Pinocchio + Eigen
   (:mod:`symosc.benchmarking.pinocchio_cpp` for ``osc``,
   :mod:`symosc.benchmarking.pinocchio_cpp_wu` for the Wu laws ``osf``, ``hpdplus``,
-  ``hpdplus_eff``, ``pdmt``), checked against symosc's torque;
+  ``hpdplus_eff``, ``pdmt``), checked against symosc's torque; for ``osc``, also every
+  output of the ``opspace`` function hand-written (``Pinocchio C++ opspace``), checked
+  output by output, the like-for-like baseline of that function;
 - ``Pinocchio Python + numpy`` and ``MuJoCo + numpy`` (robosuite style), checked too
   (:mod:`symosc.benchmarking.python_contenders`);
 - ``symosc Python call``: a loaded function called from Python with preallocated
@@ -26,10 +28,14 @@ from pathlib import Path
 
 from symosc.api import generate, load
 from symosc.benchmarking import python_contenders, timing
-from symosc.benchmarking.pinocchio_cpp import BaselineUnavailable, run_baseline
+from symosc.benchmarking.pinocchio_cpp import OPSPACE_OUTPUTS, BaselineUnavailable, run_baseline, run_opspace_baseline
 from symosc.benchmarking.pinocchio_cpp_wu import baseline_name, run_wu_baseline, wu_law, wu_states
 from symosc.benchmarking.states import bench_states, relative_error, resolve_robot
 from symosc.robot import DEFAULT_ROBOT, RobotModel
+
+
+#: Row name of the C++ computing every output of the ``opspace`` function.
+OPSPACE_BASELINE = "Pinocchio C++ opspace (same outputs)"
 
 
 def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", states: int = 64, repeats: int = 15,
@@ -83,6 +89,7 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                 notes.append(f"baselines skipped: they implement the osc law, not '{controller}'")
             pinocchio_cpp = python = False
         reference = None
+        generated = {}  # role -> outputs of the C loop
         for entry in meta["functions"]:
             say(f"timing {entry['name']} in a C loop")
             inputs = {p["name"]: values[p["name"]] for p in entry["inputs"]}
@@ -91,6 +98,7 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                          "ns": result["median_ns"], "best_ns": result["best_ns"],
                          "instructions": entry["instructions"]})
             reruns.append((rows[-1], result["rerun"]))
+            generated[entry["role"]] = result["outputs"]
             if entry["role"] == "tau":
                 reference = result["outputs"]["tau"]
         if batch:
@@ -99,6 +107,7 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                 reruns.append((row, row.pop("rerun")))
                 rows.append(row)
         if pinocchio_cpp:
+            available = True
             try:
                 say("timing the Pinocchio C++ baseline")
                 iterations = max(2000, int(2e8 / (50 * model.nv ** 2 + 1000)))
@@ -117,6 +126,22 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                 checks["pinocchio_cpp_tau_max_rel_err"] = relative_error(tau, reference)
             except BaselineUnavailable as error:
                 notes.append(f"Pinocchio C++ baseline skipped: {error}")
+                available = False
+            opspace_entry = next((f for f in meta["functions"] if f["role"] == "opspace"), None)
+            if available and not hierarchy_law and opspace_entry is not None:
+                try:
+                    say("timing the Pinocchio C++ opspace baseline")
+                    baseline = Path(out, "pinocchio_opspace")
+                    baseline.mkdir()
+                    median, best, outputs, rerun = run_opspace_baseline(model, opspace_entry, values, repeats,
+                                                                        iterations, progress=say, keep=baseline)
+                    rows.append({"name": OPSPACE_BASELINE, "ns": median, "best_ns": best,
+                                 "same_work_as": "symosc opspace (C loop)"})
+                    reruns.append((rows[-1], rerun))
+                    checks["pinocchio_cpp_opspace_max_rel_err"] = max(
+                        relative_error(outputs[name], generated["opspace"][name]) for name in OPSPACE_OUTPUTS)
+                except BaselineUnavailable as error:
+                    notes.append(f"Pinocchio C++ opspace baseline skipped: {error}")
         for _ in range(rounds - 1):
             say("another round of the C timings")
             for row, rerun in reruns:
@@ -133,11 +158,16 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
         row["ratio_to_pinocchio_cpp"] = row["ns"] / base if base else None
         if "states" in row:  # batched: throughput
             row["states_per_s"] = 1e9 / row["ns"]
+    same_work = {}  # symosc row -> its time over that of the C++ doing the same work
+    for row in rows:
+        if "same_work_as" in row:
+            mine = next(r for r in rows if r["name"] == row["same_work_as"])
+            same_work[mine["name"]] = mine["ns"] / row["ns"]
     return {"robot": model.name, "controller": controller, "nv": model.nv, "states": states, "repeats": repeats,
             "rounds": rounds,
             "generation_s": generation, "compile_s": compile_seconds,
             "rows": rows, "checks": checks, "notes": notes,
-            "ratios": {r["name"]: r["ratio_to_pinocchio_cpp"] for r in rows}}
+            "ratios": {r["name"]: r["ratio_to_pinocchio_cpp"] for r in rows}, "same_work_ratios": same_work}
 
 
 def format_table(result: dict) -> str:
@@ -150,6 +180,8 @@ def format_table(result: dict) -> str:
         ratio = "" if row["ratio_to_pinocchio_cpp"] is None else f"{row['ratio_to_pinocchio_cpp']:.3f}"
         extra = f"  ({row['states_per_s'] / 1e6:.1f} M states/s)" if "states_per_s" in row else ""
         lines.append(f"{row['name']:<44} {row['ns']:>10.1f} {ratio:>16}{extra}")
+    for name, ratio in result.get("same_work_ratios", {}).items():
+        lines.append(f"{name} vs {OPSPACE_BASELINE}: {ratio:.3f} ×")
     for key, value in result["checks"].items():
         lines.append(f"check {key}: {value:.2e}")
     lines += result["notes"]

@@ -11,6 +11,10 @@ from the ``pin`` wheel's headers (``<site-packages>/cmeel.prefix/include``) and 
 ``cmeel-eigen`` wheel or ``/usr/include/eigen3``), and cached like the generated
 libraries. The robot is handed to it as a text file written from symosc's (reduced)
 Pinocchio model, so both sides use exactly the same kinematics and inertias.
+
+The same program also computes every output of the single-task ``opspace`` function
+(:data:`OPSPACE_OUTPUTS`, :func:`run_opspace_baseline`), so that function has a C++
+counterpart doing the same work, checked output by output.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ import numpy as np
 
 from symosc import __version__
 from symosc._paths import templates_dir
-from symosc.benchmarking.states import baseline_applies, flat_column_major
+from symosc.benchmarking.states import baseline_applies, flat_column_major, split_column_major
 from symosc.benchmarking.timing import run_timed
 from symosc.codegen.build import cache_dir, find_program, first_error, machine_key, tuning_flags
 from symosc.errors import InputError
@@ -177,18 +181,19 @@ def model_text(robot: RobotModel) -> str:
 STATE_ORDER = ("q", "dq", "x1_d", "R1_d", "v1_d", "a1_d", "kp1", "kd1", "q_rest", "kp_null", "kd_null")
 
 
-def run_program(binary: Path, arguments: list[str], text: str, states: np.ndarray, nv: int, repeats: int,
+def run_program(binary: Path, arguments: list[str], text: str, states: np.ndarray, size: int, repeats: int,
                 iterations: int, keep: Path | None = None):
     """Run a baseline program: ``binary *arguments MODEL STATES OUT REPEATS ITERATIONS``.
 
     Args:
         text: the model file's text.
         states: (N, per state) doubles, the states file.
+        size: doubles per state of the result (nv for a torque).
         keep: a folder to keep the files in; a fourth result is then a callable timing
             the program again → (median, best) ns.
 
     Returns:
-        (median ns/call, best ns/call, tau (N, nv) of the first pass[, rerun]).
+        (median ns/call, best ns/call, the result (N, size) of the first pass[, rerun]).
 
     Raises:
         InputError: the program failed (one line, its message).
@@ -205,7 +210,7 @@ def run_program(binary: Path, arguments: list[str], text: str, states: np.ndarra
             median, best = run_timed(command)
         except subprocess.CalledProcessError as error:
             raise InputError(f"Pinocchio C++ baseline failed: {error.stderr.strip()[:300]}") from None
-        tau = np.fromfile(out_file).reshape(len(states), nv)
+        tau = np.fromfile(out_file).reshape(len(states), size)
     if keep is not None:
         return median, best, tau, lambda: run_timed(command)
     return median, best, tau
@@ -228,3 +233,37 @@ def run_baseline(robot: RobotModel, inputs: dict[str, np.ndarray], repeats: int,
     values = {name: np.asarray(inputs[name], dtype=float) for name in names}
     ports = [{"name": name, "shape": [len(values[name][0]), -1]} for name in names]  # (N, rows) or (N, rows, cols)
     return run_program(binary, [], text, flat_column_major(values, ports), robot.nv, repeats, iterations, keep)
+
+
+#: The outputs of the single-task ``opspace`` function, in its order (``status`` aside),
+#: that ``pinocchio_osc opspace`` computes.
+OPSPACE_OUTPUTS = ("M", "h", "g", "J1", "dJdq1", "Lambda1", "mu1", "p1", "Jbar1", "N1", "N2", "Jstack", "Jstack_inv")
+
+
+def run_opspace_baseline(robot: RobotModel, entry: dict, inputs: dict[str, np.ndarray], repeats: int,
+                         iterations: int, progress=None, keep: Path | None = None):
+    """Time the C++ computing every output of the ``opspace`` function ``entry`` (its
+    meta.json entry) on the states ``inputs`` ({name: (N, rows, cols)}).
+
+    Args:
+        keep: a folder to keep the model and states in; a fourth result is then a
+            callable timing the baseline again → (median, best) ns.
+
+    Returns:
+        (median ns/call, best ns/call, {output name: (N, rows, cols)} of the first
+        pass[, rerun]).
+
+    Raises:
+        BaselineUnavailable: the function's outputs are not :data:`OPSPACE_OUTPUTS` (more
+            than one task), or the robot is not one the baseline implements.
+    """
+    ports = [port for port in entry["outputs"] if port["name"] != "status"]
+    if tuple(port["name"] for port in ports) != OPSPACE_OUTPUTS:
+        raise BaselineUnavailable("the C++ opspace baseline implements the outputs of one frame task")
+    text = model_text(robot)
+    binary = build_baseline(progress)
+    values = {name: np.asarray(inputs[name], dtype=float) for name in ("q", "dq")}
+    states = flat_column_major(values, [{"name": name, "shape": [len(values[name][0]), -1]} for name in values])
+    size = sum(rows * cols for rows, cols in (port["shape"] for port in ports))
+    median, best, flat, *rerun = run_program(binary, ["opspace"], text, states, size, repeats, iterations, keep)
+    return (median, best, split_column_major(flat, ports), *rerun)

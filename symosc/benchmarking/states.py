@@ -88,6 +88,17 @@ def flat_column_major(values: dict[str, np.ndarray], ports: list[dict]) -> np.nd
     return np.ascontiguousarray(np.hstack(blocks))
 
 
+def split_column_major(flat: np.ndarray, ports: list[dict]) -> dict[str, np.ndarray]:
+    """The inverse of :func:`flat_column_major`: {port name: (N, rows, cols)} from the (N,
+    Σ sizes) array ``flat`` of ports with fixed shapes ``[rows, cols]``."""
+    outputs, start = {}, 0
+    for port in ports:
+        rows, cols = port["shape"]
+        outputs[port["name"]] = flat[:, start:start + rows * cols].reshape(len(flat), cols, rows).transpose(0, 2, 1)
+        start += rows * cols
+    return outputs
+
+
 def relative_error(a: np.ndarray, b: np.ndarray) -> float:
     """max_i ‖a_i − b_i‖ / max(‖b_i‖, 1) over states i."""
     a, b = np.reshape(a, (len(a), -1)), np.reshape(b, (len(b), -1))

@@ -21,7 +21,7 @@ import numpy as np
 
 from symosc import __version__
 from symosc._paths import templates_dir
-from symosc.benchmarking.states import flat_column_major
+from symosc.benchmarking.states import flat_column_major, split_column_major
 from symosc.codegen.build import compile_object, default_flags, find_compiler, first_error, object_flags
 from symosc.codegen.load import meta_prefix
 from symosc.codegen.render import render, write_folder
@@ -105,11 +105,7 @@ def time_c_loop(folder: Path, meta: dict, entry: dict, inputs: dict[str, np.ndar
                    str(iterations)]
         median, best = run_timed(command)
         flat = np.fromfile(Path(work, "out.bin")).reshape(count, out_offsets[-1])
-    outputs = {}
-    for port, start, stop in zip(outs, out_offsets, out_offsets[1:]):
-        rows, cols = port["shape"]
-        outputs[port["name"]] = flat[:, start:stop].reshape(count, cols, rows).transpose(0, 2, 1)
-    result = {"median_ns": median, "best_ns": best, "outputs": outputs}
+    result = {"median_ns": median, "best_ns": best, "outputs": split_column_major(flat, outs)}
     if keep is not None:
         result["rerun"] = lambda: run_timed(command)
     return result
