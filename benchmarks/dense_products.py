@@ -5,7 +5,8 @@ Run:  python benchmarks/dense_products.py [--rounds N]   (default 5 rounds)
 The ``opspace`` function's null-space projector of one task (Basso eq. 19, N_2 = N_1 −
 N_1 J_1ᵀ J̄_1ᵀ with N_1 = I) is an nv × nv product of rank m = 6. Here it is a function
 of its inputs J (m × nv) and J̄ (nv × m) alone, for nv = 7, 17 and 32 (Panda,
-``g1_upper``, Talos): once as symosc's scalar C (``symosc.codegen.emit.scalar_body``,
+``g1_upper``, Talos), dense and with the structural zeros it has inside ``opspace``
+(:data:`CASES`): once as symosc's scalar C (``symosc.codegen.emit.scalar_body``,
 CasADi's operations and order, the library's default flags) and once as Eigen's
 dynamic-size product (``N.noalias() = -Jᵀ J̄ᵀ; N.diagonal() += 1``, the flags of the
 Pinocchio C++ baseline), each a function of its own (not inlined into the loop). Both
@@ -51,10 +52,21 @@ HEAD = "#define _POSIX_C_SOURCE 199309L\n#include <stdio.h>\n#include <time.h>\n
 SIZES = "#define NV_ {nv}\n#define M_ {m}\n#define STATES_ {states}\n#define ITERATIONS_ {iterations}\n"
 
 
-def symosc_source(nv: int) -> tuple[str, int]:
-    """C of the product from symosc's scalar emitter, and its CasADi instruction count."""
-    J, B = ca.SX.sym("J", M, nv), ca.SX.sym("B", nv, M)
-    function = ca.Function("projector", [J, B], [ca.SX.eye(nv) - ca.mtimes(J.T, B.T)])
+#: (label, nv, nonzero columns of J, nonzero rows of J̄): dense products, and the structure
+#: the projector has inside each robot's ``opspace`` (J has zero columns for the joints
+#: off the task chain; Talos' J̄ has zero rows for its legs, which M does not couple to the
+#: arm in a fixed-base tree), which CasADi folds away.
+CASES = (("dense", 7, 7, 7), ("dense", 17, 17, 17), ("dense", 32, 32, 32),
+         ("as in g1_upper's opspace", 17, 10, 17), ("as in Talos' opspace", 32, 9, 20))
+
+
+def symosc_source(nv: int, columns: int, rows: int) -> tuple[str, int]:
+    """C of the product from symosc's scalar emitter, and its CasADi instruction count:
+    J's columns from ``columns`` on and J̄'s rows from ``rows`` on structurally zero."""
+    J_in, B_in = ca.SX.sym("J", M, nv), ca.SX.sym("B", nv, M)
+    J = ca.horzcat(J_in[:, :columns], ca.SX(M, nv - columns))
+    B = ca.vertcat(B_in[:rows, :], ca.SX(nv - rows, M))
+    function = ca.Function("projector", [J_in, B_in], [ca.densify(ca.SX.eye(nv) - ca.mtimes(J.T, B.T))])
     helpers, body = scalar_body(function, build_dag(function))
     code = [HEAD, "typedef double casadi_real;\ntypedef long long casadi_int;", *helpers,
             "__attribute__((noinline)) static int projector(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, "
@@ -89,19 +101,25 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=5)
     args = parser.parse_args()
     rng = np.random.default_rng(0)
-    print("| nv | CasADi instructions | symosc scalar C ns | Eigen ns | symosc / Eigen | max abs difference |")
-    print("|---:|---:|---:|---:|---:|---:|")
+    print("| product | nv | CasADi instructions | symosc scalar C ns | Eigen (dense) ns | symosc / Eigen "
+          "| max abs difference |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory(prefix="symosc-dense-") as folder:
         work = Path(folder)
-        for nv in (7, 17, 32):
+        c_flags = [f for f in object_flags(BUILD_FLAGS) if f != "-c"]
+        cxx_flags = [*CXX_FLAGS, *[f"-I{p}" for p in include_dirs()]]
+        for label, nv, columns, rows in CASES:
+            name = f"{nv}_{columns}_{rows}"
             sizes = SIZES.format(nv=nv, m=M, states=STATES, iterations=ITERATIONS)
-            c_source, instructions = symosc_source(nv)
-            c_flags = [f for f in object_flags(BUILD_FLAGS) if f != "-c"]
-            cxx_flags = [*CXX_FLAGS, *[f"-I{p}" for p in include_dirs()]]
-            programs = [build(find_compiler(), c_flags, sizes + c_source, work, f"symosc{nv}.c"),
-                        build(find_cxx(), cxx_flags, sizes + eigen_source(), work, f"eigen{nv}.cpp")]
-            inputs = work / f"inputs{nv}.bin"
-            np.concatenate([rng.uniform(-1, 1, STATES * M * nv), rng.uniform(-1, 1, STATES * nv * M)]).tofile(inputs)
+            c_source, instructions = symosc_source(nv, columns, rows)
+            programs = [build(find_compiler(), c_flags, sizes + c_source, work, f"symosc{name}.c"),
+                        build(find_cxx(), cxx_flags, sizes + eigen_source(), work, f"eigen{name}.cpp")]
+            J = rng.uniform(-1, 1, (STATES, nv, M))  # J^T, so that J is column-major below
+            B = rng.uniform(-1, 1, (STATES, M, nv))  # J̄^T
+            J[:, columns:, :] = 0.0
+            B[:, :, rows:] = 0.0
+            inputs = work / f"inputs{name}.bin"
+            np.concatenate([J.ravel(), B.ravel()]).tofile(inputs)
             best = [float("inf")] * 2
             for _ in range(args.rounds):
                 for k, program in enumerate(programs):
@@ -109,7 +127,7 @@ def main() -> None:
                                           capture_output=True, text=True).stdout
                     best[k] = min(best[k], float(line))
             difference = np.max(np.abs(np.fromfile(work / "out0.bin") - np.fromfile(work / "out1.bin")))
-            print(f"| {nv} | {instructions} | {best[0]:.0f} | {best[1]:.0f} | {best[0] / best[1]:.2f} | "
+            print(f"| {label} | {nv} | {instructions} | {best[0]:.0f} | {best[1]:.0f} | {best[0] / best[1]:.2f} | "
                   f"{difference:.1e} |", flush=True)
 
 
