@@ -178,7 +178,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", type=Path, help="write the results and ratios to this JSON file")
     bench.add_argument("--states", type=int, default=64, help="number of random states (default: 64)")
     bench.add_argument("--repeats", type=int, default=15, help="timing repeats, median reported (default: 15)")
-    bench.add_argument("--no-cpp", action="store_true", help="skip the Pinocchio C++ baseline")
+    bench.add_argument("--no-cpp", action="store_true", help="skip the Pinocchio C++ baselines (torque, opspace)")
     bench.add_argument("--no-python", action="store_true", help="skip the Python contenders")
     bench.add_argument("--no-batch", action="store_true", help="skip the batched evaluation")
     bench.add_argument("--config", type=Path,
