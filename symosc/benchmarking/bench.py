@@ -88,7 +88,6 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
             if pinocchio_cpp or python:
                 notes.append(f"baselines skipped: they implement the osc law, not '{controller}'")
             pinocchio_cpp = python = False
-        reference = None
         generated = {}  # role -> outputs of the C loop
         for entry in meta["functions"]:
             say(f"timing {entry['name']} in a C loop")
@@ -99,8 +98,7 @@ def bench(robot: str | RobotModel = DEFAULT_ROBOT, controller: str = "osc", stat
                          "instructions": entry["instructions"]})
             reruns.append((rows[-1], result["rerun"]))
             generated[entry["role"]] = result["outputs"]
-            if entry["role"] == "tau":
-                reference = result["outputs"]["tau"]
+        reference = generated["tau"]["tau"] if "tau" in generated else None
         if batch:
             say("timing the batched evaluation")
             for row in timing.time_batch(loaded, values, repeats=7):
@@ -180,8 +178,10 @@ def format_table(result: dict) -> str:
         ratio = "" if row["ratio_to_pinocchio_cpp"] is None else f"{row['ratio_to_pinocchio_cpp']:.3f}"
         extra = f"  ({row['states_per_s'] / 1e6:.1f} M states/s)" if "states_per_s" in row else ""
         lines.append(f"{row['name']:<44} {row['ns']:>10.1f} {ratio:>16}{extra}")
-    for name, ratio in result.get("same_work_ratios", {}).items():
-        lines.append(f"{name} vs {OPSPACE_BASELINE}: {ratio:.3f} ×")
+    for row in result["rows"]:
+        if "same_work_as" in row:
+            mine = row["same_work_as"]
+            lines.append(f"{mine} vs {row['name']}: {result['same_work_ratios'][mine]:.3f} ×")
     for key, value in result["checks"].items():
         lines.append(f"check {key}: {value:.2e}")
     lines += result["notes"]

@@ -229,10 +229,15 @@ def run_baseline(robot: RobotModel, inputs: dict[str, np.ndarray], repeats: int,
     """
     binary = build_baseline(progress)
     text = model_text(robot)
-    names = [name for name in STATE_ORDER if name in inputs]
+    states = states_file(inputs, [name for name in STATE_ORDER if name in inputs])
+    return run_program(binary, [], text, states, robot.nv, repeats, iterations, keep)
+
+
+def states_file(inputs: dict[str, np.ndarray], names: list[str]) -> np.ndarray:
+    """The baseline's states file: per state the inputs ``names``, each column-major."""
     values = {name: np.asarray(inputs[name], dtype=float) for name in names}
     ports = [{"name": name, "shape": [len(values[name][0]), -1]} for name in names]  # (N, rows) or (N, rows, cols)
-    return run_program(binary, [], text, flat_column_major(values, ports), robot.nv, repeats, iterations, keep)
+    return flat_column_major(values, ports)
 
 
 #: The outputs of the single-task ``opspace`` function, in its order (``status`` aside),
@@ -262,8 +267,7 @@ def run_opspace_baseline(robot: RobotModel, entry: dict, inputs: dict[str, np.nd
         raise BaselineUnavailable("the C++ opspace baseline implements the outputs of one frame task")
     text = model_text(robot)
     binary = build_baseline(progress)
-    values = {name: np.asarray(inputs[name], dtype=float) for name in ("q", "dq")}
-    states = flat_column_major(values, [{"name": name, "shape": [len(values[name][0]), -1]} for name in values])
+    states = states_file(inputs, ["q", "dq"])
     size = sum(rows * cols for rows, cols in (port["shape"] for port in ports))
     median, best, flat, *rerun = run_program(binary, ["opspace"], text, states, size, repeats, iterations, keep)
     return (median, best, split_column_major(flat, ports), *rerun)
